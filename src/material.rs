@@ -1,7 +1,7 @@
 //! Materials as stored in the scene: a BSDF kind with its (possibly textured) parameters,
 //! and an optional diffuse emission.
 
-use crate::bsdf::Bsdf;
+use crate::bsdf::{Bsdf, ConductorFresnel, Microfacet};
 use crate::color::Rgb;
 use crate::texture::{Bitmap, Texture};
 use glam::Vec2;
@@ -11,10 +11,48 @@ use glam::Vec2;
 pub enum MaterialKind {
     /// Lambertian reflection, f = R / pi.
     Diffuse { reflectance: Texture },
-    /// Perfect specular reflection scaled by `reflectance`.
-    Mirror { reflectance: Rgb },
-    /// Smooth dielectric interface with relative index `ior` (inside over outside).
-    Dielectric { ior: f32 },
+    /// A conductor: smooth (a delta lobe) when `roughness` is `None` or effectively
+    /// smooth, else a microfacet BRDF; `reflectance` scales its Fresnel term (Mitsuba's
+    /// `specular_reflectance`). A mirror is a smooth conductor with `ConductorFresnel::One`.
+    Conductor {
+        reflectance: Texture,
+        fresnel: ConductorFresnel,
+        roughness: Option<Microfacet>,
+    },
+    /// Dielectric interface with relative index `ior` (inside over outside), smooth or rough.
+    Dielectric {
+        ior: f32,
+        roughness: Option<Microfacet>,
+    },
+}
+
+impl MaterialKind {
+    /// A perfect mirror scaled by `r`.
+    pub fn mirror(r: Rgb) -> Self {
+        MaterialKind::Conductor {
+            reflectance: Texture::Constant(r),
+            fresnel: ConductorFresnel::One,
+            roughness: None,
+        }
+    }
+
+    /// A smooth dielectric interface.
+    pub fn dielectric(ior: f32) -> Self {
+        MaterialKind::Dielectric {
+            ior,
+            roughness: None,
+        }
+    }
+
+    /// True when the kind reads a non-constant texture.
+    pub fn is_textured(&self) -> bool {
+        match self {
+            MaterialKind::Diffuse { reflectance } | MaterialKind::Conductor { reflectance, .. } => {
+                !reflectance.is_constant()
+            }
+            MaterialKind::Dielectric { .. } => false,
+        }
+    }
 }
 
 /// A material: how it scatters and what it emits.
@@ -50,15 +88,26 @@ impl Material {
 
     /// The BSDF at a surface point with texture coordinates `uv`.
     pub fn bsdf(&self, uv: Vec2, textures: &[Bitmap]) -> Bsdf {
+        let rough = |m: Option<Microfacet>| m.filter(|m| !m.effectively_smooth());
         match self.kind {
             MaterialKind::Diffuse { reflectance } => Bsdf::Diffuse {
-                r: match reflectance {
-                    Texture::Constant(c) => c,
-                    Texture::Bitmap(i) => textures[i as usize].lookup(uv),
-                },
+                r: reflectance.eval(uv, textures),
             },
-            MaterialKind::Mirror { reflectance } => Bsdf::Mirror { r: reflectance },
-            MaterialKind::Dielectric { ior } => Bsdf::Dielectric { eta: ior },
+            MaterialKind::Conductor {
+                reflectance,
+                fresnel,
+                roughness,
+            } => {
+                let r = reflectance.eval(uv, textures);
+                match rough(roughness) {
+                    Some(mf) => Bsdf::RoughConductor { r, fresnel, mf },
+                    None => Bsdf::Conductor { r, fresnel },
+                }
+            }
+            MaterialKind::Dielectric { ior, roughness } => match rough(roughness) {
+                Some(mf) => Bsdf::RoughDielectric { eta: ior, mf },
+                None => Bsdf::Dielectric { eta: ior },
+            },
         }
     }
 }

@@ -1,8 +1,8 @@
-//! Reflectance textures: constants and bilinearly filtered bitmaps.
+//! Reflectance textures: constants, bilinearly filtered bitmaps and checkerboards.
 
 use crate::color::{Rgb, srgb_to_linear};
 use crate::error::{InputError, InputResult};
-use glam::Vec2;
+use glam::{Affine2, Vec2};
 use std::path::Path;
 
 /// A linear-RGB bitmap, row 0 at the top, addressed with (u, v) in [0,1)^2 with v up
@@ -64,9 +64,74 @@ impl Bitmap {
     }
 }
 
-/// A reflectance: a constant, or a bitmap index into the scene's texture table.
+/// A reflectance: a constant, a bitmap (index into the scene's texture table) or a
+/// checkerboard, the latter two looked up at `to_uv * uv` (Mitsuba's `to_uv`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Texture {
     Constant(Rgb),
-    Bitmap(u32),
+    Bitmap {
+        index: u32,
+        to_uv: Affine2,
+    },
+    /// Mitsuba's `checkerboard`: `color0` where the fractional parts of u and v fall in the
+    /// same half of [0, 1), `color1` elsewhere (2 x 2 cells per unit square).
+    Checkerboard {
+        color0: Rgb,
+        color1: Rgb,
+        to_uv: Affine2,
+    },
+}
+
+impl Texture {
+    /// A bitmap looked up at the surface's own uv.
+    pub fn bitmap(index: u32) -> Self {
+        Texture::Bitmap {
+            index,
+            to_uv: Affine2::IDENTITY,
+        }
+    }
+
+    pub fn is_constant(&self) -> bool {
+        matches!(self, Texture::Constant(_))
+    }
+
+    /// The value at surface texture coordinates `uv`.
+    pub fn eval(&self, uv: Vec2, bitmaps: &[Bitmap]) -> Rgb {
+        match self {
+            Texture::Constant(c) => *c,
+            Texture::Bitmap { index, to_uv } => {
+                bitmaps[*index as usize].lookup(to_uv.transform_point2(uv))
+            }
+            Texture::Checkerboard {
+                color0,
+                color1,
+                to_uv,
+            } => {
+                let t = to_uv.transform_point2(uv);
+                let high_u = t.x - t.x.floor() > 0.5;
+                let high_v = t.y - t.y.floor() > 0.5;
+                if high_u == high_v { *color0 } else { *color1 }
+            }
+        }
+    }
+
+    /// The same texture with `xf` applied after its current uv transform.
+    pub fn with_to_uv(self, xf: Affine2) -> Self {
+        match self {
+            Texture::Constant(_) => self,
+            Texture::Bitmap { index, to_uv } => Texture::Bitmap {
+                index,
+                to_uv: xf * to_uv,
+            },
+            Texture::Checkerboard {
+                color0,
+                color1,
+                to_uv,
+            } => Texture::Checkerboard {
+                color0,
+                color1,
+                to_uv: xf * to_uv,
+            },
+        }
+    }
 }

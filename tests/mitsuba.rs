@@ -77,10 +77,10 @@ fn bad_xml_names_file_and_line() {
     assert!(e.contains("root element must be <scene>"), "{e}");
 }
 
-/// Unsupported elements are warnings naming the line and the substitute, not failures: every
-/// shared scene loads (their rough conductors and textures come with a later change).
+/// Every shared scene loads completely: everything it uses is supported, so the importer
+/// has nothing to warn about (unsupported elements would be warnings naming the line).
 #[test]
-fn every_shared_scene_loads_with_warnings_for_what_is_missing() {
+fn every_shared_scene_loads_without_warnings() {
     for name in ["cornell-box", "veach-ajar", "veach-bidir", "veach-mis"] {
         let (scene, warnings) =
             load_xml(&shared_scenes().join(name).join("scene.xml"), &[]).unwrap();
@@ -88,15 +88,7 @@ fn every_shared_scene_loads_with_warnings_for_what_is_missing() {
             scene.triangle_count() > 0 && !scene.lights.is_empty(),
             "{name}"
         );
-        for w in &warnings {
-            assert!(w.contains("scene.xml:") && w.contains("warning:"), "{w}");
-        }
-        if name != "cornell-box" {
-            assert!(
-                warnings.iter().any(|w| w.contains("roughconductor")),
-                "{name}: {warnings:?}"
-            );
-        }
+        assert!(warnings.is_empty(), "{name}: {warnings:#?}");
     }
 }
 

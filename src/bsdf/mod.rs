@@ -7,9 +7,14 @@
 //! `eval`, and `sample` returns them with `pdf` equal to the discrete probability of the lobe
 //! and `f` chosen so that `f |cos wi| / pdf` is the lobe's weight.
 
+mod conductor;
 mod diffuse;
+pub mod microfacet;
+mod rough_dielectric;
 mod specular;
 
+pub use conductor::{ConductorFresnel, fresnel_conductor};
+pub use microfacet::{Distribution, Microfacet};
 pub use specular::{fresnel_dielectric, refract};
 
 use crate::color::Rgb;
@@ -44,31 +49,47 @@ impl BsdfSample {
 pub enum Bsdf {
     /// Lambertian, f = r / pi, reflecting on both sides.
     Diffuse { r: Rgb },
-    /// Perfect mirror with reflectance `r`.
-    Mirror { r: Rgb },
+    /// Smooth conductor (a mirror when `fresnel` is [`ConductorFresnel::One`]): reflectance
+    /// r F(cos) along the mirror direction.
+    Conductor { r: Rgb, fresnel: ConductorFresnel },
+    /// Rough conductor: microfacet reflection r F D G / (4 cos_o cos_i).
+    RoughConductor {
+        r: Rgb,
+        fresnel: ConductorFresnel,
+        mf: Microfacet,
+    },
     /// Smooth dielectric; `eta` = index inside (behind the normal) over outside.
     Dielectric { eta: f32 },
+    /// Rough dielectric interface (Walter et al. 2007); `eta` as for `Dielectric`.
+    RoughDielectric { eta: f32, mf: Microfacet },
 }
 
 impl Bsdf {
     /// True when every lobe is a Dirac delta (no `eval`/`pdf`, no connection possible).
     pub fn is_delta(&self) -> bool {
-        !matches!(self, Bsdf::Diffuse { .. })
+        matches!(self, Bsdf::Conductor { .. } | Bsdf::Dielectric { .. })
     }
 
-    /// f(wo, wi) in the local frame, solid-angle measure.
-    pub fn eval_local(&self, wo: Vec3, wi: Vec3, _mode: TransportMode) -> Rgb {
-        match *self {
-            Bsdf::Diffuse { r } => diffuse::eval(r, wo, wi),
-            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => Rgb::ZERO,
+    /// f(wo, wi) in the local frame, solid-angle measure. In importance mode this is the
+    /// adjoint f*(wo, wi) = f(wi, wo) (it differs only across refraction).
+    pub fn eval_local(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
+        match self {
+            Bsdf::Diffuse { r } => diffuse::eval(*r, wo, wi),
+            Bsdf::RoughConductor { r, fresnel, mf } => {
+                conductor::eval_rough(*r, *fresnel, mf, wo, wi)
+            }
+            Bsdf::RoughDielectric { eta, mf } => rough_dielectric::eval(*eta, mf, wo, wi, mode),
+            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } => Rgb::ZERO,
         }
     }
 
     /// Solid-angle density with which [`Bsdf::sample_local`] returns `wi`.
     pub fn pdf_local(&self, wo: Vec3, wi: Vec3) -> f32 {
-        match *self {
+        match self {
             Bsdf::Diffuse { .. } => diffuse::pdf(wo, wi),
-            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => 0.0,
+            Bsdf::RoughConductor { mf, .. } => conductor::pdf_rough(mf, wo, wi),
+            Bsdf::RoughDielectric { eta, mf } => rough_dielectric::pdf(*eta, mf, wo, wi),
+            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } => 0.0,
         }
     }
 
@@ -80,11 +101,22 @@ impl Bsdf {
         u: Vec2,
         mode: TransportMode,
     ) -> Option<BsdfSample> {
-        match *self {
-            Bsdf::Diffuse { r } => diffuse::sample(r, wo, u),
-            Bsdf::Mirror { r } => specular::sample_mirror(r, wo),
-            Bsdf::Dielectric { eta } => specular::sample_dielectric(eta, wo, uc, mode),
+        match self {
+            Bsdf::Diffuse { r } => diffuse::sample(*r, wo, u),
+            Bsdf::Conductor { r, fresnel } => conductor::sample_smooth(*r, *fresnel, wo),
+            Bsdf::RoughConductor { r, fresnel, mf } => {
+                conductor::sample_rough(*r, *fresnel, mf, wo, u)
+            }
+            Bsdf::Dielectric { eta } => specular::sample_dielectric(*eta, wo, uc, mode),
+            Bsdf::RoughDielectric { eta, mf } => {
+                rough_dielectric::sample(*eta, mf, wo, uc, u, mode)
+            }
         }
+    }
+
+    /// True for the interfaces that transmit (always two-sided, whatever the material says).
+    pub fn transmits(&self) -> bool {
+        matches!(self, Bsdf::Dielectric { .. } | Bsdf::RoughDielectric { .. })
     }
 }
 

@@ -1,4 +1,5 @@
-//! Perfectly smooth surfaces: the mirror and the dielectric interface (delta lobes).
+//! The perfectly smooth dielectric interface (delta lobes), and the Fresnel and refraction
+//! geometry that the rough dielectric shares.
 
 use super::{BsdfSample, TransportMode};
 use crate::color::Rgb;
@@ -38,16 +39,6 @@ pub fn refract(wo: Vec3, etap: f32) -> Option<Vec3> {
     }
     let cos_t = (1.0 - sin2_t).sqrt();
     Some((-wo / etap + n * (cos_i / etap - cos_t)).normalize())
-}
-
-pub fn sample_mirror(r: Rgb, wo: Vec3) -> Option<BsdfSample> {
-    let wi = Vec3::new(-wo.x, -wo.y, wo.z);
-    Some(BsdfSample {
-        wi,
-        f: r / wi.z.abs(),
-        pdf: 1.0,
-        delta: true,
-    })
 }
 
 /// Reflect with probability F, refract with 1 - F. In radiance transport the transmitted

@@ -5,7 +5,7 @@ use crate::camera::{Camera, CameraDesc};
 use crate::error::{InputError, InputResult};
 use crate::light::{AreaLight, LightSet};
 use crate::material::{Material, MaterialKind};
-use crate::texture::{Bitmap, Texture};
+use crate::texture::Bitmap;
 use glam::{Mat4, Vec2, Vec3};
 
 /// Largest internal coordinate lies in [2^11, 2^12): far above obvhs's fixed 1e-4 node
@@ -140,14 +140,7 @@ impl SceneBuilder {
         let lights =
             LightSet::new(lights).ok_or_else(|| err("scene has no light (no material emits)"))?;
         let features = Features {
-            textures: self.materials.iter().any(|m| {
-                matches!(
-                    m.kind,
-                    MaterialKind::Diffuse {
-                        reflectance: Texture::Bitmap(_)
-                    }
-                )
-            }),
+            textures: self.materials.iter().any(|m| m.kind.is_textured()),
             specular: self
                 .materials
                 .iter()

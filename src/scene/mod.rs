@@ -157,7 +157,7 @@ impl Scene {
         let m = self.material(hit);
         let bsdf = m.bsdf(hit.uv, &self.textures);
         // Dielectrics separate two media and are two-sided by nature.
-        let one_sided = !m.two_sided && !matches!(bsdf, crate::bsdf::Bsdf::Dielectric { .. });
+        let one_sided = !m.two_sided && !bsdf.transmits();
         SurfaceBsdf {
             bsdf,
             shading: Frame::from_z(hit.ns),

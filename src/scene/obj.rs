@@ -143,12 +143,8 @@ fn convert_material(
 ) -> InputResult<Material> {
     let illum = m.illumination_model.unwrap_or(2);
     let kind = match illum {
-        3 | 5 => MaterialKind::Mirror {
-            reflectance: rgb(m.specular, Rgb::ONE),
-        },
-        4 | 6 | 7 => MaterialKind::Dielectric {
-            ior: m.optical_density.unwrap_or(1.5),
-        },
+        3 | 5 => MaterialKind::mirror(rgb(m.specular, Rgb::ONE)),
+        4 | 6 | 7 => MaterialKind::dielectric(m.optical_density.unwrap_or(1.5)),
         _ => {
             let reflectance = match &m.diffuse_texture {
                 Some(t) => {
@@ -162,14 +158,14 @@ fn convert_material(
                             id
                         }
                     };
-                    Texture::Bitmap(id)
+                    Texture::bitmap(id)
                 }
                 None => Texture::Constant(rgb(m.diffuse, Rgb::splat(0.5))),
             };
             MaterialKind::Diffuse { reflectance }
         }
     };
-    if let MaterialKind::Dielectric { ior } = kind
+    if let MaterialKind::Dielectric { ior, .. } = kind
         && (!(ior > 0.0) || !ior.is_finite())
     {
         return Err(InputError::in_file(

@@ -4,13 +4,14 @@ use super::builder::SceneBuilder;
 use super::obj::{ObjOptions, load_obj};
 use super::source::Source;
 use super::{RenderDefaults, Scene};
+use crate::bsdf::{ConductorFresnel, Distribution, Microfacet};
 use crate::camera::CameraDesc;
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
 use crate::filter::FilterKind;
 use crate::material::{Material, MaterialKind};
 use crate::texture::{Bitmap, Texture};
-use glam::{Mat4, Quat, Vec3};
+use glam::{Affine2, Mat4, Quat, Vec2, Vec3};
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -75,6 +76,21 @@ struct MaterialToml {
     ior: Option<f32>,
     #[serde(default)]
     emit_both_sides: bool,
+    /// `[color0, color1]` of a checkerboard reflectance (instead of `texture`).
+    checkerboard: Option<[[f32; 3]; 2]>,
+    /// Scale and offset of the texture lookup: uv' = uv * uv_scale + uv_offset.
+    uv_scale: Option<[f32; 2]>,
+    uv_offset: Option<[f32; 2]>,
+    /// Microfacet roughness (`roughconductor`, `roughdielectric`): isotropic `alpha` or
+    /// `alpha_u` / `alpha_v`, and the distribution ("beckmann" or "ggx").
+    alpha: Option<f32>,
+    alpha_u: Option<f32>,
+    alpha_v: Option<f32>,
+    distribution: Option<String>,
+    /// Conductors: complex index eta + i k per channel, or a named `metal`.
+    eta: Option<[f32; 3]>,
+    k: Option<[f32; 3]>,
+    metal: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -233,32 +249,129 @@ pub fn parse_scene(text: &str, path: &Path, src: &Source) -> InputResult<Scene> 
                 format!("material '{name}': reflectance must lie in [0, 1]"),
             ));
         }
-        let kind = match m.kind.get_ref().as_str() {
-            "diffuse" => MaterialKind::Diffuse {
-                reflectance: match &m.texture {
-                    Some(t) => {
-                        let p = src.resolve(path, t);
-                        let bytes = src.read(&p, Some((path, line_of(text, span))))?;
-                        Texture::Bitmap(b.add_texture(Bitmap::decode(&bytes, m.raw, &p)?))
-                    }
-                    None => Texture::Constant(Rgb::from_array(reflectance)),
-                },
-            },
-            "mirror" => MaterialKind::Mirror {
-                reflectance: Rgb::from_array(m.reflectance.unwrap_or([1.0; 3])),
-            },
-            "dielectric" => {
-                let ior = m.ior.unwrap_or(1.5);
-                if !(ior > 0.0) || !ior.is_finite() {
-                    return Err(at(span, format!("material '{name}': ior must be positive")));
+        let reflectance_texture = |b: &mut SceneBuilder, default: [f32; 3]| {
+            let to_uv = Affine2::from_scale_angle_translation(
+                Vec2::from_array(m.uv_scale.unwrap_or([1.0, 1.0])),
+                0.0,
+                Vec2::from_array(m.uv_offset.unwrap_or([0.0, 0.0])),
+            );
+            let t = match (&m.texture, m.checkerboard) {
+                (Some(_), Some(_)) => {
+                    return Err(at(
+                        span,
+                        format!("material '{name}': give texture or checkerboard, not both"),
+                    ));
                 }
-                MaterialKind::Dielectric { ior }
+                (Some(t), None) => {
+                    let p = src.resolve(path, t);
+                    let bytes = src.read(&p, Some((path, line_of(text, span))))?;
+                    Texture::bitmap(b.add_texture(Bitmap::decode(&bytes, m.raw, &p)?))
+                }
+                (None, Some([c0, c1])) => {
+                    if !check_rgb(c0, Some(1.0)) || !check_rgb(c1, Some(1.0)) {
+                        return Err(at(
+                            span,
+                            format!("material '{name}': checkerboard colours must lie in [0, 1]"),
+                        ));
+                    }
+                    Texture::Checkerboard {
+                        color0: Rgb::from_array(c0),
+                        color1: Rgb::from_array(c1),
+                        to_uv: Affine2::IDENTITY,
+                    }
+                }
+                (None, None) => {
+                    Texture::Constant(Rgb::from_array(m.reflectance.unwrap_or(default)))
+                }
+            };
+            Ok(t.with_to_uv(to_uv))
+        };
+        let kind_name = m.kind.get_ref().as_str();
+        let roughness = if kind_name.starts_with("rough") {
+            let distribution = match m.distribution.as_deref() {
+                None | Some("beckmann") => Distribution::Beckmann,
+                Some("ggx") => Distribution::Ggx,
+                Some(d) => {
+                    return Err(at(
+                        span,
+                        format!("material '{name}': distribution '{d}' (expected beckmann or ggx)"),
+                    ));
+                }
+            };
+            let alpha = m.alpha.unwrap_or(0.1);
+            let mf = Microfacet {
+                distribution,
+                alpha_x: m.alpha_u.unwrap_or(alpha),
+                alpha_y: m.alpha_v.unwrap_or(alpha),
+            };
+            if !(mf.alpha_x >= 0.0 && mf.alpha_y >= 0.0 && mf.alpha_x.max(mf.alpha_y).is_finite()) {
+                return Err(at(
+                    span,
+                    format!("material '{name}': alpha must be finite and >= 0"),
+                ));
             }
+            Some(mf)
+        } else {
+            None
+        };
+        let ior = || {
+            let ior = m.ior.unwrap_or(1.5);
+            if !(ior > 0.0) || !ior.is_finite() || (roughness.is_some() && ior == 1.0) {
+                return Err(at(
+                    span,
+                    format!("material '{name}': ior must be positive (and not 1 when rough)"),
+                ));
+            }
+            Ok(ior)
+        };
+        let kind = match kind_name {
+            "diffuse" => MaterialKind::Diffuse {
+                reflectance: reflectance_texture(&mut b, [0.5; 3])?,
+            },
+            "mirror" => MaterialKind::mirror(Rgb::from_array(m.reflectance.unwrap_or([1.0; 3]))),
+            "conductor" | "roughconductor" => {
+                let fresnel = match (m.eta, m.k, &m.metal) {
+                    (None, None, None) => ConductorFresnel::One,
+                    (_, _, Some(metal)) if m.eta.is_none() && m.k.is_none() => {
+                        ConductorFresnel::named(metal).ok_or_else(|| {
+                            at(
+                                span,
+                                format!(
+                                    "material '{name}': unknown metal '{metal}' (Au, Ag, Cu, Al, Cr, none)"
+                                ),
+                            )
+                        })?
+                    }
+                    (Some(eta), Some(k), None) if check_rgb(eta, None) && check_rgb(k, None) => {
+                        ConductorFresnel::Complex {
+                            eta: Rgb::from_array(eta),
+                            k: Rgb::from_array(k),
+                        }
+                    }
+                    _ => {
+                        return Err(at(
+                            span,
+                            format!(
+                                "material '{name}': give both eta and k (finite, >= 0), or metal, not both"
+                            ),
+                        ));
+                    }
+                };
+                MaterialKind::Conductor {
+                    reflectance: reflectance_texture(&mut b, [1.0; 3])?,
+                    fresnel,
+                    roughness,
+                }
+            }
+            "dielectric" | "roughdielectric" => MaterialKind::Dielectric {
+                ior: ior()?,
+                roughness,
+            },
             other => {
                 return Err(at(
                     m.kind.span().start,
                     format!(
-                        "material '{name}': unknown type '{other}' (expected diffuse, mirror or dielectric)"
+                        "material '{name}': unknown type '{other}' (expected diffuse, mirror, conductor, roughconductor, dielectric or roughdielectric)"
                     ),
                 ));
             }

@@ -12,6 +12,7 @@
 mod bsdf;
 mod context;
 mod shapes;
+mod texture;
 
 use crate::camera::CameraDesc;
 use crate::color::Rgb;
@@ -29,6 +30,7 @@ use std::path::Path;
 
 use context::Ctx;
 use shapes::builtin;
+use texture::TextureSink;
 
 /// Parse a Mitsuba XML scene; `overrides` are `-D name=value` pairs. Returns the scene and
 /// the warnings (one line each, naming file and line).
@@ -75,6 +77,7 @@ pub fn parse_scene(
     }
     let mut b = SceneBuilder::default();
     let mut defaults = RenderDefaults::default();
+    let mut bitmaps = HashMap::new();
     for n in root.children().filter(|n| n.is_element()) {
         match n.tag_name().name() {
             "default" | "integrator" | "bsdf" | "texture" => {}
@@ -168,7 +171,16 @@ pub fn parse_scene(
                     .children()
                     .find(|c| c.has_tag_name("bsdf") || c.has_tag_name("ref"));
                 let mut mat = match bsdf_node {
-                    Some(bn) => cx.bsdf(bn, false)?,
+                    Some(bn) => {
+                        let mut sink = TextureSink {
+                            builder: &mut b,
+                            src,
+                            cache: std::mem::take(&mut bitmaps),
+                        };
+                        let m = cx.bsdf(bn, false, &mut sink)?;
+                        bitmaps = sink.cache;
+                        m
+                    }
                     None => {
                         let mut m = Material::diffuse("default", Rgb::splat(0.5));
                         m.two_sided = false;

@@ -1,0 +1,293 @@
+//! Microfacet normal distributions (Beckmann and GGX / Trowbridge-Reitz), anisotropic, with
+//! the Smith masking function and sampling of the distribution of visible normals.
+//!
+//! All vectors are in the local shading frame (z = macro-surface normal). The masking term is
+//! the separable Smith form G(wo, wi) = G1(wo) G1(wi) (Walter et al. 2007, eq. 23), as in
+//! Tungsten and Mitsuba, whose renders are our references; pbrt-v4's height-correlated form
+//! differs by under 1% of the albedo at the roughnesses those scenes use.
+//!
+//! Visible normals (Heitz 2018, "Sampling the GGX distribution of visible normals"; Heitz and
+//! d'Eon 2014 for Beckmann) have density D_wo(m) = G1(wo) max(0, wo.m) D(m) / |wo.z| in
+//! solid angle of m (Heitz 2014, eq. 38), which integrates to one exactly because G1 is the
+//! exact Smith function for each distribution.
+
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// Below this roughness a microfacet lobe is treated as a smooth (delta) interface: f32
+/// cannot resolve D any more, and the delta code path is exact there (as pbrt-v4).
+pub const MIN_ALPHA: f32 = 1e-3;
+
+/// Which normal distribution function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Distribution {
+    Beckmann,
+    Ggx,
+}
+
+/// A microfacet distribution with roughness `alpha_x`, `alpha_y` along the shading frame's
+/// tangent and bitangent (alpha = RMS slope for Beckmann; the GGX width parameter).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Microfacet {
+    pub distribution: Distribution,
+    pub alpha_x: f32,
+    pub alpha_y: f32,
+}
+
+impl Microfacet {
+    pub fn isotropic(distribution: Distribution, alpha: f32) -> Self {
+        Self {
+            distribution,
+            alpha_x: alpha,
+            alpha_y: alpha,
+        }
+    }
+
+    /// True when the lobe is so narrow that it should be rendered as a delta.
+    pub fn effectively_smooth(&self) -> bool {
+        self.alpha_x.max(self.alpha_y) < MIN_ALPHA
+    }
+
+    /// tan^2(theta) (cos^2 phi / ax^2 + sin^2 phi / ay^2) of a direction, the exponent of
+    /// both distributions (x^2/ax^2 + y^2/ay^2) / z^2.
+    fn slope2(&self, m: Vec3) -> f32 {
+        ((m.x / self.alpha_x).powi(2) + (m.y / self.alpha_y).powi(2)) / (m.z * m.z)
+    }
+
+    /// The normal distribution D(m), solid-angle density of micronormals per unit projected
+    /// macro-surface area: integral of D(m) m.z dm = 1 (Walter et al. 2007, eqs. 25, 33).
+    pub fn d(&self, m: Vec3) -> f32 {
+        if m.z <= 0.0 {
+            return 0.0;
+        }
+        let cos4 = (m.z * m.z) * (m.z * m.z);
+        let e = self.slope2(m);
+        let d = match self.distribution {
+            Distribution::Beckmann => (-e).exp() / (PI * self.alpha_x * self.alpha_y * cos4),
+            Distribution::Ggx => {
+                1.0 / (PI * self.alpha_x * self.alpha_y * cos4 * (1.0 + e).powi(2))
+            }
+        };
+        if d.is_finite() { d } else { 0.0 }
+    }
+
+    /// Smith's Lambda(w) for the distribution (Heitz 2014, eqs. 72 and 86): G1 = 1 / (1 + Lambda).
+    pub fn lambda(&self, w: Vec3) -> f32 {
+        let z2 = w.z * w.z;
+        let xy2 = (w.x * self.alpha_x).powi(2) + (w.y * self.alpha_y).powi(2);
+        if xy2 == 0.0 {
+            return 0.0;
+        }
+        if z2 == 0.0 {
+            return f32::INFINITY;
+        }
+        // alpha tan(theta) in the direction's azimuth.
+        let alpha_tan2 = xy2 / z2;
+        match self.distribution {
+            Distribution::Ggx => 0.5 * ((1.0 + alpha_tan2).sqrt() - 1.0),
+            Distribution::Beckmann => {
+                let a = f64::from(alpha_tan2).sqrt().recip();
+                let l = 0.5 * ((-a * a).exp() / (a * std::f64::consts::PI.sqrt()) - erfc(a));
+                l.max(0.0) as f32
+            }
+        }
+    }
+
+    /// Smith's masking function G1(w) = 1 / (1 + Lambda(w)), symmetric in w and -w.
+    pub fn g1(&self, w: Vec3) -> f32 {
+        1.0 / (1.0 + self.lambda(w))
+    }
+
+    /// The separable masking-shadowing term G1(wo) G1(wi).
+    pub fn g(&self, wo: Vec3, wi: Vec3) -> f32 {
+        self.g1(wo) * self.g1(wi)
+    }
+
+    /// Density of [`Microfacet::sample_visible`]: D_w(m) = G1(w) max(0, w.m) D(m) / |w.z|
+    /// (solid angle of m), with w flipped to the upper hemisphere first.
+    pub fn pdf_visible(&self, w: Vec3, m: Vec3) -> f32 {
+        let w = if w.z < 0.0 { -w } else { w };
+        if w.z == 0.0 {
+            return 0.0;
+        }
+        self.g1(w) * w.dot(m).max(0.0) * self.d(m) / w.z
+    }
+
+    /// Sample a micronormal m (upper hemisphere) from the visible normals seen from `w` (which
+    /// may lie below the surface; it is flipped). `None` only for degenerate input.
+    pub fn sample_visible(&self, w: Vec3, u: Vec2) -> Option<Vec3> {
+        let w = if w.z < 0.0 { -w } else { w };
+        // Stretch to the configuration with unit roughness (Heitz 2014, section 5.3).
+        let ws = Vec3::new(self.alpha_x * w.x, self.alpha_y * w.y, w.z).try_normalize()?;
+        let m = match self.distribution {
+            Distribution::Ggx => ggx_visible_unit(ws, u),
+            Distribution::Beckmann => {
+                let (sx, sy) = beckmann_visible_slopes(ws, u);
+                Vec3::new(-sx, -sy, 1.0)
+            }
+        };
+        // Unstretch: normals transform with the inverse transpose of the stretch.
+        let m = match self.distribution {
+            Distribution::Ggx => Vec3::new(self.alpha_x * m.x, self.alpha_y * m.y, m.z.max(0.0)),
+            Distribution::Beckmann => Vec3::new(self.alpha_x * m.x, self.alpha_y * m.y, m.z),
+        };
+        let m = m.try_normalize()?;
+        (m.z > 0.0).then_some(m)
+    }
+}
+
+/// Visible normal of the unit-roughness GGX (a hemisphere of normals projected onto the view
+/// plane), Heitz 2018, listing 1: sample the projected disk, warp its half hidden by the view
+/// direction, lift back to the hemisphere.
+fn ggx_visible_unit(v: Vec3, u: Vec2) -> Vec3 {
+    let len2 = v.x * v.x + v.y * v.y;
+    let t1 = if len2 > 0.0 {
+        Vec3::new(-v.y, v.x, 0.0) / len2.sqrt()
+    } else {
+        Vec3::X
+    };
+    let t2 = v.cross(t1);
+    let r = u.x.sqrt();
+    let phi = 2.0 * PI * u.y;
+    let p1 = r * phi.cos();
+    let s = 0.5 * (1.0 + v.z);
+    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+    let p3 = (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+    t1 * p1 + t2 * p2 + v * p3
+}
+
+/// Slopes of a visible normal of the unit-roughness Beckmann distribution seen from the unit
+/// direction `v` (Heitz and d'Eon 2014, "Importance sampling microfacet-based BSDFs using the
+/// distribution of visible normals", section 4 and appendix): sample the slope along the view
+/// azimuth by inverting its CDF with a safeguarded Newton iteration, the other slope from a
+/// Gaussian, then rotate by the view azimuth. Computed in f64: the CDF inversion cancels.
+fn beckmann_visible_slopes(v: Vec3, u: Vec2) -> (f32, f32) {
+    let (u1, u2) = (
+        f64::from(u.x).max(1e-7),
+        f64::from(u.y).clamp(1e-7, 1.0 - 1e-7),
+    );
+    let cos_t = f64::from(v.z).clamp(0.0, 1.0);
+    let (sx, sy) = if cos_t > 0.9999 {
+        // Seen from the normal, the visible slopes are the slopes: a 2D Gaussian of variance 1/2.
+        let r = (-(1.0 - u1).ln()).sqrt();
+        let phi = 2.0 * std::f64::consts::PI * u2;
+        (r * phi.cos(), r * phi.sin())
+    } else {
+        let sin_t = (1.0 - cos_t * cos_t).sqrt();
+        let tan_t = sin_t / cos_t;
+        let cot_t = cos_t / sin_t;
+        let inv_sqrt_pi = 1.0 / std::f64::consts::PI.sqrt();
+        // CDF of the slope x along the view azimuth, in terms of b = erf(x):
+        // C(b) = norm (1 + b + tan/sqrt(pi) exp(-erfinv(b)^2)), C(-1) = 0, C(erf(cot)) = 1.
+        let norm = 1.0 / (1.0 + erf(cot_t) + inv_sqrt_pi * tan_t * (-cot_t * cot_t).exp());
+        let (mut lo, mut hi) = (-1.0f64, erf(cot_t));
+        // The paper's polynomial fit of the inverse as the first guess.
+        let theta = cos_t.acos();
+        let fit = 1.0 + theta * (-0.876 + theta * (0.4265 - 0.0594 * theta));
+        let mut b = hi - (1.0 + hi) * (1.0 - u1).powf(fit);
+        for _ in 0..20 {
+            if !(b >= lo && b <= hi) {
+                b = 0.5 * (lo + hi);
+            }
+            let x = erfinv(b);
+            let value = norm * (1.0 + b + inv_sqrt_pi * tan_t * (-x * x).exp()) - u1;
+            if value.abs() < 1e-9 {
+                break;
+            }
+            if value > 0.0 {
+                hi = b;
+            } else {
+                lo = b;
+            }
+            let derivative = norm * (1.0 - x * tan_t);
+            b -= value / derivative;
+        }
+        (erfinv(b), erfinv(2.0 * u2 - 1.0))
+    };
+    // Rotate from the view azimuth's frame into the tangent frame.
+    let len = f64::from(v.x).hypot(f64::from(v.y));
+    let (cos_p, sin_p) = if len > 0.0 {
+        (f64::from(v.x) / len, f64::from(v.y) / len)
+    } else {
+        (1.0, 0.0)
+    };
+    (
+        (cos_p * sx - sin_p * sy) as f32,
+        (sin_p * sx + cos_p * sy) as f32,
+    )
+}
+
+/// The error function, via [`erfc`] (relative error of erfc below 1.2e-7, so absolute
+/// error of erf below 2.4e-7).
+pub fn erf(x: f64) -> f64 {
+    1.0 - erfc(x)
+}
+
+/// The complementary error function erfc(x) = 1 - erf(x), relative error below 1.2e-7
+/// everywhere (Numerical Recipes, 2nd ed., `erfcc`).
+pub fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.26551223
+        + t * (1.00002368
+            + t * (0.37409196
+                + t * (0.09678418
+                    + t * (-0.18628806
+                        + t * (0.27886807
+                            + t * (-1.13520398
+                                + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+/// The inverse error function on (-1, 1): Giles' single-precision approximation as the first
+/// guess, polished by two Newton steps on [`erf`] so that it inverts our `erf` exactly enough
+/// for the Newton iteration above to converge.
+pub fn erfinv(y: f64) -> f64 {
+    let y = y.clamp(-1.0 + 1e-15, 1.0 - 1e-15);
+    let w = -((1.0 - y) * (1.0 + y)).ln();
+    let mut x = if w < 5.0 {
+        let w = w - 2.5;
+        let mut p = 2.810_226_36e-08;
+        p = 3.432_739_39e-07 + p * w;
+        p = -3.523_387_7e-06 + p * w;
+        p = -4.391_506_54e-06 + p * w;
+        p = 0.000_218_580_87 + p * w;
+        p = -0.001_253_725_03 + p * w;
+        p = -0.004_177_681_64 + p * w;
+        p = 0.246_640_727 + p * w;
+        p = 1.501_409_41 + p * w;
+        p * y
+    } else {
+        let w = w.sqrt() - 3.0;
+        let mut p = -0.000_200_214_257;
+        p = 0.000_100_950_558 + p * w;
+        p = 0.001_349_343_22 + p * w;
+        p = -0.003_673_428_44 + p * w;
+        p = 0.005_739_507_73 + p * w;
+        p = -0.007_622_461_3 + p * w;
+        p = 0.009_438_870_47 + p * w;
+        p = 1.001_674_06 + p * w;
+        p = 2.832_976_82 + p * w;
+        p * y
+    };
+    for _ in 0..2 {
+        let err = erf(x) - y;
+        x -= err / (2.0 / std::f64::consts::PI.sqrt() * (-x * x).exp());
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erf_inverts() {
+        for i in 1..200 {
+            let y = -1.0 + i as f64 / 100.0;
+            assert!((erf(erfinv(y)) - y).abs() < 1e-9, "{y}");
+        }
+        assert!((erf(0.5) - 0.520_499_877_813_046_5).abs() < 2e-7);
+    }
+}
