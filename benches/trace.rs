@@ -18,6 +18,7 @@ use glam::{Mat4, Vec2, Vec3, Vec3A};
 use mlt::camera::CameraDesc;
 use mlt::color::Rgb;
 use mlt::geometry::{Frame, Ray, SpawnPoint};
+use mlt::light::Emission;
 use mlt::material::Material;
 use mlt::sampler::{Independent, Sampler, Stream};
 use mlt::sampling::cosine_hemisphere;
@@ -225,13 +226,12 @@ fn batches(scene: &Scene) -> Batches {
         let d = Frame::from_z(n).to_world(cosine_hemisphere(s.next_2d()));
         diffuse.push(here.spawn(d.normalize()));
         let lp = scene.lights.sample(s.next_1d(), s.next_2d());
-        let to = lp.p - hit.p;
-        if to.dot(n) > 0.0 && lp.n.dot(to) < 0.0 {
-            let target = SpawnPoint {
-                p: lp.p,
-                p_err: lp.p_err,
-                ng: lp.n,
-            };
+        let Emission::Surface { p, p_err, n: ln } = lp.at else {
+            continue;
+        };
+        let to = p - hit.p;
+        if to.dot(n) > 0.0 && ln.dot(to) < 0.0 {
+            let target = SpawnPoint { p, p_err, ng: ln };
             shadow.extend(here.spawn_to(&target));
         }
     }

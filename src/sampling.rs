@@ -1,7 +1,7 @@
 //! Warps from the unit square with their densities, and MIS heuristics.
 
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
 
 /// Concentric map of the unit square to the unit disc (Shirley & Chiu 1997); density 1/pi
 /// with respect to disc area.
@@ -30,6 +30,18 @@ pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
 pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
     cos_theta.max(0.0) * FRAC_1_PI
 }
+
+/// Uniform direction on the unit sphere (Archimedes' projection); density
+/// [`UNIFORM_SPHERE_PDF`] = 1 / (4 pi) with respect to solid angle.
+pub fn uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Solid-angle density of [`uniform_sphere`].
+pub const UNIFORM_SPHERE_PDF: f32 = 0.25 * FRAC_1_PI;
 
 /// Uniform point on a triangle, as barycentrics (b0, b1, b2) (Heitz 2019, low-distortion
 /// map); density 1/area with respect to area.

@@ -4,13 +4,15 @@
 //! Estimator (Veach thesis section 9.2, pbrt-v4 section 13.4): at each non-delta vertex one
 //! light sample and one BSDF sample, each weighted by the power heuristic (eq. 9.13) of the
 //! two densities in solid angle; emission hit after a delta bounce, or by the camera ray,
-//! is counted with weight 1. Russian roulette after the second bounce survives with
+//! is counted with weight 1. Lights: area lights (hit and sampled), point lights (sampled
+//! only: a delta in position, weight 1), and the environment (sampled uniformly over the
+//! sphere, and seen by every escaping ray, MIS-weighted in solid angle). Russian roulette after the second bounce survives with
 //! probability min(1, max(beta)), dividing beta by it.
 
 use super::Counters;
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
-use crate::geometry::{Ray, SpawnPoint};
+use crate::geometry::Ray;
 use crate::sampler::Sampler;
 use crate::sampling::power_heuristic;
 use crate::scene::Scene;
@@ -31,12 +33,19 @@ pub fn radiance<S: Sampler>(
     loop {
         c.rays += 1;
         let Some(hit) = scene.intersect(&ray) else {
+            // An escaping ray sees the environment (one check when there is none).
+            if let Some((_, env)) = scene.lights.environment() {
+                l += if delta_bounce {
+                    beta * env.radiance
+                } else {
+                    beta * env.radiance * power_heuristic(prev_pdf, scene.lights.pdf_environment())
+                };
+            }
             break;
         };
         let wo = -ray.d;
         if let Some(li) = hit.light {
-            let light = &scene.lights.lights[li as usize];
-            let le = light.le(wo);
+            let le = scene.lights.area(li).le(wo);
             if !le.is_black() {
                 if delta_bounce {
                     l += beta * le;
@@ -53,28 +62,24 @@ pub fn radiance<S: Sampler>(
         }
         let bsdf = scene.bsdf(&hit);
         let here = hit.spawn_point();
-        if !bsdf.is_delta() {
-            let lp = scene.lights.sample(s.next_1d(), s.next_2d());
-            let to = lp.p - hit.p;
-            let d2 = to.length_squared();
-            let wi = to / d2.sqrt();
-            let light = &scene.lights.lights[lp.light as usize];
-            let le = light.le(-wi);
-            let cos_l = lp.n.dot(wi).abs();
-            if !le.is_black() && cos_l > 0.0 {
-                let f = bsdf.f(wo, wi, TransportMode::Radiance) * wi.dot(hit.ns).abs();
-                if !f.is_black() {
-                    c.shadow_rays += 1;
-                    let target = SpawnPoint {
-                        p: lp.p,
-                        p_err: lp.p_err,
-                        ng: lp.n,
+        if !bsdf.is_delta()
+            && let Some(ls) = scene.lights.sample_li(hit.p, s.next_1d(), s.next_2d())
+        {
+            let f = bsdf.f(wo, ls.wi, TransportMode::Radiance) * ls.wi.dot(hit.ns).abs();
+            if !f.is_black() {
+                c.shadow_rays += 1;
+                let visible = match &ls.target {
+                    Some(target) => scene.visible(&here, target),
+                    None => !scene.occluded(&here.spawn(ls.wi)),
+                };
+                if visible {
+                    // A point light is found by this strategy alone.
+                    let w = if ls.delta {
+                        1.0
+                    } else {
+                        power_heuristic(ls.pdf, bsdf.pdf(wo, ls.wi))
                     };
-                    if scene.visible(&here, &target) {
-                        let pdf_light = lp.pdf_area * d2 / cos_l;
-                        let w = power_heuristic(pdf_light, bsdf.pdf(wo, wi));
-                        l += beta * f * le * (w / pdf_light);
-                    }
+                    l += beta * f * ls.li * (w / ls.pdf);
                 }
             }
         }

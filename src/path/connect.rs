@@ -1,7 +1,10 @@
 //! Connecting a light subpath prefix y_0..y_{s-1} to a camera subpath prefix z_0..z_{t-1}:
 //! the unweighted contribution of strategy (s, t) and its MIS weight (Veach thesis 10.2;
 //! pbrt-v3 `ConnectBDPT`). Strategies s = 1 (light sampling) and t = 1 (light tracing)
-//! replace the endpoint by a freshly sampled one.
+//! replace the endpoint by a freshly sampled one. Point lights and environment vertices are
+//! not connectible ([`Vertex::connectible`]): paths from them are found by light sampling
+//! (s = 1, t >= 2) and by light subpaths (s >= 2), and a camera subpath that escaped onto
+//! the environment counts through s = 0 alone (pbrt-v4's rule for infinite lights).
 
 use super::mis::PathPdfs;
 use super::vertex::{Vertex, VertexKind, geometry};
@@ -23,16 +26,21 @@ pub struct Connection {
     pub weight: f32,
 }
 
-/// The directional factor of a diffuse emitter endpoint towards `to` (1 or 0); its
-/// radiance is already in `beta`.
+/// The directional factor of an emitter endpoint towards `to` (1 or 0); its radiance (or
+/// intensity) is already in `beta`.
 fn emitter_factor(scene: &Scene, v: &Vertex, to: &Vertex) -> f32 {
     if v.le(scene, to).is_black() { 0.0 } else { 1.0 }
 }
 
-/// Shadow-ray test between two vertices, counted.
+/// Shadow-ray test between two vertices, counted; towards an environment vertex the ray is
+/// unbounded along its direction.
 fn unoccluded(scene: &Scene, a: &Vertex, b: &Vertex, c: &mut Counters) -> bool {
     c.shadow_rays += 1;
-    scene.visible(&a.spawn_point(), &b.spawn_point())
+    match (a.kind, b.kind) {
+        (_, VertexKind::Environment) => !scene.occluded(&a.spawn_point().spawn(b.ng)),
+        (VertexKind::Environment, _) => !scene.occluded(&b.spawn_point().spawn(-a.ng)),
+        _ => scene.visible(&a.spawn_point(), &b.spawn_point()),
+    }
 }
 
 /// Scattering value at `v` (subpath `path`, index `i`) towards `to`, in `mode`.
@@ -45,7 +53,9 @@ fn scatter(
     mode: TransportMode,
 ) -> Rgb {
     match v.kind {
-        VertexKind::Light => Rgb::splat(emitter_factor(scene, v, to)),
+        VertexKind::AreaLight | VertexKind::PointLight | VertexKind::Environment => {
+            Rgb::splat(emitter_factor(scene, v, to))
+        }
         VertexKind::Camera => Rgb::ONE,
         VertexKind::Surface => v.f(&path[i - 1], to, mode),
     }
@@ -157,7 +167,7 @@ pub fn fill_pdfs<'a>(
     // A sampled endpoint (s = 1: a light point; t = 1: a lens point) replaces the walk's.
     let light_v = |i: usize| -> &Vertex {
         match sampled {
-            Some(v) if i == 0 && v.kind == VertexKind::Light => v,
+            Some(v) if i == 0 && v.is_light() => v,
             _ => &light[i],
         }
     };
@@ -181,6 +191,7 @@ pub fn fill_pdfs<'a>(
         pdfs.delta[k] = v.delta;
     }
     let pt = cam_v(t - 1);
+    pdfs.origin = if s >= 1 { light_v(0) } else { pt }.origin();
     let pt_minus = (t >= 2).then(|| cam_v(t - 2));
     let qs = (s >= 1).then(|| light_v(s - 1));
     let qs_minus = (s >= 2).then(|| light_v(s - 2));

@@ -2,12 +2,14 @@
 //! generating it with strategy (s, t), both from the vertices alone: what the Veach
 //! mutations evaluate, and what BDPT's estimates must agree with (C*_{s,t} = f / p_{s,t}).
 //!
-//! Path order is light to camera: x_0 on an emitter, x_{n-1} on the lens.
+//! Path order is light to camera: x_0 on an emitter, x_{n-1} on the lens. An environment
+//! x_0 is a direction, measured in solid angle (G(x_0, x_1) = |cos| at x_1); a point light
+//! x_0 emits its intensity, with the delta in position left out of both f and p.
 //! f(x) = Le(x_0 -> x_1) G(x_0, x_1) prod_{i=1}^{n-2} f_s(x_{i-1} -> x_i -> x_{i+1})
 //! G(x_i, x_{i+1}) We(x_{n-2} -> x_{n-1}) (Veach eq. 8.7), with radiance-mode BSDFs.
 
 use super::mis::PathPdfs;
-use super::vertex::{Vertex, geometry};
+use super::vertex::{Vertex, direction, geometry};
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
 use crate::scene::Scene;
@@ -28,7 +30,7 @@ pub fn path_contribution(scene: &Scene, x: &[Vertex], margin: f32) -> Rgb {
         }
     }
     let cam = &x[n - 1];
-    let w = (x[n - 2].p - cam.p).normalize_or_zero();
+    let w = direction(cam, &x[n - 2]);
     let (we, _) = scene.camera.we(cam.p, w, margin);
     f * we
 }
@@ -38,6 +40,7 @@ pub fn path_contribution(scene: &Scene, x: &[Vertex], margin: f32) -> Rgb {
 pub fn path_pdfs<'a>(scene: &Scene, x: &[Vertex], pdfs: &'a mut PathPdfs) -> &'a PathPdfs {
     let n = x.len();
     pdfs.n = n;
+    pdfs.origin = x[0].origin();
     for i in 0..n {
         pdfs.delta[i] = false;
         pdfs.p_light[i] = match i {
@@ -106,7 +109,7 @@ pub fn contribution_over_pdf(
         }
     }
     let cam = &x[n - 1];
-    let w = (x[n - 2].p - cam.p).normalize_or_zero();
+    let w = direction(cam, &x[n - 2]);
     let (we, _) = scene.camera.we(cam.p, w, margin);
     r * (we / pdfs.p_eye[n - 1])
 }

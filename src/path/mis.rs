@@ -9,7 +9,24 @@
 //! generates x with density p_s = prod_{i<s} p_light[i] * prod_{i>=s} p_eye[i], so
 //! p_{s+1}/p_s = p_light[s] / p_eye[s]. The power heuristic (beta = 2) weight is
 //! w_s = p_s^2 / sum_k p_k^2 over the strategies k that can produce x: those whose
-//! connection edge (x_{k-1}, x_k) joins two non-delta vertices, with t = n - k >= 1.
+//! connection edge (x_{k-1}, x_k) joins two non-delta vertices, with t = n - k >= 1, and
+//! that the emitter x_0 allows ([`Origin`]): no s = 0 for a point light (never hit), no
+//! (s, t) = (1, 1) for a point light or the environment (pbrt leaves out (1, 1) always).
+//! An environment x_0 is a direction: `p_light[0]` and `p_eye[0]` are then solid-angle
+//! densities and `p_light[1]` the disk density projected onto x_1, so every ratio still
+//! compares densities of one measure.
+
+/// What the emitter x_0 of a path is, as far as the strategies are concerned.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Origin {
+    /// A point on an area light.
+    #[default]
+    Surface,
+    /// A point light: a delta in position.
+    DeltaPosition,
+    /// The environment: a direction at infinity.
+    Infinite,
+}
 
 /// Largest path (vertices) handled without allocation.
 pub const MAX_VERTICES: usize = 2 * 64 + 4;
@@ -21,6 +38,8 @@ pub struct PathPdfs {
     pub p_light: [f32; MAX_VERTICES],
     pub p_eye: [f32; MAX_VERTICES],
     pub delta: [bool; MAX_VERTICES],
+    /// What x_0 is.
+    pub origin: Origin,
 }
 
 impl Default for PathPdfs {
@@ -30,6 +49,7 @@ impl Default for PathPdfs {
             p_light: [0.0; MAX_VERTICES],
             p_eye: [0.0; MAX_VERTICES],
             delta: [false; MAX_VERTICES],
+            origin: Origin::Surface,
         }
     }
 }
@@ -41,6 +61,19 @@ fn remap0(p: f32) -> f32 {
 }
 
 impl PathPdfs {
+    /// Can strategy `k` (k light vertices, connection edge (x_{k-1}, x_k)) produce this path?
+    pub fn possible(&self, k: usize) -> bool {
+        if k == 0 {
+            !self.delta[0] && self.origin != Origin::DeltaPosition
+        } else {
+            // (1, 1) joins x_0 straight to the lens: only an area light allows it.
+            let lens_to_origin = k == 1 && self.n == 2;
+            !self.delta[k - 1]
+                && !self.delta[k]
+                && (!lens_to_origin || self.origin == Origin::Surface)
+        }
+    }
+
     /// Power-heuristic weight of strategy `s` (number of light vertices).
     pub fn weight(&self, s: usize) -> f32 {
         let n = self.n;
@@ -49,7 +82,7 @@ impl PathPdfs {
         let mut r = 1.0f32;
         for k in s..n.saturating_sub(1) {
             r *= remap0(self.p_light[k]) / remap0(self.p_eye[k]);
-            if !self.delta[k] && !self.delta[k + 1] {
+            if self.possible(k + 1) {
                 sum += r * r;
             }
         }
@@ -57,8 +90,7 @@ impl PathPdfs {
         let mut r = 1.0f32;
         for k in (0..s).rev() {
             r *= remap0(self.p_eye[k]) / remap0(self.p_light[k]);
-            let prev_delta = k > 0 && self.delta[k - 1];
-            if !self.delta[k] && !prev_delta {
+            if self.possible(k) {
                 sum += r * r;
             }
         }
@@ -70,12 +102,11 @@ impl PathPdfs {
     pub fn weights(&self, out: &mut Vec<f32>) {
         out.clear();
         for s in 0..self.n {
-            let connectible = if s == 0 {
-                !self.delta[0]
+            out.push(if self.possible(s) {
+                self.weight(s)
             } else {
-                !self.delta[s - 1] && !self.delta[s]
-            };
-            out.push(if connectible { self.weight(s) } else { 0.0 });
+                0.0
+            });
         }
     }
 }

@@ -8,5 +8,5 @@ pub mod vertex;
 pub mod walk;
 
 pub use connect::{Connection, connect, fill_pdfs};
-pub use mis::PathPdfs;
-pub use vertex::{Vertex, VertexKind, geometry};
+pub use mis::{Origin, PathPdfs};
+pub use vertex::{Vertex, VertexKind, direction, geometry};

@@ -4,27 +4,37 @@
 //! Densities are stored in **area measure**: `pdf_fwd` is the density with which the walk
 //! that built this vertex generated it (from its predecessor on that walk), `pdf_rev` the
 //! density with which a walk from the other end would generate it (from its successor).
-//! They are never patched in place for MIS: `mis.rs` copies them into flat arrays.
+//! Two exceptions follow pbrt-v4: an environment vertex is a direction, so its densities are
+//! in solid angle; a point light's position is a delta, so its `pdf_fwd` is the selection
+//! probability alone. They are never patched in place for MIS: `mis.rs` copies them into
+//! flat arrays.
 
+use super::mis::Origin;
 use crate::bsdf::{SurfaceBsdf, TransportMode};
 use crate::color::Rgb;
 use crate::geometry::SpawnPoint;
-use crate::light::LightPoint;
+use crate::light::{Emission, Light, LightPoint};
+use crate::sampling::UNIFORM_SPHERE_PDF;
 use crate::scene::{Scene, SurfaceHit};
 use glam::Vec3;
-use std::f32::consts::FRAC_1_PI;
 
 /// What a vertex is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VertexKind {
     /// x_0 of a camera subpath: a point on the lens.
     Camera,
-    /// y_0 of a light subpath: a point on an area light (`light` is its index).
-    Light,
+    /// y_0 of a light subpath on an area light (`light` is its index).
+    AreaLight,
+    /// y_0 at a point light: a delta in position, no normal (`ng` = `ns` = 0).
+    PointLight,
+    /// A direction towards the environment: y_0 of a light subpath, or the end of a camera
+    /// subpath whose ray escaped. `ng` = `ns` = the unit direction from the scene towards the
+    /// environment; `p` is only a stand-in point along it, never used by transport. Its
+    /// densities are in solid angle (pbrt-v4 `Vertex::IsInfiniteLight`).
+    Environment,
     /// A scattering point on a surface.
     Surface,
 }
-
 /// One vertex of a light or camera subpath.
 #[derive(Clone, Copy, Debug)]
 pub struct Vertex {
@@ -67,7 +77,10 @@ impl Vertex {
         }
     }
 
+    /// A light endpoint of `kind` (see [`VertexKind`] for what `p` and `n` mean).
+    #[allow(clippy::too_many_arguments)]
     pub fn light_endpoint(
+        kind: VertexKind,
         light: u32,
         p: Vec3,
         p_err: Vec3,
@@ -76,7 +89,7 @@ impl Vertex {
         pdf_fwd: f32,
     ) -> Self {
         Self {
-            kind: VertexKind::Light,
+            kind,
             p,
             p_err,
             ng: n,
@@ -90,18 +103,46 @@ impl Vertex {
         }
     }
 
-    /// The light endpoint y_0 at a sampled light point: beta_0 = Le / p_A(y_0), the
-    /// emitter's value before its directional factor; pdf_fwd = p_A(y_0).
-    pub fn from_light_point(scene: &Scene, lp: &LightPoint) -> Self {
-        let le = scene.lights.lights[lp.light as usize].le;
+    /// The environment vertex in unit direction `w` (from the scene towards it) of light
+    /// `light`, `p` a point on the way (see [`VertexKind::Environment`]).
+    pub fn environment(light: u32, p: Vec3, w: Vec3, beta: Rgb, pdf_fwd: f32) -> Self {
         Self::light_endpoint(
-            lp.light,
-            lp.p,
-            lp.p_err,
-            lp.n,
-            le / lp.pdf_area,
-            lp.pdf_area,
+            VertexKind::Environment,
+            light,
+            p,
+            Vec3::ZERO,
+            w,
+            beta,
+            pdf_fwd,
         )
+    }
+
+    /// The light endpoint y_0 at a sampled emission: beta_0 = Le / p(y_0), the emitter's
+    /// value before its directional factor (radiance for area lights and the environment,
+    /// intensity for a point light); pdf_fwd = p(y_0) in the emission's measure (area; the
+    /// selection probability of a delta position; solid angle).
+    pub fn from_light_point(scene: &Scene, lp: &LightPoint) -> Self {
+        let (kind, p, p_err, n, le) = match (&scene.lights.lights[lp.light as usize], lp.at) {
+            (Light::Area(l), Emission::Surface { p, p_err, n }) => {
+                (VertexKind::AreaLight, p, p_err, n, l.le)
+            }
+            (Light::Point(l), Emission::Point { p }) => (
+                VertexKind::PointLight,
+                p,
+                Vec3::ZERO,
+                Vec3::ZERO,
+                l.intensity,
+            ),
+            (Light::Constant(l), Emission::Direction { w }) => (
+                VertexKind::Environment,
+                l.far_point(w),
+                Vec3::ZERO,
+                w,
+                l.radiance,
+            ),
+            _ => unreachable!("an emission comes from a light of its kind"),
+        };
+        Self::light_endpoint(kind, lp.light, p, p_err, n, le / lp.pdf, lp.pdf)
     }
 
     pub fn surface(scene: &Scene, hit: &SurfaceHit, beta: Rgb, pdf_fwd: f32) -> Self {
@@ -132,96 +173,164 @@ impl Vertex {
         self.light != u32::MAX
     }
 
-    /// Can a connection end here? (Not at a delta BSDF.)
+    /// A light subpath's endpoint y_0 (of any emitter kind).
+    pub fn is_light(&self) -> bool {
+        matches!(
+            self.kind,
+            VertexKind::AreaLight | VertexKind::PointLight | VertexKind::Environment
+        )
+    }
+
+    /// Can a connection end here? Not at a delta BSDF; not at a point light or the
+    /// environment either: the strategies joining those to a chosen vertex (light tracing
+    /// straight into the lens, a light subpath to an escaped camera ray) have no density. A
+    /// point light is therefore never seen directly, as in pbrt, Mitsuba and our `pt`.
     pub fn connectible(&self) -> bool {
         match self.kind {
             VertexKind::Surface => !self.bsdf.is_some_and(|b| b.is_delta()),
-            VertexKind::Camera | VertexKind::Light => true,
+            VertexKind::Camera | VertexKind::AreaLight => true,
+            VertexKind::PointLight | VertexKind::Environment => false,
         }
     }
 
-    /// Convert a solid-angle density at this vertex towards `next` into area density at
-    /// `next` (Veach eq. 8.10): p_A = p_sigma |cos theta_next| / r^2.
+    /// What this vertex is as x_0 of a path, for the MIS weights.
+    pub fn origin(&self) -> Origin {
+        match self.kind {
+            VertexKind::PointLight => Origin::DeltaPosition,
+            VertexKind::Environment => Origin::Infinite,
+            _ => Origin::Surface,
+        }
+    }
+
+    /// |cos| between the shading normal and unit direction `w`; 1 at a point light, which has
+    /// no surface (its intensity already is per solid angle).
+    pub fn abs_cos(&self, w: Vec3) -> f32 {
+        if self.kind == VertexKind::PointLight {
+            1.0
+        } else {
+            self.ns.dot(w).abs()
+        }
+    }
+
+    /// Convert a solid-angle density at this vertex towards `next` into the measure of
+    /// `next` (pbrt-v4 `Vertex::ConvertDensity`): area, p_A = p_sigma |cos theta_next| / r^2
+    /// (Veach eq. 8.10; no cosine at a point light); unchanged (solid angle) when `next` is
+    /// the environment.
     pub fn convert_density(&self, pdf_sa: f32, next: &Vertex) -> f32 {
+        if next.kind == VertexKind::Environment {
+            return pdf_sa;
+        }
         let w = next.p - self.p;
         let d2 = w.length_squared();
         if d2 == 0.0 {
             return 0.0;
         }
+        if next.kind == VertexKind::PointLight {
+            return pdf_sa / d2;
+        }
         // The lens counts as a surface with normal along the view axis.
         pdf_sa / d2 * next.ng.dot(w / d2.sqrt()).abs()
     }
 
-    /// BSDF (or We, or Le-direction) value at this vertex for light going between `prev` and
-    /// `next`, in transport `mode`; for a surface f(wo = prev, wi = next).
+    /// BSDF value at this vertex for light going between `prev` and `next`, in transport
+    /// `mode`; for a surface f(wo = prev, wi = next), zero elsewhere.
     pub fn f(&self, prev: &Vertex, next: &Vertex, mode: TransportMode) -> Rgb {
-        let wo = (prev.p - self.p).normalize_or_zero();
-        let wi = (next.p - self.p).normalize_or_zero();
         match &self.bsdf {
-            Some(b) => b.f(wo, wi, mode),
+            Some(b) => b.f(direction(self, prev), direction(self, next), mode),
             None => Rgb::ZERO,
         }
     }
 
-    /// Area density at `next` of continuing a walk that arrived here from `prev`
-    /// (pbrt-v3 `Vertex::Pdf`). For an endpoint `prev` is ignored.
+    /// Density at `next` of continuing a walk that arrived here from `prev` (pbrt-v3
+    /// `Vertex::Pdf`), in `next`'s measure (see [`Vertex::convert_density`]). For an endpoint
+    /// `prev` is ignored.
     pub fn pdf(&self, scene: &Scene, prev: Option<&Vertex>, next: &Vertex) -> f32 {
-        let wi = (next.p - self.p).normalize_or_zero();
+        let wi = direction(self, next);
         let pdf_sa = match self.kind {
             VertexKind::Camera => scene.camera.pdf_we(wi).1,
-            VertexKind::Light => return self.pdf_light(scene, next),
+            VertexKind::AreaLight | VertexKind::PointLight | VertexKind::Environment => {
+                return self.pdf_light(scene, next);
+            }
             VertexKind::Surface => {
                 let Some(prev) = prev else { return 0.0 };
-                let wo = (prev.p - self.p).normalize_or_zero();
-                self.bsdf.map_or(0.0, |b| b.pdf(wo, wi))
+                self.bsdf.map_or(0.0, |b| b.pdf(direction(self, prev), wi))
             }
         };
         self.convert_density(pdf_sa, next)
     }
 
-    /// Area density at `next` of emitting towards it from this emitter: cosine-weighted
-    /// over the emitting hemisphere (both, each with probability 1/2, for two-sided lights).
+    /// Area density at `next` of emitting towards it from this emitter (pbrt-v4
+    /// `Vertex::PdfLight`): an area light's cosine-weighted direction (both hemispheres, each
+    /// with probability 1/2, when two-sided) or a point light's uniform one, converted to
+    /// area at `next`; for the environment, the disk density 1 / (pi r^2) projected onto
+    /// `next`: cos_next / (pi r^2), without 1 / r^2.
     pub fn pdf_light(&self, scene: &Scene, next: &Vertex) -> f32 {
-        let l = &scene.lights.lights[self.light as usize];
-        let w = (next.p - self.p).normalize_or_zero();
-        let c = l.n.dot(w);
-        let pdf_dir = if l.two_sided {
-            0.5 * c.abs() * FRAC_1_PI
-        } else if c > 0.0 {
-            c * FRAC_1_PI
-        } else {
-            0.0
-        };
-        self.convert_density(pdf_dir, next)
+        match &scene.lights.lights[self.light as usize] {
+            Light::Area(l) => {
+                let w = (next.p - self.p).normalize_or_zero();
+                self.convert_density(l.pdf_dir(w), next)
+            }
+            Light::Point(_) => self.convert_density(UNIFORM_SPHERE_PDF, next),
+            Light::Constant(l) => l.pdf_pos() * next.ng.dot(self.ng).abs(),
+        }
     }
 
-    /// Area density of choosing this emitter point by light sampling (choice by power,
-    /// uniform on the triangle).
+    /// Density of choosing this emitter point by light sampling (pbrt-v4
+    /// `PdfLightOrigin`): area for an area light (choice by power, uniform on the triangle),
+    /// the selection probability for a point light, solid angle for the environment.
     pub fn pdf_light_origin(&self, scene: &Scene) -> f32 {
         if !self.is_emitter() {
             return 0.0;
         }
-        scene.lights.pdf_area(self.light)
+        match &scene.lights.lights[self.light as usize] {
+            Light::Area(_) => scene.lights.pdf_area(self.light),
+            Light::Point(_) => scene.lights.pmf(self.light),
+            Light::Constant(_) => scene.lights.pdf_environment(),
+        }
     }
 
-    /// Radiance emitted from this vertex towards `to`.
+    /// Emission from this vertex towards `to`: radiance for an area light and the
+    /// environment, intensity for a point light.
     pub fn le(&self, scene: &Scene, to: &Vertex) -> Rgb {
         if !self.is_emitter() {
             return Rgb::ZERO;
         }
-        let w = (to.p - self.p).normalize_or_zero();
-        scene.lights.lights[self.light as usize].le(w)
+        match &scene.lights.lights[self.light as usize] {
+            Light::Area(l) => l.le(direction(self, to)),
+            Light::Point(l) => l.intensity,
+            Light::Constant(l) => l.radiance,
+        }
     }
 }
 
-/// Geometry term G(a <-> b) = |cos_a| |cos_b| / r^2 (Veach eq. 8.3) with shading-normal cosines (as pbrt-v3's BDPT; the adjoint
-/// correction of importance-mode BSDFs makes that consistent), without visibility.
+/// Unit direction from vertex `a` towards vertex `b`; an environment vertex stands for its
+/// direction.
+pub fn direction(a: &Vertex, b: &Vertex) -> Vec3 {
+    if b.kind == VertexKind::Environment {
+        b.ng
+    } else if a.kind == VertexKind::Environment {
+        -a.ng
+    } else {
+        (b.p - a.p).normalize_or_zero()
+    }
+}
+
+/// Geometry term G(a <-> b) = |cos_a| |cos_b| / r^2 (Veach eq. 8.3) with shading-normal
+/// cosines (as pbrt-v3's BDPT; the adjoint correction of importance-mode BSDFs makes that
+/// consistent), without visibility; no cosine at a point light. With an environment endpoint
+/// the edge is measured in solid angle there: G = |cos| at the other end alone.
 pub fn geometry(a: &Vertex, b: &Vertex) -> f32 {
+    if a.kind == VertexKind::Environment {
+        return b.ns.dot(a.ng).abs();
+    }
+    if b.kind == VertexKind::Environment {
+        return a.ns.dot(b.ng).abs();
+    }
     let d = b.p - a.p;
     let d2 = d.length_squared();
     if d2 == 0.0 {
         return 0.0;
     }
     let w = d / d2.sqrt();
-    a.ns.dot(w).abs() * b.ns.dot(w).abs() / d2
+    a.abs_cos(w) * b.abs_cos(w) / d2
 }

@@ -1,21 +1,19 @@
 //! Random walks that build camera and light subpaths (Veach thesis 10.2; pbrt-v3
-//! `RandomWalk`). Each new vertex gets its forward area density; its predecessor gets the
-//! reverse one. The walks use no Russian roulette, so nothing outside `pdf_fwd` and
+//! `RandomWalk`). Each new vertex gets its forward density (area measure; solid angle for
+//! an environment vertex); its predecessor gets the reverse one. The walks use no Russian roulette, so nothing outside `pdf_fwd` and
 //! `pdf_rev` affects the densities the MIS weights and the Metropolis modes evaluate.
 
-use super::vertex::Vertex;
+use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
 use crate::geometry::Ray;
 use crate::integrator::Counters;
 use crate::sampler::{Sampler, Stream};
-use crate::sampling::cosine_hemisphere;
 use crate::scene::Scene;
 use glam::Vec2;
-use std::f32::consts::FRAC_1_PI;
 
 /// Extend `path` (whose last vertex emitted `ray`) by up to `max_vertices` scattering
-/// vertices.
+/// vertices; in radiance mode an escaping ray adds the environment vertex and ends the walk.
 #[allow(clippy::too_many_arguments)]
 fn random_walk<S: Sampler>(
     scene: &Scene,
@@ -30,10 +28,16 @@ fn random_walk<S: Sampler>(
     let mut added = 0;
     while added < max_vertices {
         c.rays += 1;
-        let Some(hit) = scene.intersect(&ray) else {
-            break;
+        let mut v = match scene.intersect(&ray) {
+            Some(hit) => Vertex::surface(scene, &hit, beta, 0.0),
+            // A camera ray that escapes ends on the environment, if there is one.
+            None => match scene.lights.environment() {
+                Some((i, _)) if mode == TransportMode::Radiance => {
+                    Vertex::environment(i, ray.o, ray.d, beta, 0.0)
+                }
+                _ => break,
+            },
         };
-        let mut v = Vertex::surface(scene, &hit, beta, 0.0);
         // Densities from the vertex positions with the same functions the Metropolis
         // mutations evaluate, not from the sampled direction: both agree to rounding, and
         // this way a path's densities never depend on how it was built.
@@ -46,7 +50,7 @@ fn random_walk<S: Sampler>(
         }
         path.push(v);
         added += 1;
-        if added == max_vertices {
+        if added == max_vertices || v.kind == VertexKind::Environment {
             break;
         }
         let bsdf = v.bsdf.expect("surface vertex has a BSDF");
@@ -67,7 +71,9 @@ fn random_walk<S: Sampler>(
 }
 
 /// Camera subpath through raster point `raster`: z_0 on the lens, then up to
-/// `max_depth + 1` surface vertices. Reads the camera stream.
+/// `max_depth + 1` vertices: surface vertices, and last an environment vertex if the ray
+/// escapes in a scene with an environment light (pbrt-v4's escaped-ray vertex). Reads the
+/// camera stream.
 pub fn camera_subpath<S: Sampler>(
     scene: &Scene,
     raster: Vec2,
@@ -93,8 +99,10 @@ pub fn camera_subpath<S: Sampler>(
     );
 }
 
-/// Light subpath: y_0 chosen by power and uniformly on its triangle, a cosine-weighted
-/// direction, then up to `max_depth` surface vertices. Reads the light stream.
+/// Light subpath: y_0 chosen by power ([`crate::light::LightSet::sample`]: a point on an
+/// area light, a point light, or an environment direction), its first ray
+/// ([`crate::light::LightSet::sample_le`]), then up to `max_depth` surface vertices. Reads
+/// the light stream.
 pub fn light_subpath<S: Sampler>(
     scene: &Scene,
     s: &mut S,
@@ -105,30 +113,10 @@ pub fn light_subpath<S: Sampler>(
     path.clear();
     s.start_stream(Stream::Light);
     let lp = scene.lights.sample(s.next_1d(), s.next_2d());
-    let light = &scene.lights.lights[lp.light as usize];
-    let u = s.next_2d();
-    // Two-sided lights pick a side with probability 1/2, reusing u.x.
-    let (u, side) = if light.two_sided {
-        if u.x < 0.5 {
-            (Vec2::new(2.0 * u.x, u.y), 1.0)
-        } else {
-            (Vec2::new(2.0 * u.x - 1.0, u.y), -1.0)
-        }
-    } else {
-        (u, 1.0)
-    };
-    let local = cosine_hemisphere(u);
-    let frame = crate::geometry::Frame::from_z(lp.n * side);
-    let dir = frame.to_world(local);
-    let pdf_dir = local.z * FRAC_1_PI * if light.two_sided { 0.5 } else { 1.0 };
-    if pdf_dir <= 0.0 {
+    let Some((ray, beta)) = scene.lights.sample_le(&lp, s.next_2d()) else {
         return;
-    }
-    let y0 = Vertex::from_light_point(scene, &lp);
-    path.push(y0);
-    // beta_1 = Le |cos| / (p_A(y0) p_sigma(dir)).
-    let beta = light.le * (local.z / (lp.pdf_area * pdf_dir));
-    let ray = y0.spawn_point().spawn(dir);
+    };
+    path.push(Vertex::from_light_point(scene, &lp));
     random_walk(
         scene,
         ray,

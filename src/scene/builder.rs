@@ -2,8 +2,9 @@
 
 use super::{Features, RenderDefaults, Scene, TriangleAttr, bvh::Bvh};
 use crate::camera::{Camera, CameraDesc};
+use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
-use crate::light::{AreaLight, LightSet};
+use crate::light::{AreaLight, ConstantLight, Light, LightSet, PointLight};
 use crate::material::{Material, MaterialKind};
 use crate::texture::{Bitmap, Texture};
 use glam::{Mat4, Vec2, Vec3};
@@ -21,6 +22,10 @@ pub struct SceneBuilder {
     pub textures: Vec<Bitmap>,
     pub camera: Option<CameraDesc>,
     pub defaults: RenderDefaults,
+    /// Point lights: position and intensity (W/sr), world units.
+    pub point_lights: Vec<(Vec3, Rgb)>,
+    /// Radiance of the constant environment (the sum of all given), if any.
+    pub environment: Option<Rgb>,
 }
 
 impl SceneBuilder {
@@ -32,6 +37,16 @@ impl SceneBuilder {
     pub fn add_texture(&mut self, b: Bitmap) -> u32 {
         self.textures.push(b);
         (self.textures.len() - 1) as u32
+    }
+
+    /// Add an isotropic point light at `p` with intensity `intensity` (W/sr), world units.
+    pub fn add_point_light(&mut self, p: Vec3, intensity: Rgb) {
+        self.point_lights.push((p, intensity));
+    }
+
+    /// Add a constant environment of radiance `radiance`; several add up.
+    pub fn add_environment(&mut self, radiance: Rgb) {
+        self.environment = Some(self.environment.unwrap_or(Rgb::ZERO) + radiance);
     }
 
     /// Add a triangle mesh transformed by `m`. A transform that mirrors space swaps the
@@ -128,17 +143,41 @@ impl SceneBuilder {
                 continue;
             }
             a.light = lights.len() as u32;
-            lights.push(AreaLight {
+            lights.push(Light::Area(AreaLight {
                 tri: i as u32,
                 p: *p,
                 n: c.normalize(),
                 area,
                 le: mat.emission,
                 two_sided: mat.emit_both_sides,
-            });
+            }));
         }
-        let lights =
-            LightSet::new(lights).ok_or_else(|| err("scene has no light (no material emits)"))?;
+        for &(p, intensity) in &self.point_lights {
+            // Irradiance I cos / r^2 is unchanged when lengths scale by c and I by c^2.
+            let light = PointLight {
+                p: p * scale,
+                intensity: intensity * (scale * scale),
+            };
+            if !light.p.is_finite() || !light.intensity.is_finite() {
+                return Err(err(
+                    "point light position or intensity is not finite at the internal scale",
+                ));
+            }
+            if !light.intensity.is_black() {
+                lights.push(Light::Point(light));
+            }
+        }
+        if let Some(radiance) = self.environment.filter(|l| !l.is_black()) {
+            let (center, radius) = bounding_sphere(&self.positions);
+            lights.push(Light::Constant(ConstantLight {
+                radiance,
+                center,
+                radius,
+            }));
+        }
+        let lights = LightSet::new(lights).ok_or_else(|| {
+            err("scene has no light (no emitting material, point light or environment)")
+        })?;
         let features = Features {
             textures: self.materials.iter().any(|m| {
                 matches!(
@@ -172,4 +211,17 @@ impl SceneBuilder {
             name: name.to_string(),
         })
     }
+}
+
+/// The sphere around the bounding box of `positions` (pbrt's `Bounds3::BoundingSphere`),
+/// its radius padded by 1e-4 so that rounding never leaves a vertex outside (and at least 1,
+/// for degenerate geometry; canonical coordinates are in the thousands).
+fn bounding_sphere(positions: &[[Vec3; 3]]) -> (Vec3, f32) {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for p in positions.iter().flatten() {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let center = 0.5 * (lo + hi);
+    (center, (0.5 * (hi - lo).length() * (1.0 + 1e-4)).max(1.0))
 }

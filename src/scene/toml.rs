@@ -1,4 +1,5 @@
-//! The native scene format: a TOML file naming OBJ/MTL meshes (documented in the README).
+//! The native scene format: a TOML file naming OBJ/MTL meshes, with optional point and
+//! environment lights (documented in the README).
 
 use super::builder::SceneBuilder;
 use super::obj::{ObjOptions, load_obj};
@@ -29,6 +30,8 @@ struct SceneToml {
     materials: BTreeMap<String, Spanned<MaterialToml>>,
     #[serde(default)]
     shape: Vec<Spanned<ShapeToml>>,
+    #[serde(default)]
+    light: Vec<Spanned<LightToml>>,
 }
 
 #[derive(Deserialize)]
@@ -83,6 +86,18 @@ struct ShapeToml {
     obj: Spanned<String>,
     material: Option<Spanned<String>>,
     transform: Option<Spanned<TransformToml>>,
+}
+
+/// `[[light]]`: `type = "point"` with `position` and `intensity`, or `type = "environment"`
+/// with `radiance`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightToml {
+    #[serde(rename = "type")]
+    kind: Spanned<String>,
+    position: Option<[f32; 3]>,
+    intensity: Option<[f32; 3]>,
+    radiance: Option<[f32; 3]>,
 }
 
 #[derive(Deserialize)]
@@ -302,6 +317,53 @@ pub fn parse_scene(text: &str, path: &Path, src: &Source) -> InputResult<Scene> 
             &xf,
             ObjOptions::default(),
         )?;
+    }
+    for light in &doc.light {
+        let span = light.span().start;
+        let l = light.get_ref();
+        let rgb = |v: Option<[f32; 3]>, key: &str| -> InputResult<Rgb> {
+            match v {
+                Some(v) if check_rgb(v, None) => Ok(Rgb::from_array(v)),
+                Some(_) => Err(at(
+                    span,
+                    format!("light: {key} must be finite and non-negative"),
+                )),
+                None => Err(at(
+                    span,
+                    format!("light: '{}' needs {key}", l.kind.get_ref()),
+                )),
+            }
+        };
+        match l.kind.get_ref().as_str() {
+            "point" => {
+                if l.radiance.is_some() {
+                    return Err(at(
+                        span,
+                        "light: a point light has intensity, not radiance".into(),
+                    ));
+                }
+                let p = l
+                    .position
+                    .filter(|p| p.iter().all(|c| c.is_finite()))
+                    .ok_or_else(|| at(span, "light: 'point' needs a finite position".into()))?;
+                b.add_point_light(Vec3::from(p), rgb(l.intensity, "intensity")?);
+            }
+            "environment" => {
+                if l.position.is_some() || l.intensity.is_some() {
+                    return Err(at(
+                        span,
+                        "light: an environment has radiance only (no position or intensity)".into(),
+                    ));
+                }
+                b.add_environment(rgb(l.radiance, "radiance")?);
+            }
+            other => {
+                return Err(at(
+                    l.kind.span().start,
+                    format!("light: unknown type '{other}' (expected point or environment)"),
+                ));
+            }
+        }
     }
     b.build_file(path)
 }

@@ -6,7 +6,8 @@
 //! box / tent / gaussian), shapes `obj`, `rectangle`, `cube`, `sphere`, `disk` (`to_world`,
 //! `flip_normals`, `face_normals`, `flip_tex_coords`), BSDFs `diffuse` (rgb reflectance),
 //! `dielectric` (`int_ior` / `ext_ior`), `conductor` (as a mirror of its
-//! `specular_reflectance`), and `area` emitters. Anything else is a warning naming the element
+//! `specular_reflectance`), `area` emitters on shapes, and top-level `point` and `constant`
+//! emitters. Anything else is a warning naming the element
 //! and what was substituted. Errors name the file and line.
 
 mod bsdf;
@@ -234,12 +235,52 @@ pub fn parse_scene(
                     other => cx.warn(n, format!("shape '{other}' is not supported: skipped")),
                 }
             }
+            "emitter" => emitter(&mut cx, n, &mut b)?,
             other => cx.warn(n, format!("<{other}> is not supported: ignored")),
         }
     }
     b.defaults = defaults;
     let scene = b.build_file(path)?;
     Ok((scene, cx.warnings))
+}
+
+/// A top-level `<emitter>`: `point` (`intensity`; `position`, or `to_world` placing the
+/// origin) or `constant` (`radiance`); others are a warning.
+fn emitter<'a>(
+    cx: &mut Ctx<'a>,
+    n: roxmltree::Node<'a, 'a>,
+    b: &mut SceneBuilder,
+) -> InputResult<()> {
+    let nonnegative = |cx: &Ctx, v: Rgb, what: &str| {
+        if v.to_array().iter().all(|c| c.is_finite() && *c >= 0.0) {
+            Ok(v)
+        } else {
+            Err(cx.err(n, format!("{what} must be finite and non-negative")))
+        }
+    };
+    match cx.attr(n, "type").as_deref() {
+        Some("point") => {
+            let has_xf = n.children().any(|c| c.has_tag_name("transform"));
+            let p = match cx.prop(n, "position") {
+                Some(_) if has_xf => {
+                    return Err(cx.err(n, "point emitter: give position or to_world, not both"));
+                }
+                Some(p) => cx.point(p)?,
+                None => cx.to_world(n)?.transform_point3(Vec3::ZERO),
+            };
+            if !p.is_finite() {
+                return Err(cx.err(n, "point emitter: position is not finite"));
+            }
+            let i = cx.rgb(n, "intensity", Rgb::ONE)?;
+            b.add_point_light(p, nonnegative(cx, i, "point emitter intensity")?);
+        }
+        Some("constant") => {
+            let l = cx.rgb(n, "radiance", Rgb::ONE)?;
+            b.add_environment(nonnegative(cx, l, "constant emitter radiance")?);
+        }
+        other => cx.warn(n, format!("emitter {other:?} is not supported: ignored")),
+    }
+    Ok(())
 }
 
 /// Load a Mitsuba XML scene from disk.

@@ -1,0 +1,82 @@
+//! Diffuse area lights: one per emissive triangle.
+
+use crate::color::Rgb;
+use crate::geometry::{Frame, Ray, SpawnPoint, gamma};
+use crate::sampling::{cosine_hemisphere, uniform_triangle};
+use glam::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, PI};
+
+/// A diffusely emitting triangle: constant radiance `le` from its front side (the side its
+/// counter-clockwise winding faces), or from both sides.
+#[derive(Clone, Copy, Debug)]
+pub struct AreaLight {
+    pub tri: u32,
+    pub p: [Vec3; 3],
+    /// Unit geometric normal of the front side.
+    pub n: Vec3,
+    pub area: f32,
+    pub le: Rgb,
+    pub two_sided: bool,
+}
+
+impl AreaLight {
+    /// Emitted radiance towards unit direction `w` (pointing away from the light).
+    pub fn le(&self, w: Vec3) -> Rgb {
+        let c = self.n.dot(w);
+        if c > 0.0 || (self.two_sided && c < 0.0) {
+            self.le
+        } else {
+            Rgb::ZERO
+        }
+    }
+
+    /// Emitted flux Phi = pi * A * Le (per side), the weight of light selection.
+    pub fn power(&self) -> f32 {
+        PI * self.area * self.le.luminance() * if self.two_sided { 2.0 } else { 1.0 }
+    }
+
+    /// A uniform point on the triangle (density 1 / area, area measure) and its error bound.
+    pub fn sample_point(&self, u: Vec2) -> (Vec3, Vec3) {
+        let b = uniform_triangle(u);
+        let p = self.p[0] * b[0] + self.p[1] * b[1] + self.p[2] * b[2];
+        let p_err = (self.p[0] * b[0]).abs() + (self.p[1] * b[1]).abs() + (self.p[2] * b[2]).abs();
+        (p, p_err * gamma(6))
+    }
+
+    /// Solid-angle density of [`AreaLight::sample_le`] emitting in unit direction `w`:
+    /// cos / pi over the emitting hemisphere (both, each with probability 1/2, when two-sided).
+    pub fn pdf_dir(&self, w: Vec3) -> f32 {
+        let c = self.n.dot(w);
+        if self.two_sided {
+            0.5 * c.abs() * FRAC_1_PI
+        } else if c > 0.0 {
+            c * FRAC_1_PI
+        } else {
+            0.0
+        }
+    }
+
+    /// A light ray from `at` (a point sampled with area density `pdf_area`, light selection
+    /// included) in a cosine-weighted direction, and its throughput
+    /// beta_1 = Le cos / (p_A p_sigma). Two-sided lights pick a side with probability 1/2,
+    /// reusing u.x.
+    pub fn sample_le(&self, at: SpawnPoint, pdf_area: f32, u: Vec2) -> Option<(Ray, Rgb)> {
+        let (u, side) = if self.two_sided {
+            if u.x < 0.5 {
+                (Vec2::new(2.0 * u.x, u.y), 1.0)
+            } else {
+                (Vec2::new(2.0 * u.x - 1.0, u.y), -1.0)
+            }
+        } else {
+            (u, 1.0)
+        };
+        let local = cosine_hemisphere(u);
+        let frame = Frame::from_z(self.n * side);
+        let dir = frame.to_world(local);
+        let pdf_dir = local.z * FRAC_1_PI * if self.two_sided { 0.5 } else { 1.0 };
+        if pdf_dir <= 0.0 {
+            return None;
+        }
+        Some((at.spawn(dir), self.le * (local.z / (pdf_area * pdf_dir))))
+    }
+}
