@@ -10,7 +10,7 @@ use mlt::filter::FilterKind;
 use mlt::integrator::Counters;
 use mlt::path::contribution::{contribution_over_pdf, path_contribution, path_pdfs, strategy_pdf};
 use mlt::path::walk::{camera_subpath, light_subpath};
-use mlt::path::{PathPdfs, Vertex, connect, fill_pdfs};
+use mlt::path::{PathPdfs, Vertex, VertexKind, connect, fill_pdfs};
 use mlt::sampler::{Independent, Sampler, Stream};
 use mlt::settings::{Mode, RenderSettings};
 
@@ -26,18 +26,56 @@ fn rel(a: f32, b: f32) -> f32 {
 fn mis_weights_and_path_space_core_are_consistent() {
     let mut scene = load("glass-mirror.toml");
     scene.set_resolution(32, 32);
+    let (sum, delta, core, _) = check_path_space_core(&scene, 4000);
+    assert!(
+        sum > 2000 && delta > 50 && core > 1000,
+        "{sum} {delta} {core}"
+    );
+}
+
+/// The same with every emitter kind at once: the glass-and-mirror scene with a point light
+/// inside and a constant environment entering through the open front, so that paths start
+/// on area lights, point lights and environment directions and camera subpaths end on the
+/// environment (the escaped-ray vertex).
+#[test]
+fn path_space_core_is_consistent_with_point_and_environment_lights() {
+    let text = std::fs::read_to_string(scenes_dir().join("glass-mirror.toml")).unwrap()
+        + "\n[[light]]\ntype = \"point\"\nposition = [0.3, 0.4, 0.25]\nintensity = [0.05, 0.05, 0.05]\n"
+        + "\n[[light]]\ntype = \"environment\"\nradiance = [0.3, 0.3, 0.3]\n";
+    let mut scene = scene_from_text("glass-mirror-lights.toml", &text);
+    scene.set_resolution(32, 32);
+    let (sum, delta, core, by_origin) = check_path_space_core(&scene, 4000);
+    eprintln!("checked {sum} weight sums, {delta} delta paths, {core} identities {by_origin:?}");
+    assert!(
+        sum > 2000 && delta > 50 && core > 1000,
+        "{sum} {delta} {core}"
+    );
+    // Identities checked on paths from each kind of emitter: area, point, environment
+    // through an escaped camera subpath (s = 0) and through a light subpath starting on it.
+    assert!(by_origin.iter().all(|&n| n > 100), "{by_origin:?}");
+}
+
+/// Walk random subpath pairs of `scene` and check every strategy (see above); returns how
+/// many weight sums, delta paths and path-space identities were checked, the last also by
+/// the emitter the path starts on (area, point, environment with s = 0, environment with
+/// s >= 2).
+fn check_path_space_core(
+    scene: &mlt::scene::Scene,
+    pairs: u64,
+) -> (usize, usize, usize, [usize; 4]) {
+    let mut by_origin = [0usize; 4];
     let (mut cam, mut light) = (Vec::new(), Vec::new());
     let mut pdfs = PathPdfs::default();
     let mut fresh = PathPdfs::default();
     let mut weights = Vec::new();
     let mut c = Counters::default();
     let (mut checked_sum, mut with_delta, mut checked_core) = (0, 0, 0);
-    for i in 0..4000u64 {
+    for i in 0..pairs {
         let mut smp = Independent::new(17, i, 0);
         smp.start_stream(Stream::Camera);
         let raster = Vec2::new(smp.next_1d() * 32.0, smp.next_1d() * 32.0);
-        camera_subpath(&scene, raster, &mut smp, 8, &mut cam, &mut c);
-        light_subpath(&scene, &mut smp, 8, &mut light, &mut c);
+        camera_subpath(scene, raster, &mut smp, 8, &mut cam, &mut c);
+        light_subpath(scene, &mut smp, 8, &mut light, &mut c);
         smp.start_stream(Stream::Connection);
         for t in 1..=cam.len() {
             for s in 0..=light.len() {
@@ -45,7 +83,7 @@ fn mis_weights_and_path_space_core_are_consistent() {
                     continue;
                 }
                 let Some(conn) = connect(
-                    &scene, &light, &cam, s, t, &mut smp, 1.0, true, &mut pdfs, &mut c,
+                    scene, &light, &cam, s, t, &mut smp, 1.0, true, &mut pdfs, &mut c,
                 ) else {
                     continue;
                 };
@@ -57,7 +95,7 @@ fn mis_weights_and_path_space_core_are_consistent() {
                     checked_sum += 1;
                     continue;
                 }
-                fill_pdfs(&scene, &light, &cam, s, t, None, &mut pdfs);
+                fill_pdfs(scene, &light, &cam, s, t, None, &mut pdfs);
                 pdfs.weights(&mut weights);
                 let sum: f32 = weights.iter().sum();
                 assert!(
@@ -76,7 +114,7 @@ fn mis_weights_and_path_space_core_are_consistent() {
                     .chain(cam[..t].iter().rev())
                     .copied()
                     .collect();
-                path_pdfs(&scene, &x, &mut fresh);
+                path_pdfs(scene, &x, &mut fresh);
                 for k in 0..pdfs.n - 1 {
                     assert!(
                         rel(pdfs.p_light[k], fresh.p_light[k]) < 2e-3,
@@ -93,10 +131,10 @@ fn mis_weights_and_path_space_core_are_consistent() {
                         );
                     }
                 }
-                let expect = contribution_over_pdf(&scene, &x, &fresh, s, 1.0);
+                let expect = contribution_over_pdf(scene, &x, &fresh, s, 1.0);
                 if s + t <= 4 {
                     // Short paths: f and p separately are still representable in f32.
-                    let direct = path_contribution(&scene, &x, 1.0) / strategy_pdf(&fresh, s);
+                    let direct = path_contribution(scene, &x, 1.0) / strategy_pdf(&fresh, s);
                     assert!(
                         rel(direct.r, expect.r) < 5e-3,
                         "({s},{t}): {direct:?} vs {expect:?}"
@@ -115,13 +153,16 @@ fn mis_weights_and_path_space_core_are_consistent() {
                     );
                 }
                 checked_core += 1;
+                by_origin[match x[0].kind {
+                    VertexKind::PointLight => 1,
+                    VertexKind::Environment if s == 0 => 2,
+                    VertexKind::Environment => 3,
+                    _ => 0,
+                }] += 1;
             }
         }
     }
-    assert!(
-        checked_sum > 2000 && with_delta > 50 && checked_core > 1000,
-        "{checked_sum} {with_delta} {checked_core}"
-    );
+    (checked_sum, with_delta, checked_core, by_origin)
 }
 
 fn bdpt_settings(
@@ -133,33 +174,6 @@ fn bdpt_settings(
     RenderSettings {
         strategy,
         ..settings(Mode::Bdpt, spp, max_depth, FilterKind::Box, seed)
-    }
-}
-
-/// Per-pixel difference of two unbiased images: its mean and every 8x8 block mean must be
-/// zero within 4.5 standard errors estimated from the differences themselves (box filter:
-/// pixels are independent).
-fn assert_same_image(a: &[f64], b: &[f64], w: usize, h: usize, what: &str, rel_mean_bound: f64) {
-    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
-    let (m, se) = mean_se(&d);
-    let mean_b = b.iter().sum::<f64>() / b.len() as f64;
-    assert!(m.abs() < 4.0 * se, "{what}: mean difference {m} (se {se})");
-    assert!(
-        m.abs() < rel_mean_bound * mean_b,
-        "{what}: mean off by {:.4}",
-        m / mean_b
-    );
-    for by in 0..h / 8 {
-        for bx in 0..w / 8 {
-            let v: Vec<f64> = (0..64)
-                .map(|k| d[(by * 8 + k / 8) * w + bx * 8 + k % 8])
-                .collect();
-            let (bm, bse) = mean_se(&v);
-            assert!(
-                bm.abs() <= 4.5 * bse + 1e-9,
-                "{what}: block ({bx},{by}) differs by {bm} (se {bse})"
-            );
-        }
     }
 }
 

@@ -80,6 +80,40 @@ pub fn block_means(v: &[f64], w: usize, h: usize, b: usize) -> Vec<f64> {
     out
 }
 
+/// Per-pixel difference of two unbiased images: its mean and every 8x8 block mean must be
+/// zero within 4.5 standard errors estimated from the differences themselves (box filter:
+/// pixels are independent).
+pub fn assert_same_image(
+    a: &[f64],
+    b: &[f64],
+    w: usize,
+    h: usize,
+    what: &str,
+    rel_mean_bound: f64,
+) {
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    let (m, se) = mean_se(&d);
+    let mean_b = b.iter().sum::<f64>() / b.len() as f64;
+    assert!(m.abs() < 4.0 * se, "{what}: mean difference {m} (se {se})");
+    assert!(
+        m.abs() < rel_mean_bound * mean_b,
+        "{what}: mean off by {:.4}",
+        m / mean_b
+    );
+    for by in 0..h / 8 {
+        for bx in 0..w / 8 {
+            let v: Vec<f64> = (0..64)
+                .map(|k| d[(by * 8 + k / 8) * w + bx * 8 + k % 8])
+                .collect();
+            let (bm, bse) = mean_se(&v);
+            assert!(
+                bm.abs() <= 4.5 * bse + 1e-9,
+                "{what}: block ({bx},{by}) differs by {bm} (se {bse})"
+            );
+        }
+    }
+}
+
 /// A fresh empty folder under the system temp dir.
 pub fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mlt-test-{name}-{}", std::process::id()));
