@@ -390,13 +390,15 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
 
 fn compare(a: CompareArgs) -> Result<i32, Failure> {
     let img = image_io::read_exr(&a.image).map_err(|e| input(format!("{e:#}")))?;
-    let mut reference =
-        image_io::read_exr(&a.reference).map_err(|e| input(format!("{e:#}")))?;
+    let mut reference = image_io::read_exr(&a.reference).map_err(|e| input(format!("{e:#}")))?;
     // A reference rendered at an integer multiple of our size is box-filtered down to it.
     if img.width > 0 && reference.width != img.width && reference.width % img.width == 0 {
         let f = reference.width / img.width;
         if reference.height == img.height * f {
-            eprintln!("reference averaged down {f}x{f} to {}x{}", img.width, img.height);
+            eprintln!(
+                "reference averaged down {f}x{f} to {}x{}",
+                img.width, img.height
+            );
             reference = reference.downsample(f);
         }
     }

@@ -18,7 +18,8 @@ fn rel(a: f32, b: f32) -> f32 {
     (a - b).abs() / a.abs().max(b.abs()).max(1e-30)
 }
 
-/// For many random subpath pairs in a scene with glass, a mirror and smooth normals: every
+/// For many random subpath pairs in a scene with glass, a mirror and smooth normals, with and
+/// without Russian roulette: every
 /// strategy's weights over all strategies of its path sum to one; for paths without delta
 /// vertices the densities from the walks equal those recomputed from the vertices, and the
 /// unweighted estimate equals f(x) / p_{s,t}(x).
@@ -26,11 +27,13 @@ fn rel(a: f32, b: f32) -> f32 {
 fn mis_weights_and_path_space_core_are_consistent() {
     let mut scene = load("glass-mirror.toml");
     scene.set_resolution(32, 32);
-    let (sum, delta, core, _) = check_path_space_core(&scene, 4000);
-    assert!(
-        sum > 2000 && delta > 50 && core > 1000,
-        "{sum} {delta} {core}"
-    );
+    for rr in [false, true] {
+        let (sum, delta, core, _) = check_path_space_core(&scene, 4000, rr);
+        assert!(
+            sum > 2000 && delta > 50 && core > 1000,
+            "rr {rr}: {sum} {delta} {core}"
+        );
+    }
 }
 
 /// The same with every emitter kind at once: the glass-and-mirror scene with a point light
@@ -44,7 +47,7 @@ fn path_space_core_is_consistent_with_point_and_environment_lights() {
         + "\n[[light]]\ntype = \"environment\"\nradiance = [0.3, 0.3, 0.3]\n";
     let mut scene = scene_from_text("glass-mirror-lights.toml", &text);
     scene.set_resolution(32, 32);
-    let (sum, delta, core, by_origin) = check_path_space_core(&scene, 4000);
+    let (sum, delta, core, by_origin) = check_path_space_core(&scene, 4000, true);
     eprintln!("checked {sum} weight sums, {delta} delta paths, {core} identities {by_origin:?}");
     assert!(
         sum > 2000 && delta > 50 && core > 1000,
@@ -55,18 +58,22 @@ fn path_space_core_is_consistent_with_point_and_environment_lights() {
     assert!(by_origin.iter().all(|&n| n > 100), "{by_origin:?}");
 }
 
-/// Walk random subpath pairs of `scene` and check every strategy (see above); returns how
+/// Walk random subpath pairs of `scene` (with Russian roulette when `rr`: then the densities
+/// and C* both include survival) and check every strategy (see above); returns how
 /// many weight sums, delta paths and path-space identities were checked, the last also by
 /// the emitter the path starts on (area, point, environment with s = 0, environment with
 /// s >= 2).
 fn check_path_space_core(
     scene: &mlt::scene::Scene,
     pairs: u64,
+    rr: bool,
 ) -> (usize, usize, usize, [usize; 4]) {
     let mut by_origin = [0usize; 4];
     let (mut cam, mut light) = (Vec::new(), Vec::new());
     let mut pdfs = PathPdfs::default();
     let mut fresh = PathPdfs::default();
+    pdfs.rr = rr;
+    fresh.rr = rr;
     let mut weights = Vec::new();
     let mut c = Counters::default();
     let (mut checked_sum, mut with_delta, mut checked_core) = (0, 0, 0);
@@ -74,8 +81,8 @@ fn check_path_space_core(
         let mut smp = Independent::new(17, i, 0);
         smp.start_stream(Stream::Camera);
         let raster = Vec2::new(smp.next_1d() * 32.0, smp.next_1d() * 32.0);
-        camera_subpath(scene, raster, &mut smp, 8, &mut cam, &mut c);
-        light_subpath(scene, &mut smp, 8, &mut light, &mut c);
+        camera_subpath(scene, raster, &mut smp, 8, rr, &mut cam, &mut c);
+        light_subpath(scene, &mut smp, 8, rr, &mut light, &mut c);
         smp.start_stream(Stream::Connection);
         for t in 1..=cam.len() {
             for s in 0..=light.len() {

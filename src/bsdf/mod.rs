@@ -114,6 +114,18 @@ impl Bsdf {
         }
     }
 
+    /// A bound on the fraction of energy one scattering event keeps, independent of the
+    /// directions: the survival probability of BDPT's Russian roulette, which must be a
+    /// function of the vertex alone so that both walk directions agree on it.
+    pub fn continuation_albedo(&self) -> f32 {
+        match self {
+            Bsdf::Diffuse { r } | Bsdf::Conductor { r, .. } | Bsdf::RoughConductor { r, .. } => {
+                r.max_component().min(1.0)
+            }
+            Bsdf::Dielectric { .. } | Bsdf::RoughDielectric { .. } => 1.0,
+        }
+    }
+
     /// True for the interfaces that transmit (always two-sided, whatever the material says).
     pub fn transmits(&self) -> bool {
         matches!(self, Bsdf::Dielectric { .. } | Bsdf::RoughDielectric { .. })

@@ -85,8 +85,12 @@ pub fn sample<S: Sampler>(
         Strategies::Only(s, t) => max_depth.min((s + t).saturating_sub(2) as u32),
         Strategies::All => max_depth,
     };
-    camera_subpath(scene, raster, smp, max_depth, &mut scratch.cam, c);
-    light_subpath(scene, smp, max_depth, &mut scratch.light, c);
+    // Russian roulette keeps deep walks affordable (O(n^2) connections); a single-strategy
+    // render (`--strategy`) runs walks of exactly its length instead.
+    let rr = strategies == Strategies::All;
+    scratch.pdfs.rr = rr;
+    camera_subpath(scene, raster, smp, max_depth, rr, &mut scratch.cam, c);
+    light_subpath(scene, smp, max_depth, rr, &mut scratch.light, c);
     smp.start_stream(Stream::Connection);
     let mut l = Rgb::ZERO;
     let (nc, nl) = (scratch.cam.len(), scratch.light.len());

@@ -128,18 +128,28 @@ pub fn evaluate<S: Sampler>(
             scratch.cam.clear();
             scratch.light.clear();
             if t >= 2 {
-                camera_subpath(scene, raster, smp, (t - 2) as u32, &mut scratch.cam, c);
+                camera_subpath(
+                    scene,
+                    raster,
+                    smp,
+                    (t - 2) as u32,
+                    false,
+                    &mut scratch.cam,
+                    c,
+                );
                 if scratch.cam.len() != t {
                     return out.finish();
                 }
             }
             if s >= 1 {
-                light_subpath(scene, smp, (s - 1) as u32, &mut scratch.light, c);
+                light_subpath(scene, smp, (s - 1) as u32, false, &mut scratch.light, c);
                 if scratch.light.len() != s {
                     return out.finish();
                 }
             }
             smp.start_stream(Stream::Connection);
+            // Fixed-length walks: no Russian roulette in the densities.
+            scratch.pdfs.rr = false;
             if let Some(conn) = connect(
                 scene,
                 &scratch.light,

@@ -152,7 +152,9 @@ pub fn connect<S: Sampler>(
 }
 
 /// Copy the path's densities into flat arrays and fill the entries the connection decides
-/// (pbrt-v3 `MISWeight`'s fix-ups, without touching the vertices).
+/// (pbrt-v3 `MISWeight`'s fix-ups, without touching the vertices). The densities are the
+/// BSDF / light ones; Russian roulette survival is applied by [`PathPdfs`] itself (`rr`,
+/// left as the caller set it).
 pub fn fill_pdfs<'a>(
     scene: &Scene,
     light: &[Vertex],
@@ -182,6 +184,7 @@ pub fn fill_pdfs<'a>(
         pdfs.p_light[i] = v.pdf_fwd;
         pdfs.p_eye[i] = v.pdf_rev;
         pdfs.delta[i] = v.delta;
+        pdfs.albedo[i] = v.rr_albedo();
     }
     for j in 0..t {
         let v = cam_v(j);
@@ -189,6 +192,7 @@ pub fn fill_pdfs<'a>(
         pdfs.p_eye[k] = v.pdf_fwd;
         pdfs.p_light[k] = v.pdf_rev;
         pdfs.delta[k] = v.delta;
+        pdfs.albedo[k] = v.rr_albedo();
     }
     let pt = cam_v(t - 1);
     pdfs.origin = if s >= 1 { light_v(0) } else { pt }.origin();

@@ -43,6 +43,7 @@ pub fn path_pdfs<'a>(scene: &Scene, x: &[Vertex], pdfs: &'a mut PathPdfs) -> &'a
     pdfs.origin = x[0].origin();
     for i in 0..n {
         pdfs.delta[i] = false;
+        pdfs.albedo[i] = x[i].rr_albedo();
         pdfs.p_light[i] = match i {
             0 => x[0].pdf_light_origin(scene),
             1 => x[0].pdf_light(scene, &x[1]),
@@ -59,14 +60,15 @@ pub fn path_pdfs<'a>(scene: &Scene, x: &[Vertex], pdfs: &'a mut PathPdfs) -> &'a
     pdfs
 }
 
-/// p_{s,t}(x) = prod_{i<s} p_light[i] prod_{i>=s} p_eye[i] (Veach eq. 10.6).
+/// p_{s,t}(x) = prod_{i<s} p_light[i] prod_{i>=s} p_eye[i] (Veach eq. 10.6), with Russian
+/// roulette survival when `pdfs.rr`.
 pub fn strategy_pdf(pdfs: &PathPdfs, s: usize) -> f32 {
     let mut p = 1.0f32;
     for i in 0..pdfs.n {
         p *= if i < s {
-            pdfs.p_light[i]
+            pdfs.light_density(i)
         } else {
-            pdfs.p_eye[i]
+            pdfs.eye_density(i)
         };
     }
     p
@@ -90,16 +92,16 @@ pub fn contribution_over_pdf(
     }
     let mut r = x[0].le(scene, &x[1]);
     if s >= 1 {
-        r /= pdfs.p_light[0];
+        r /= pdfs.light_density(0);
     }
     for i in 0..n - 1 {
         let g = geometry(&x[i], &x[i + 1]);
         // The edge (i, i+1) produced x_{i+1} on the light walk, x_i on the eye walk, or is
         // the connection (no density).
         let p = if i + 1 < s {
-            pdfs.p_light[i + 1]
+            pdfs.light_density(i + 1)
         } else if i >= s {
-            pdfs.p_eye[i]
+            pdfs.eye_density(i)
         } else {
             1.0
         };
@@ -111,5 +113,5 @@ pub fn contribution_over_pdf(
     let cam = &x[n - 1];
     let w = direction(cam, &x[n - 2]);
     let (we, _) = scene.camera.we(cam.p, w, margin);
-    r * (we / pdfs.p_eye[n - 1])
+    r * (we / pdfs.eye_density(n - 1))
 }

@@ -16,6 +16,26 @@
 //! densities and `p_light[1]` the disk density projected onto x_1, so every ratio still
 //! compares densities of one measure.
 
+//! With Russian roulette ([`PathPdfs::rr`]) a walk continues from its vertex of index i
+//! (counted from its own endpoint, which has index 0) with probability
+//! q = [`rr_survival`](albedo of the vertex, i), so the density of the next vertex is the
+//! BSDF density times q. Because q depends on the vertex and its index alone, every
+//! strategy's density stays a function of the path, and the weights still sum to one.
+
+/// Walk vertices with an index below this always continue (the first bounces are cheap and
+/// carry most of the light).
+pub const RR_START: usize = 3;
+
+/// Survival probability of Russian roulette at a vertex of walk index `index` whose
+/// [`crate::path::Vertex::rr_albedo`] is `albedo`.
+pub fn rr_survival(albedo: f32, index: usize) -> f32 {
+    if index < RR_START {
+        1.0
+    } else {
+        albedo.clamp(0.0, 1.0)
+    }
+}
+
 /// What the emitter x_0 of a path is, as far as the strategies are concerned.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Origin {
@@ -40,6 +60,10 @@ pub struct PathPdfs {
     pub delta: [bool; MAX_VERTICES],
     /// What x_0 is.
     pub origin: Origin,
+    /// Russian roulette survival basis of each vertex (used when `rr`).
+    pub albedo: [f32; MAX_VERTICES],
+    /// The walks used Russian roulette ([`rr_survival`]): densities include survival.
+    pub rr: bool,
 }
 
 impl Default for PathPdfs {
@@ -50,6 +74,8 @@ impl Default for PathPdfs {
             p_eye: [0.0; MAX_VERTICES],
             delta: [false; MAX_VERTICES],
             origin: Origin::Surface,
+            albedo: [1.0; MAX_VERTICES],
+            rr: false,
         }
     }
 }
@@ -74,6 +100,25 @@ impl PathPdfs {
         }
     }
 
+    /// Density with which the light walk generates x_k, survival at x_{k-1} included.
+    pub fn light_density(&self, k: usize) -> f32 {
+        if self.rr && k >= 1 {
+            self.p_light[k] * rr_survival(self.albedo[k - 1], k - 1)
+        } else {
+            self.p_light[k]
+        }
+    }
+
+    /// Density with which the eye walk generates x_k, survival at x_{k+1} included (x_{k+1}
+    /// has eye-walk index n - 2 - k).
+    pub fn eye_density(&self, k: usize) -> f32 {
+        if self.rr && k + 2 <= self.n {
+            self.p_eye[k] * rr_survival(self.albedo[k + 1], self.n - 2 - k)
+        } else {
+            self.p_eye[k]
+        }
+    }
+
     /// Power-heuristic weight of strategy `s` (number of light vertices).
     pub fn weight(&self, s: usize) -> f32 {
         let n = self.n;
@@ -81,7 +126,7 @@ impl PathPdfs {
         // Towards the camera: strategies s+1 .. n-1 (t >= 1).
         let mut r = 1.0f32;
         for k in s..n.saturating_sub(1) {
-            r *= remap0(self.p_light[k]) / remap0(self.p_eye[k]);
+            r *= remap0(self.light_density(k)) / remap0(self.eye_density(k));
             if self.possible(k + 1) {
                 sum += r * r;
             }
@@ -89,7 +134,7 @@ impl PathPdfs {
         // Towards the light: strategies s-1 .. 0.
         let mut r = 1.0f32;
         for k in (0..s).rev() {
-            r *= remap0(self.p_eye[k]) / remap0(self.p_light[k]);
+            r *= remap0(self.eye_density(k)) / remap0(self.light_density(k));
             if self.possible(k) {
                 sum += r * r;
             }

@@ -161,6 +161,12 @@ impl Vertex {
         }
     }
 
+    /// The survival probability basis of Russian roulette at this vertex
+    /// ([`crate::bsdf::Bsdf::continuation_albedo`]; 1 at endpoints).
+    pub fn rr_albedo(&self) -> f32 {
+        self.bsdf.map_or(1.0, |b| b.bsdf.continuation_albedo())
+    }
+
     pub fn spawn_point(&self) -> SpawnPoint {
         SpawnPoint {
             p: self.p,

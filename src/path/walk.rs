@@ -1,8 +1,11 @@
 //! Random walks that build camera and light subpaths (Veach thesis 10.2; pbrt-v3
 //! `RandomWalk`). Each new vertex gets its forward density (area measure; solid angle for
-//! an environment vertex); its predecessor gets the reverse one. The walks use no Russian roulette, so nothing outside `pdf_fwd` and
-//! `pdf_rev` affects the densities the MIS weights and the Metropolis modes evaluate.
+//! an environment vertex); its predecessor gets the reverse one. With `rr`, a walk continues
+//! from its vertex of index i with probability [`rr_survival`] (a function of the vertex and
+//! i alone, which [`super::PathPdfs`] applies on top of `pdf_fwd` / `pdf_rev`); without, it
+//! runs to its maximum length unless a BSDF sample is lost (fixed-length Metropolis walks).
 
+use super::mis::rr_survival;
 use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
@@ -22,6 +25,7 @@ fn random_walk<S: Sampler>(
     s: &mut S,
     max_vertices: usize,
     mode: TransportMode,
+    rr: bool,
     path: &mut Vec<Vertex>,
     c: &mut Counters,
 ) {
@@ -62,6 +66,15 @@ fn random_walk<S: Sampler>(
         if beta.is_black() || !beta.is_finite() {
             break;
         }
+        if rr {
+            let q = rr_survival(v.rr_albedo(), path.len() - 1);
+            if q < 1.0 {
+                if s.next_1d() >= q {
+                    break;
+                }
+                beta /= q;
+            }
+        }
         if bs.delta {
             let last = path.len() - 1;
             path[last].delta = true;
@@ -73,12 +86,14 @@ fn random_walk<S: Sampler>(
 /// Camera subpath through raster point `raster`: z_0 on the lens, then up to
 /// `max_depth + 1` vertices: surface vertices, and last an environment vertex if the ray
 /// escapes in a scene with an environment light (pbrt-v4's escaped-ray vertex). Reads the
-/// camera stream.
+/// camera stream. `rr`: Russian roulette (see the module comment).
+#[allow(clippy::too_many_arguments)]
 pub fn camera_subpath<S: Sampler>(
     scene: &Scene,
     raster: Vec2,
     s: &mut S,
     max_depth: u32,
+    rr: bool,
     path: &mut Vec<Vertex>,
     c: &mut Counters,
 ) {
@@ -94,6 +109,7 @@ pub fn camera_subpath<S: Sampler>(
         s,
         max_depth as usize + 1,
         TransportMode::Radiance,
+        rr,
         path,
         c,
     );
@@ -102,11 +118,12 @@ pub fn camera_subpath<S: Sampler>(
 /// Light subpath: y_0 chosen by power ([`crate::light::LightSet::sample`]: a point on an
 /// area light, a point light, or an environment direction), its first ray
 /// ([`crate::light::LightSet::sample_le`]), then up to `max_depth` surface vertices. Reads
-/// the light stream.
+/// the light stream. `rr`: Russian roulette (see the module comment).
 pub fn light_subpath<S: Sampler>(
     scene: &Scene,
     s: &mut S,
     max_depth: u32,
+    rr: bool,
     path: &mut Vec<Vertex>,
     c: &mut Counters,
 ) {
@@ -124,6 +141,7 @@ pub fn light_subpath<S: Sampler>(
         s,
         max_depth as usize,
         TransportMode::Importance,
+        rr,
         path,
         c,
     );
