@@ -1,4 +1,4 @@
-//! The command line: `mlt render`, `mlt compare`.
+//! The command line: `mlt render`, `mlt compare`, `mlt info`.
 //!
 //! Exit status: 0 done; 1 a failure while rendering (or `compare --max-relmse` exceeded);
 //! 2 bad input or usage; 130 after Ctrl-C (the image rendered so far is written first).
@@ -51,6 +51,18 @@ enum Command {
     Render(RenderArgs),
     /// Compare an image with a reference: mean, RMSE, relMSE, max difference.
     Compare(CompareArgs),
+    /// Describe a scene: geometry, lights, materials, camera, defaults (max_depth counts
+    /// bounces, path edges - 1; a Mitsuba max_depth counts edges and is converted).
+    Info(InfoArgs),
+}
+
+#[derive(Args)]
+struct InfoArgs {
+    /// Scene file (.toml or .xml); omitted: the built-in Cornell box.
+    scene: Option<PathBuf>,
+    /// Mitsuba scenes: override a `<default name=... value=...>`.
+    #[arg(short = 'D', value_parser = parse_define)]
+    define: Vec<(String, String)>,
 }
 
 #[derive(Args)]
@@ -388,6 +400,12 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
     Ok(0)
 }
 
+fn info(a: InfoArgs) -> Result<i32, Failure> {
+    let scene = load_with(a.scene.as_deref(), &a.define, false)?;
+    print!("{}", crate::info::summary(&scene));
+    Ok(0)
+}
+
 fn compare(a: CompareArgs) -> Result<i32, Failure> {
     let img = image_io::read_exr(&a.image).map_err(|e| input(format!("{e:#}")))?;
     let mut reference = image_io::read_exr(&a.reference).map_err(|e| input(format!("{e:#}")))?;
@@ -444,6 +462,7 @@ pub fn main() -> i32 {
     let res = match cli.command {
         Command::Render(a) => render(a),
         Command::Compare(a) => compare(a),
+        Command::Info(a) => info(a),
     };
     match res {
         Ok(code) => code,

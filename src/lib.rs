@@ -28,6 +28,7 @@ pub mod film;
 pub mod filter;
 pub mod geometry;
 pub mod image_io;
+pub mod info;
 pub mod integrator;
 pub mod light;
 pub mod material;

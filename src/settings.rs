@@ -52,6 +52,10 @@ pub struct RenderSettings {
     pub mlt: crate::mlt::MltSettings,
 }
 
+/// The deepest paths the renderer handles (bounces): BDPT's flat density arrays hold two
+/// full subpaths ([`crate::path::mis::MAX_VERTICES`]).
+pub const MAX_DEPTH: u32 = 64;
+
 impl RenderSettings {
     pub fn validate(&self) -> InputResult<()> {
         if self.spp == 0 {
@@ -63,6 +67,12 @@ impl RenderSettings {
             return Err(InputError::new(
                 "--time must be a positive number of seconds",
             ));
+        }
+        if self.max_depth > MAX_DEPTH {
+            return Err(InputError::new(format!(
+                "--max-depth must be at most {MAX_DEPTH} bounces, got {}",
+                self.max_depth
+            )));
         }
         let m = &self.mlt;
         if !(0.0..=1.0).contains(&m.large_step) {

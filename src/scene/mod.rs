@@ -32,9 +32,12 @@ pub struct TriangleAttr {
 /// Render settings a scene file may give; the command line overrides them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderDefaults {
+    /// Maximum number of bounces (path edges - 1).
     pub max_depth: u32,
     pub spp: u32,
     pub filter: FilterKind,
+    /// Where `max_depth` came from, when it was converted (for `mlt info`).
+    pub max_depth_note: Option<String>,
 }
 
 impl Default for RenderDefaults {
@@ -43,6 +46,7 @@ impl Default for RenderDefaults {
             max_depth: 10,
             spp: 16,
             filter: FilterKind::Box,
+            max_depth_note: None,
         }
     }
 }

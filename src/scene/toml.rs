@@ -244,6 +244,7 @@ pub fn parse_scene(text: &str, path: &Path, src: &Source) -> InputResult<Scene> 
         max_depth: doc.render.max_depth.unwrap_or(d.max_depth),
         spp: doc.render.spp.unwrap_or(d.spp),
         filter: doc.render.filter.unwrap_or(d.filter),
+        max_depth_note: None,
     };
 
     let mut names: HashMap<String, u32> = HashMap::new();

@@ -24,6 +24,7 @@ use crate::scene::builder::SceneBuilder;
 use crate::scene::obj::{ObjOptions, load_obj};
 use crate::scene::source::Source;
 use crate::scene::{RenderDefaults, Scene};
+use crate::settings::MAX_DEPTH;
 use glam::Vec3;
 use roxmltree::Document;
 use std::collections::HashMap;
@@ -79,9 +80,16 @@ pub fn parse_scene(
     let mut b = SceneBuilder::default();
     let mut defaults = RenderDefaults::default();
     let mut bitmaps = HashMap::new();
+    let mut integrator = false;
     for n in root.children().filter(|n| n.is_element()) {
         match n.tag_name().name() {
-            "default" | "integrator" | "bsdf" | "texture" => {}
+            "default" | "bsdf" | "texture" => {}
+            "integrator" => {
+                integrator = true;
+                let edges = cx.int(n, "max_depth", -1)?;
+                defaults.max_depth = mitsuba_depth(edges);
+                defaults.max_depth_note = Some(depth_note(edges, "the integrator's max_depth"));
+            }
             "sensor" => {
                 let kind = cx.attr(n, "type").unwrap_or_default();
                 if kind != "perspective" && kind != "thinlens" {
@@ -117,6 +125,13 @@ pub fn parse_scene(
                             FilterKind::Gaussian
                         }
                     };
+                }
+                if let Some(smp) = n.children().find(|c| c.has_tag_name("sampler")) {
+                    let spp = cx.int(smp, "sample_count", 4)?;
+                    if !(1..=1 << 24).contains(&spp) {
+                        return Err(cx.err(smp, format!("sample_count {spp} must be positive")));
+                    }
+                    defaults.spp = spp as u32;
                 }
                 let fov = cx.float(n, "fov", 45.0)?;
                 let axis = cx
@@ -251,6 +266,10 @@ pub fn parse_scene(
             other => cx.warn(n, format!("<{other}> is not supported: ignored")),
         }
     }
+    if !integrator {
+        defaults.max_depth = mitsuba_depth(-1);
+        defaults.max_depth_note = Some(depth_note(-1, "Mitsuba's default max_depth"));
+    }
     b.defaults = defaults;
     let scene = b.build_file(path)?;
     Ok((scene, cx.warnings))
@@ -293,6 +312,25 @@ fn emitter<'a>(
         other => cx.warn(n, format!("emitter {other:?} is not supported: ignored")),
     }
     Ok(())
+}
+
+/// Mitsuba's `max_depth` counts path edges (-1: unlimited); ours counts bounces = edges - 1,
+/// capped at [`MAX_DEPTH`].
+fn mitsuba_depth(edges: i64) -> u32 {
+    if edges < 0 {
+        MAX_DEPTH
+    } else {
+        (edges - 1).clamp(0, i64::from(MAX_DEPTH)) as u32
+    }
+}
+
+fn depth_note(edges: i64, what: &str) -> String {
+    let b = mitsuba_depth(edges);
+    if edges < 0 {
+        format!("{what} {edges} (unlimited path edges) -> {b} bounces (our cap)")
+    } else {
+        format!("{what} {edges} path edges -> {b} bounces")
+    }
 }
 
 /// Load a Mitsuba XML scene from disk.

@@ -1,0 +1,94 @@
+//! `mlt info`: what a scene contains and how the renderer will read it (the depth
+//! convention above all: our `max_depth` counts bounces, Mitsuba's counts path edges).
+
+use crate::light::Light;
+use crate::material::MaterialKind;
+use crate::scene::Scene;
+use std::fmt::Write;
+
+/// A human-readable summary of `scene`, one fact per line.
+pub fn summary(scene: &Scene) -> String {
+    let mut out = String::new();
+    let mut line = |s: String| {
+        let _ = writeln!(out, "{s}");
+    };
+    line(format!("scene        {}", scene.name));
+    line(format!("triangles    {}", scene.triangle_count()));
+    let c = &scene.camera_desc;
+    line(format!(
+        "camera       {}x{}, vertical fov {:.3} deg, {}",
+        scene.camera.width,
+        scene.camera.height,
+        c.fov_y,
+        if c.lens_radius > 0.0 {
+            format!(
+                "thin lens radius {} focused at {}",
+                c.lens_radius, c.focus_distance
+            )
+        } else {
+            "pinhole".to_string()
+        }
+    ));
+    let (mut area, mut point, mut env) = (0, 0, 0);
+    for l in &scene.lights.lights {
+        match l {
+            Light::Area(_) => area += 1,
+            Light::Point(_) => point += 1,
+            Light::Constant(_) => env += 1,
+        }
+    }
+    line(format!(
+        "lights       {area} emissive triangles, {point} point, {env} environment"
+    ));
+    let mut kinds: Vec<String> = Vec::new();
+    for m in &scene.materials {
+        let k = match m.kind {
+            MaterialKind::Diffuse { .. } => "diffuse",
+            MaterialKind::Conductor {
+                roughness: Some(_), ..
+            } => "roughconductor",
+            MaterialKind::Conductor { .. } => "conductor",
+            MaterialKind::Dielectric {
+                roughness: Some(_), ..
+            } => "roughdielectric",
+            MaterialKind::Dielectric { .. } => "dielectric",
+        };
+        kinds.push(k.to_string());
+    }
+    kinds.sort();
+    let mut counted: Vec<String> = Vec::new();
+    for k in &kinds {
+        let n = kinds.iter().filter(|x| *x == k).count();
+        let s = format!("{n} {k}");
+        if !counted.contains(&s) {
+            counted.push(s);
+        }
+    }
+    line(format!(
+        "materials    {} ({})",
+        scene.materials.len(),
+        counted.join(", ")
+    ));
+    line(format!("textures     {} bitmaps", scene.textures.len()));
+    let d = &scene.defaults;
+    line(format!(
+        "max_depth    {} bounces (path edges - 1){}",
+        d.max_depth,
+        d.max_depth_note
+            .as_ref()
+            .map(|n| format!(": {n}"))
+            .unwrap_or_default()
+    ));
+    line(format!("spp          {}", d.spp));
+    line(format!("filter       {:?}", d.filter).to_lowercase());
+    let f = &scene.features;
+    line(format!(
+        "features     textures {}, specular {}, thin lens {}, shading normals {}",
+        f.textures, f.specular, f.thin_lens, f.shading_normals
+    ));
+    line(format!(
+        "scale        world units x {} internally",
+        scene.scale
+    ));
+    out
+}
