@@ -231,7 +231,7 @@ fn bitmap_to_uv() {
     let t = Texture::bitmap(0).with_to_uv(Affine2::from_scale(Vec2::new(0.5, 1.0)));
     // u = 0.5 becomes 0.25: the centre of the left (red) texel.
     assert_eq!(
-        t.eval(Vec2::new(0.5, 0.5), &[bm.clone()]),
+        t.eval(Vec2::new(0.5, 0.5), std::slice::from_ref(&bm)),
         Rgb::new(1.0, 0.0, 0.0)
     );
     assert_eq!(
