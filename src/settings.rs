@@ -52,8 +52,8 @@ pub struct RenderSettings {
     pub mlt: crate::mlt::MltSettings,
 }
 
-/// The deepest paths the renderer handles (bounces): BDPT's flat density arrays hold two
-/// full subpaths ([`crate::path::mis::MAX_VERTICES`]).
+/// The deepest paths the bidirectional modes handle (bounces): BDPT's flat density arrays
+/// hold two full subpaths ([`crate::path::mis::MAX_VERTICES`]). `pt` has no limit.
 pub const MAX_DEPTH: u32 = 64;
 
 impl RenderSettings {
@@ -68,9 +68,10 @@ impl RenderSettings {
                 "--time must be a positive number of seconds",
             ));
         }
-        if self.max_depth > MAX_DEPTH {
+        if self.mode != Mode::Pt && self.max_depth > MAX_DEPTH {
             return Err(InputError::new(format!(
-                "--max-depth must be at most {MAX_DEPTH} bounces, got {}",
+                "--max-depth must be at most {MAX_DEPTH} bounces in {} mode, got {}",
+                self.mode.name(),
                 self.max_depth
             )));
         }
