@@ -95,7 +95,14 @@ impl<'a> Ctx<'a> {
                         i
                     }
                 };
-                Texture::bitmap(index)
+                // Mitsuba addresses bitmaps with v down from the top row (its OBJ loader's
+                // flip_tex_coords turns OBJ's v-up coordinates into that); our bitmaps are
+                // v up, so the lookup flips v after to_uv.
+                let flip = Affine2::from_mat2_translation(
+                    Mat2::from_diagonal(Vec2::new(1.0, -1.0)),
+                    Vec2::new(0.0, 1.0),
+                );
+                return Ok(Texture::bitmap(index).with_to_uv(flip * to_uv));
             }
             "checkerboard" => Texture::Checkerboard {
                 color0: self.rgb(tex, "color0", Rgb::splat(0.4))?,
