@@ -1,0 +1,267 @@
+//! The parameter distributions of Veach's mutations (Veach and Guibas 1997; thesis 11.4):
+//! the bidirectional mutation's deletion and addition lengths, the log-uniform
+//! perturbation sizes, and the fixed mixture that picks a mutation each iteration.
+//! Each distribution gives both a sampler and the probability (or density) that the
+//! transition density T of the acceptance ratio needs, from the same table.
+
+use std::fmt;
+
+/// Longest subpath a bidirectional mutation deletes or adds (vertices), and the size of the
+/// length tables.
+pub const MAX_LENGTH: usize = 66;
+
+/// A probability mass function over 1..=n (index 0 unused), normalised.
+#[derive(Clone, Debug)]
+pub struct LengthPmf {
+    p: [f32; MAX_LENGTH + 1],
+    n: usize,
+}
+
+impl LengthPmf {
+    /// From unnormalised weights w(k) for k in 1..=n; `None` when they sum to zero.
+    fn from_weights(n: usize, w: impl Fn(usize) -> f32) -> Option<Self> {
+        let n = n.min(MAX_LENGTH);
+        let mut p = [0.0; MAX_LENGTH + 1];
+        let mut sum = 0.0;
+        for (k, pk) in p.iter_mut().enumerate().take(n + 1).skip(1) {
+            *pk = w(k).max(0.0);
+            sum += *pk;
+        }
+        if !(sum > 0.0) {
+            return None;
+        }
+        for pk in &mut p[1..=n] {
+            *pk /= sum;
+        }
+        Some(Self { p, n })
+    }
+
+    /// Probability of length `k` (0 outside 1..=n).
+    pub fn prob(&self, k: usize) -> f32 {
+        if (1..=self.n).contains(&k) {
+            self.p[k]
+        } else {
+            0.0
+        }
+    }
+
+    /// The largest length with non-zero probability.
+    pub fn max_len(&self) -> usize {
+        self.n
+    }
+
+    /// Invert the CDF at `u` in [0, 1).
+    pub fn sample(&self, u: f32) -> usize {
+        let mut acc = 0.0;
+        let mut last = 1;
+        for k in 1..=self.n {
+            if self.p[k] > 0.0 {
+                last = k;
+                acc += self.p[k];
+                if u < acc {
+                    return k;
+                }
+            }
+        }
+        last
+    }
+}
+
+/// pd1: the number of edges kd a bidirectional mutation deletes (thesis 11.4.2.1),
+/// pd1[1] = 0.25, pd1[2] = 0.5, pd1[k] = 2^-k for k > 2, over the lengths `1..=k_max` that
+/// the current path allows, normalised.
+pub fn deletion_lengths(k_max: usize) -> Option<LengthPmf> {
+    LengthPmf::from_weights(k_max, |k| match k {
+        1 => 0.25,
+        2 => 0.5,
+        _ => 0.5f32.powi(k as i32),
+    })
+}
+
+/// pa1: the number of edges ka added, centred on the deleted `kd`: 0.5 at kd, 0.15 at
+/// kd +- 1, 0.2 * 2^-j at kd +- j for j >= 2, truncated to `1..=ka_max` and normalised.
+pub fn addition_lengths(kd: usize, ka_max: usize) -> Option<LengthPmf> {
+    LengthPmf::from_weights(ka_max, |k| match k.abs_diff(kd) {
+        0 => 0.5,
+        1 => 0.15,
+        j => 0.2 * 0.5f32.powi(j as i32),
+    })
+}
+
+/// A size drawn log-uniformly from [lo, hi]: x = lo (hi / lo)^u, density 1 / (x ln(hi/lo)).
+/// Lens perturbations draw a raster distance (pixels), caustic perturbations an angle
+/// (radians) (thesis 11.4.3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogUniform {
+    pub lo: f32,
+    pub hi: f32,
+}
+
+impl LogUniform {
+    pub fn sample(&self, u: f32) -> f32 {
+        self.lo * (self.hi / self.lo).powf(u)
+    }
+
+    /// Density on the line at `x` (zero outside [lo, hi]).
+    pub fn pdf(&self, x: f32) -> f32 {
+        if x < self.lo || x > self.hi {
+            0.0
+        } else {
+            1.0 / (x * (self.hi / self.lo).ln())
+        }
+    }
+
+    /// Density of a 2D offset of length `r` in a uniformly random direction: p(r) / (2 pi r)
+    /// per unit area, the measure a lens perturbation's raster offset has.
+    pub fn pdf_disk(&self, r: f32) -> f32 {
+        self.pdf(r) / (2.0 * std::f32::consts::PI * r)
+    }
+}
+
+/// Lens perturbation radii in pixels: from 0.1 to the radius of a disc covering 5% of an
+/// image of `width` x `height` pixels (thesis p. 354).
+pub fn lens_radii(width: u32, height: u32) -> LogUniform {
+    let r2 = (0.05 * width as f32 * height as f32 / std::f32::consts::PI).sqrt();
+    LogUniform {
+        lo: 0.1,
+        hi: r2.max(0.2),
+    }
+}
+
+/// Caustic perturbation angles in radians (thesis 11.4.3.2).
+pub const CAUSTIC_ANGLES: LogUniform = LogUniform { lo: 1e-4, hi: 0.1 };
+
+/// The five mutations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mutation {
+    Bidirectional,
+    Lens,
+    Caustic,
+    MultiChain,
+    LensSubpath,
+}
+
+impl Mutation {
+    pub const ALL: [Mutation; 5] = [
+        Mutation::Bidirectional,
+        Mutation::Lens,
+        Mutation::Caustic,
+        Mutation::MultiChain,
+        Mutation::LensSubpath,
+    ];
+
+    /// The name used by `--mutations`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mutation::Bidirectional => "bidir",
+            Mutation::Lens => "lens",
+            Mutation::Caustic => "caustic",
+            Mutation::MultiChain => "multichain",
+            Mutation::LensSubpath => "lenssubpath",
+        }
+    }
+}
+
+/// Fixed selection probabilities, one per mutation; they never depend on the current path
+/// (a mutation that does not apply to it is a rejection), which keeps detailed balance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MutationMix {
+    pub p: [f32; 5],
+}
+
+impl Default for MutationMix {
+    /// bidir 0.4, lens 0.2, caustic 0.2, multichain 0.1, lenssubpath 0.1.
+    fn default() -> Self {
+        Self {
+            p: [0.4, 0.2, 0.2, 0.1, 0.1],
+        }
+    }
+}
+
+/// A `--mutations` value that cannot be used.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MixError(pub String);
+
+impl fmt::Display for MixError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl MutationMix {
+    /// Parse `name=weight,...` (weights need not sum to one; unnamed mutations get 0).
+    pub fn parse(s: &str) -> Result<Self, MixError> {
+        let mut p = [0.0f32; 5];
+        for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+            let (name, w) = item
+                .split_once('=')
+                .ok_or_else(|| MixError(format!("'{item}': expected NAME=WEIGHT")))?;
+            let i = Mutation::ALL
+                .iter()
+                .position(|m| m.name() == name.trim())
+                .ok_or_else(|| {
+                    MixError(format!(
+                        "unknown mutation '{}' (bidir, lens, caustic, multichain, lenssubpath)",
+                        name.trim()
+                    ))
+                })?;
+            let w: f32 = w
+                .trim()
+                .parse()
+                .map_err(|_| MixError(format!("'{item}': weight is not a number")))?;
+            if !(w >= 0.0) || !w.is_finite() {
+                return Err(MixError(format!("'{item}': weight must be >= 0")));
+            }
+            p[i] = w;
+        }
+        Self { p }.normalised()
+    }
+
+    fn normalised(mut self) -> Result<Self, MixError> {
+        let sum: f32 = self.p.iter().sum();
+        if !(sum > 0.0) {
+            return Err(MixError("every mutation has weight 0".into()));
+        }
+        for x in &mut self.p {
+            *x /= sum;
+        }
+        Ok(self)
+    }
+
+    /// Switch off the mutations `applies` rejects for the whole scene (once, at start) and
+    /// renormalise the rest; returns the new mix and the names switched off.
+    pub fn restricted(
+        &self,
+        applies: impl Fn(Mutation) -> bool,
+    ) -> Result<(Self, Vec<&'static str>), MixError> {
+        let mut out = *self;
+        let mut off = Vec::new();
+        for (i, m) in Mutation::ALL.iter().enumerate() {
+            if out.p[i] > 0.0 && !applies(*m) {
+                out.p[i] = 0.0;
+                off.push(m.name());
+            }
+        }
+        Ok((out.normalised()?, off))
+    }
+
+    pub fn prob(&self, m: Mutation) -> f32 {
+        self.p[Mutation::ALL.iter().position(|x| *x == m).expect("listed")]
+    }
+
+    /// Pick a mutation with `u` in [0, 1).
+    pub fn sample(&self, u: f32) -> Mutation {
+        let mut acc = 0.0;
+        let mut last = Mutation::Bidirectional;
+        for (i, m) in Mutation::ALL.iter().enumerate() {
+            if self.p[i] > 0.0 {
+                last = *m;
+                acc += self.p[i];
+                if u < acc {
+                    return *m;
+                }
+            }
+        }
+        last
+    }
+}
