@@ -239,3 +239,33 @@ fn bitmap_to_uv() {
         Rgb::new(0.0, 0.0, 1.0)
     );
 }
+
+/// Anisotropic roughness follows dp/du: on a rectangle whose u runs along world +x, rotated
+/// 90 degrees about its normal, the shading frame's first axis turns with it (isotropic
+/// materials keep the plain frame of the normal).
+#[test]
+fn anisotropic_frame_follows_dpdu() {
+    for (angle, expect) in [(0.0f32, glam::Vec3::X), (90.0, glam::Vec3::Y)] {
+        let text = format!(
+            "{CAMERA}\n[materials.brushed]\ntype = \"roughconductor\"\nalpha_u = 0.05\nalpha_v = 0.3\n\
+             [materials.lamp]\ntype = \"diffuse\"\nemission = [1, 1, 1]\n\n\
+             [[shape]]\nobj = \"../tests/data/rectangle.obj\"\nmaterial = \"brushed\"\n\
+             transform = {{ rotate = [0, 0, 1, {angle}] }}\n\n\
+             [[shape]]\nobj = \"furnace.obj\"\nmaterial = \"lamp\"\ntransform = {{ scale = 10.0 }}\n"
+        );
+        let s = parse_scene(&text, &scenes_dir().join("m.toml"), &Source::Disk).unwrap();
+        let ray = mlt::geometry::Ray::new(
+            glam::Vec3::new(0.1, 0.2, 1.0) * s.scale,
+            glam::Vec3::new(0.0, 0.0, -1.0),
+        );
+        let hit = s.intersect(&ray).expect("the ray hits the rectangle");
+        let b = s.bsdf(&hit);
+        assert!(b.bsdf.is_anisotropic());
+        assert!(
+            (b.shading.s - expect).length() < 1e-4,
+            "rotate {angle}: s = {}",
+            b.shading.s
+        );
+        assert!((b.shading.n - glam::Vec3::Z).length() < 1e-6);
+    }
+}

@@ -126,6 +126,17 @@ impl Bsdf {
         }
     }
 
+    /// True when the roughness differs along the two tangent axes (the shading frame's
+    /// orientation then matters).
+    pub fn is_anisotropic(&self) -> bool {
+        match self {
+            Bsdf::RoughConductor { mf, .. } | Bsdf::RoughDielectric { mf, .. } => {
+                mf.alpha_x != mf.alpha_y
+            }
+            _ => false,
+        }
+    }
+
     /// True for the interfaces that transmit (always two-sided, whatever the material says).
     pub fn transmits(&self) -> bool {
         matches!(self, Bsdf::Dielectric { .. } | Bsdf::RoughDielectric { .. })

@@ -162,12 +162,39 @@ impl Scene {
         let bsdf = m.bsdf(hit.uv, &self.textures);
         // Dielectrics separate two media and are two-sided by nature.
         let one_sided = !m.two_sided && !bsdf.transmits();
+        let shading = if bsdf.is_anisotropic() {
+            self.uv_frame(hit).unwrap_or_else(|| Frame::from_z(hit.ns))
+        } else {
+            Frame::from_z(hit.ns)
+        };
         SurfaceBsdf {
             bsdf,
-            shading: Frame::from_z(hit.ns),
+            shading,
             ng: hit.ng,
             one_sided,
         }
+    }
+
+    /// The shading frame with its first axis along dp/du (projected into the shading
+    /// plane), so that anisotropic roughness follows the texture parametrisation as in pbrt;
+    /// `None` without uvs or for a degenerate parametrisation.
+    fn uv_frame(&self, hit: &SurfaceHit) -> Option<Frame> {
+        let p = &self.positions[hit.tri as usize];
+        let t = self.attrs[hit.tri as usize].uvs?;
+        let (du1, dv1) = (t[1].x - t[0].x, t[1].y - t[0].y);
+        let (du2, dv2) = (t[2].x - t[0].x, t[2].y - t[0].y);
+        let det = du1 * dv2 - dv1 * du2;
+        if det.abs() < 1e-12 {
+            return None;
+        }
+        let dpdu = ((p[1] - p[0]) * dv2 - (p[2] - p[0]) * dv1) / det;
+        let n = hit.ns;
+        let s = (dpdu - n * n.dot(dpdu)).try_normalize()?;
+        Some(Frame {
+            s,
+            t: n.cross(s),
+            n,
+        })
     }
 
     /// Change the image size, keeping the vertical field of view.
