@@ -510,3 +510,51 @@ fn conductor_fresnel_closed_forms() {
         }
     );
 }
+
+/// Extreme parameters never produce NaN or infinity, and the albedo stays at most one:
+/// roughness from just above the smooth cut-off to 1, indices near 1 and high, every
+/// direction including the horizon.
+#[test]
+fn extreme_parameters_stay_finite() {
+    let mut rng = Uniform::new(9900);
+    for d in [Distribution::Beckmann, Distribution::Ggx] {
+        for alpha in [1.1e-3f32, 0.01, 0.5, 1.0] {
+            let mf = Microfacet::isotropic(d, alpha);
+            for bsdf in [
+                conductor(mf),
+                Bsdf::RoughDielectric { eta: 1.0001, mf },
+                Bsdf::RoughDielectric { eta: 3.0, mf },
+                Bsdf::RoughDielectric { eta: 1.0 / 3.0, mf },
+            ] {
+                let mut albedo = MeanVar::default();
+                for k in 0..20_000 {
+                    let wo = if k % 10 == 0 {
+                        dir(1e-6, rng.f32() * std::f32::consts::TAU)
+                    } else {
+                        rng.sphere()
+                    };
+                    let mode = if k % 2 == 0 { Radiance } else { Importance };
+                    let wi = rng.sphere();
+                    let f = bsdf.eval_local(wo, wi, mode);
+                    let p = bsdf.pdf_local(wo, wi);
+                    assert!(f.is_finite() && p.is_finite() && p >= 0.0, "{bsdf:?}");
+                    let w = match bsdf.sample_local(wo, rng.f32(), rng.vec2(), Importance) {
+                        Some(s) => {
+                            assert!(s.f.is_finite() && s.pdf.is_finite() && s.pdf > 0.0);
+                            assert!((s.wi.length() - 1.0).abs() < 1e-4, "{bsdf:?}: {}", s.wi);
+                            s.weight(s.wi.z).r
+                        }
+                        None => 0.0,
+                    };
+                    assert!(w.is_finite(), "{bsdf:?}: weight {w}");
+                    albedo.push(f64::from(w));
+                }
+                assert!(
+                    albedo.mean <= 1.0 + N_SE * albedo.std_error() + 1e-6,
+                    "{bsdf:?}: albedo {}",
+                    albedo.mean
+                );
+            }
+        }
+    }
+}
