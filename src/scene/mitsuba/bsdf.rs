@@ -18,14 +18,7 @@ impl<'a> Ctx<'a> {
         sink: &mut TextureSink,
     ) -> InputResult<Material> {
         if n.has_tag_name("ref") {
-            let id = self.attr(n, "id").unwrap_or_default();
-            let target = *self
-                .ids
-                .get(&id)
-                .ok_or_else(|| self.err(n, format!("unknown id '{id}'")))?;
-            if !target.has_tag_name("bsdf") {
-                return Err(self.err(n, format!("id '{id}' is not a bsdf")));
-            }
+            let target = self.deref(n, "bsdf")?;
             return self.bsdf(target, two_sided, sink);
         }
         let name = self.attr(n, "id").unwrap_or_else(|| "bsdf".into());

@@ -42,6 +42,18 @@ impl<'a> Ctx<'a> {
         }
         Some(out)
     }
+    /// The element a `<ref id=...>` names, which must be a `<tag>`.
+    pub fn deref(&self, r: Node<'a, 'a>, tag: &str) -> InputResult<Node<'a, 'a>> {
+        let id = self.attr(r, "id").unwrap_or_default();
+        let target = *self
+            .ids
+            .get(&id)
+            .ok_or_else(|| self.err(r, format!("unknown id '{id}'")))?;
+        if !target.has_tag_name(tag) {
+            return Err(self.err(r, format!("id '{id}' is not a {tag}")));
+        }
+        Ok(target)
+    }
     /// Child property `<TYPE name="NAME" value=...>`.
     pub fn prop(&self, n: Node<'a, 'a>, name: &str) -> Option<Node<'a, 'a>> {
         n.children()

@@ -34,17 +34,7 @@ impl<'a> Ctx<'a> {
         };
         let tex = match p.tag_name().name() {
             "texture" => p,
-            "ref" => {
-                let id = self.attr(p, "id").unwrap_or_default();
-                let t = *self
-                    .ids
-                    .get(&id)
-                    .ok_or_else(|| self.err(p, format!("unknown id '{id}'")))?;
-                if !t.has_tag_name("texture") {
-                    return Err(self.err(p, format!("id '{id}' is not a texture")));
-                }
-                t
-            }
+            "ref" => self.deref(p, "texture")?,
             _ => return Ok(Texture::Constant(self.rgb(n, name, default)?)),
         };
         let to_uv = match tex
