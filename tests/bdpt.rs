@@ -206,13 +206,14 @@ fn each_strategy_alone_gives_the_same_image() {
     }
 }
 
-/// BDPT and PT converge to the same image on the Cornell box and on the glass and mirror
-/// scene (mean within 1%, blocks within their noise).
+/// BDPT and PT converge to the same image on the Cornell box, the glass and mirror scene
+/// and the glossy (microfacet) scene (mean within 1%, blocks within their noise).
 #[test]
 fn bdpt_matches_pt() {
     for (name, bdpt_spp, pt_spp) in [
         ("cornell-box.toml", 32, 128),
         ("glass-mirror.toml", 64, 256),
+        ("glossy.toml", 64, 256),
     ] {
         let mut scene = load(name);
         scene.set_resolution(48, 48);
