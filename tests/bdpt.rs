@@ -58,6 +58,38 @@ fn path_space_core_is_consistent_with_point_and_environment_lights() {
     assert!(by_origin.iter().all(|&n| n > 100), "{by_origin:?}");
 }
 
+/// Paths whose f32 evaluation is ill-conditioned, where the walk's values (from sampled
+/// directions) and those recomputed from vertex positions legitimately differ by more than
+/// the comparison's 0.5%: a direction within 1e-3 of a vertex's shading or geometric
+/// horizon (rounding of the hit point, ~1e-6 relative, is then 0.1% or more of the cosine),
+/// or a refraction through a rough dielectric near grazing on its micronormal (near the
+/// critical angle 1 - F has infinite slope; see `near_critical` in `tests/microfacet.rs`).
+fn ill_conditioned(x: &[Vertex]) -> bool {
+    use mlt::bsdf::Bsdf;
+    for i in 1..x.len().saturating_sub(1) {
+        let v = &x[i];
+        let Some(b) = v.bsdf else { continue };
+        let a = (x[i - 1].p - v.p).normalize();
+        let c = (x[i + 1].p - v.p).normalize();
+        for w in [a, c] {
+            if w.dot(v.ns).abs() < 1e-3 || w.dot(v.ng).abs() < 1e-3 {
+                return true;
+            }
+        }
+        if let Bsdf::RoughDielectric { eta, .. } = b.bsdf {
+            let (lo, li) = (b.shading.to_local(a), b.shading.to_local(c));
+            if lo.z * li.z < 0.0 {
+                let etap = if lo.z > 0.0 { eta } else { 1.0 / eta };
+                let h = (lo + li * etap).normalize();
+                if lo.dot(h).abs().min(li.dot(h).abs()) < 0.1 {
+                    return true;
+                }
+            }
+        }
+    }
+    false
+}
+
 /// Walk random subpath pairs of `scene` (with Russian roulette when `rr`: then the densities
 /// and C* both include survival) and check every strategy (see above); returns how
 /// many weight sums, delta paths and path-space identities were checked, the last also by
@@ -77,6 +109,7 @@ fn check_path_space_core(
     let mut weights = Vec::new();
     let mut c = Counters::default();
     let (mut checked_sum, mut with_delta, mut checked_core) = (0, 0, 0);
+    let mut skipped = 0usize;
     for i in 0..pairs {
         let mut smp = Independent::new(17, i, 0);
         smp.start_stream(Stream::Camera);
@@ -138,10 +171,16 @@ fn check_path_space_core(
                         );
                     }
                 }
+                if ill_conditioned(&x) {
+                    skipped += 1;
+                    continue;
+                }
                 let expect = contribution_over_pdf(scene, &x, &fresh, s, 1.0);
-                if s + t <= 4 {
-                    // Short paths: f and p separately are still representable in f32.
-                    let direct = path_contribution(scene, &x, 1.0) / strategy_pdf(&fresh, s);
+                let f = path_contribution(scene, &x, 1.0);
+                if s + t <= 4 && f.r > 1e6 * f32::MIN_POSITIVE {
+                    // Short paths: f and p separately are still representable in f32 (unless
+                    // f itself is nearly subnormal, as for a path in a lobe's far tail).
+                    let direct = f / strategy_pdf(&fresh, s);
                     assert!(
                         rel(direct.r, expect.r) < 5e-3,
                         "({s},{t}): {direct:?} vs {expect:?}"
@@ -169,6 +208,11 @@ fn check_path_space_core(
             }
         }
     }
+    // Ill-conditioned paths are rare; a test that skipped most of its paths would say little.
+    assert!(
+        skipped * 20 <= checked_core.max(1),
+        "{skipped} ill-conditioned paths skipped against {checked_core} checked"
+    );
     (checked_sum, with_delta, checked_core, by_origin)
 }
 
@@ -181,6 +225,21 @@ fn bdpt_settings(
     RenderSettings {
         strategy,
         ..settings(Mode::Bdpt, spp, max_depth, FilterKind::Box, seed)
+    }
+}
+
+/// The same on the glossy scene, whose every non-diffuse BSDF is a microfacet lobe (rough
+/// conductors of roughness 0.02-0.3, GGX and Beckmann, one anisotropic; a rough dielectric),
+/// several on spheres with smooth shading normals: their densities are not symmetric in
+/// (wo, wi), and their vertices are not delta, so the shading-normal BSDF of the path-space
+/// f(x) (Veach 5.3.3) is checked against the estimators' shading cosines.
+#[test]
+fn path_space_core_is_consistent_with_microfacets() {
+    let mut scene = load("glossy.toml");
+    scene.set_resolution(32, 32);
+    for rr in [false, true] {
+        let (sum, _, core, _) = check_path_space_core(&scene, 3000, rr);
+        assert!(sum > 2000 && core > 1000, "rr {rr}: {sum} {core}");
     }
 }
 

@@ -6,13 +6,53 @@
 //! x_0 is a direction, measured in solid angle (G(x_0, x_1) = |cos| at x_1); a point light
 //! x_0 emits its intensity, with the delta in position left out of both f and p.
 //! f(x) = Le(x_0 -> x_1) G(x_0, x_1) prod_{i=1}^{n-2} f_s(x_{i-1} -> x_i -> x_{i+1})
-//! G(x_i, x_{i+1}) We(x_{n-2} -> x_{n-1}) (Veach eq. 8.7), with radiance-mode BSDFs.
+//! G(x_i, x_{i+1}) We(x_{n-2} -> x_{n-1}) (Veach eq. 8.7), with radiance-mode BSDFs. With
+//! shading normals, G uses the geometric normals (the true area Jacobians, which the
+//! densities' `convert_density` also uses) and f_s at x_i is the shading-normal BSDF of
+//! Veach's thesis (section 5.3.3), f_s |w.ns| / |w.ng| with w towards the light side. That is
+//! the integrand BDPT's estimates have: its connections use shading normals in G, and the
+//! importance-mode adjoint turns that into the same product (tested).
 
 use super::mis::PathPdfs;
-use super::vertex::{Vertex, direction, geometry};
+use super::vertex::{Vertex, VertexKind, direction};
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
 use crate::scene::Scene;
+
+/// G(a, b) = |cos_a| |cos_b| / r^2 with the geometric normals; an environment end counts
+/// in solid angle, a point light has no cosine.
+fn geometry_geo(a: &Vertex, b: &Vertex) -> f32 {
+    let cos = |v: &Vertex, w: glam::Vec3| {
+        if v.kind == VertexKind::PointLight {
+            1.0
+        } else {
+            v.ng.dot(w).abs()
+        }
+    };
+    if a.kind == VertexKind::Environment {
+        return cos(b, a.ng);
+    }
+    if b.kind == VertexKind::Environment {
+        return cos(a, b.ng);
+    }
+    let d = b.p - a.p;
+    let d2 = d.length_squared();
+    if d2 == 0.0 {
+        return 0.0;
+    }
+    let w = d / d2.sqrt();
+    cos(a, w) * cos(b, w) / d2
+}
+
+/// |w.ns| / |w.ng| at surface vertex `v` for the direction `w` towards the light side
+/// (1 where the shading normal is the geometric one, and at endpoints).
+fn shading_factor(v: &Vertex, w: glam::Vec3) -> f32 {
+    if v.bsdf.is_none() || v.ns == v.ng {
+        return 1.0;
+    }
+    let g = w.dot(v.ng).abs();
+    if g == 0.0 { 0.0 } else { w.dot(v.ns).abs() / g }
+}
 
 /// f(x) for a path without delta vertices (a delta vertex's f is a distribution), area
 /// measure on every vertex; zero if any factor is. Visibility is not tested.
@@ -23,10 +63,11 @@ pub fn path_contribution(scene: &Scene, x: &[Vertex], margin: f32) -> Rgb {
     }
     let mut f = x[0].le(scene, &x[1]);
     for i in 0..n - 1 {
-        f *= geometry(&x[i], &x[i + 1]);
+        f *= geometry_geo(&x[i], &x[i + 1]);
         if i >= 1 {
             // Radiance flows x_{i-1} -> x_i -> x_{i+1}: wo towards the camera side.
-            f *= x[i].f(&x[i + 1], &x[i - 1], TransportMode::Radiance);
+            f *= x[i].f(&x[i + 1], &x[i - 1], TransportMode::Radiance)
+                * shading_factor(&x[i], direction(&x[i], &x[i - 1]));
         }
     }
     let cam = &x[n - 1];
@@ -95,7 +136,7 @@ pub fn contribution_over_pdf(
         r /= pdfs.light_density(0);
     }
     for i in 0..n - 1 {
-        let g = geometry(&x[i], &x[i + 1]);
+        let g = geometry_geo(&x[i], &x[i + 1]);
         // The edge (i, i+1) produced x_{i+1} on the light walk, x_i on the eye walk, or is
         // the connection (no density).
         let p = if i + 1 < s {
@@ -107,7 +148,8 @@ pub fn contribution_over_pdf(
         };
         r *= g / p;
         if i >= 1 {
-            r *= x[i].f(&x[i + 1], &x[i - 1], TransportMode::Radiance);
+            r *= x[i].f(&x[i + 1], &x[i - 1], TransportMode::Radiance)
+                * shading_factor(&x[i], direction(&x[i], &x[i - 1]));
         }
     }
     let cam = &x[n - 1];
