@@ -91,3 +91,41 @@ fn furnace_bdpt() {
     check_furnace_mode(Mode::Bdpt, FilterKind::Box, 4, 8, 6);
     check_furnace_mode(Mode::Bdpt, FilterKind::Tent, 4, 8, 7);
 }
+
+/// A lossless glass sphere (flat facets, ior 1.5) inside the furnace changes nothing:
+/// radiance through it is still 1 with enough bounces (pt at depth 1000, against 1), and at
+/// depth 64, where rays trapped between facets lose about 0.25%, bdpt (whose light
+/// subpaths refract through the glass in importance transport) agrees with pt. Checked on
+/// the block of pixels that see the sphere's middle.
+#[test]
+fn glass_in_the_furnace_changes_nothing() {
+    let text = std::fs::read_to_string(scenes_dir().join("furnace.toml")).unwrap()
+        + "\n[materials.glass]\ntype = \"dielectric\"\nior = 1.5\n\n[[shape]]\n\
+           obj = \"../tests/data/flat-sphere.obj\"\nmaterial = \"glass\"\n\
+           transform = { scale = 0.4, translate = [0.3, -0.2, -0.6] }\n";
+    let mut scene = scene_from_text("glass-furnace.toml", &text);
+    scene.set_resolution(32, 32);
+    // The camera looks at the sphere's centre: the middle 8x8 pixels see through it.
+    let centre = |mode, spp, depth, seed| {
+        let out = render(&scene, &settings(mode, spp, depth, FilterKind::Box, seed));
+        assert_eq!(out.counters.nonfinite, 0);
+        let lum = luminance(&out.pixels);
+        let c: Vec<f64> = (12..20)
+            .flat_map(|y| (12..20).map(move |x| y * 32 + x))
+            .map(|i| lum[i])
+            .collect();
+        mean_se(&c)
+    };
+    let (m, se) = centre(Mode::Pt, 1024, 1000, 11);
+    assert!(
+        (m - 1.0).abs() < 4.5 * se,
+        "pt through the glass: {m} (se {se}) vs 1"
+    );
+    let (mp, sp) = centre(Mode::Pt, 1024, 64, 12);
+    let (mb, sb) = centre(Mode::Bdpt, 256, 64, 13);
+    let tol = 4.5 * (sp * sp + sb * sb).sqrt();
+    assert!(
+        (mp - mb).abs() < tol,
+        "depth 64 through the glass: pt {mp} (se {sp}) vs bdpt {mb} (se {sb})"
+    );
+}
