@@ -40,7 +40,7 @@ pub fn summary(scene: &Scene) -> String {
     line(format!(
         "lights       {area} emissive triangles, {point} point, {env} environment"
     ));
-    let mut kinds: Vec<String> = Vec::new();
+    let mut kinds: std::collections::BTreeMap<&str, usize> = Default::default();
     for m in &scene.materials {
         let k = match m.kind {
             MaterialKind::Diffuse { .. } => "diffuse",
@@ -53,17 +53,9 @@ pub fn summary(scene: &Scene) -> String {
             } => "roughdielectric",
             MaterialKind::Dielectric { .. } => "dielectric",
         };
-        kinds.push(k.to_string());
+        *kinds.entry(k).or_default() += 1;
     }
-    kinds.sort();
-    let mut counted: Vec<String> = Vec::new();
-    for k in &kinds {
-        let n = kinds.iter().filter(|x| *x == k).count();
-        let s = format!("{n} {k}");
-        if !counted.contains(&s) {
-            counted.push(s);
-        }
-    }
+    let counted: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
     line(format!(
         "materials    {} ({})",
         scene.materials.len(),

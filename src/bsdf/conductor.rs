@@ -35,9 +35,7 @@ impl ConductorFresnel {
             ),
         }
     }
-}
 
-impl ConductorFresnel {
     /// A named metal (Mitsuba's names): RGB fits of the measured spectral eta and k of gold,
     /// silver, copper, aluminium and chromium, relative to vacuum; "none" is the mirror.
     pub fn named(name: &str) -> Option<Self> {

@@ -120,17 +120,17 @@ impl Microfacet {
         // Stretch to the configuration with unit roughness (Heitz 2014, section 5.3).
         let ws = Vec3::new(self.alpha_x * w.x, self.alpha_y * w.y, w.z).try_normalize()?;
         let m = match self.distribution {
-            Distribution::Ggx => ggx_visible_unit(ws, u),
+            Distribution::Ggx => {
+                let m = ggx_visible_unit(ws, u);
+                Vec3::new(m.x, m.y, m.z.max(0.0))
+            }
             Distribution::Beckmann => {
                 let (sx, sy) = beckmann_visible_slopes(ws, u);
                 Vec3::new(-sx, -sy, 1.0)
             }
         };
         // Unstretch: normals transform with the inverse transpose of the stretch.
-        let m = match self.distribution {
-            Distribution::Ggx => Vec3::new(self.alpha_x * m.x, self.alpha_y * m.y, m.z.max(0.0)),
-            Distribution::Beckmann => Vec3::new(self.alpha_x * m.x, self.alpha_y * m.y, m.z),
-        };
+        let m = Vec3::new(self.alpha_x * m.x, self.alpha_y * m.y, m.z);
         let m = m.try_normalize()?;
         (m.z > 0.0).then_some(m)
     }

@@ -191,11 +191,9 @@ pub fn parse_scene(
                         let mut sink = TextureSink {
                             builder: &mut b,
                             src,
-                            cache: std::mem::take(&mut bitmaps),
+                            cache: &mut bitmaps,
                         };
-                        let m = cx.bsdf(bn, false, &mut sink)?;
-                        bitmaps = sink.cache;
-                        m
+                        cx.bsdf(bn, false, &mut sink)?
                     }
                     None => {
                         let mut m = Material::diffuse("default", Rgb::splat(0.5));

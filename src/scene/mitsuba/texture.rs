@@ -16,7 +16,7 @@ use std::path::PathBuf;
 pub(super) struct TextureSink<'s> {
     pub builder: &'s mut SceneBuilder,
     pub src: &'s Source,
-    pub cache: HashMap<(PathBuf, bool), u32>,
+    pub cache: &'s mut HashMap<(PathBuf, bool), u32>,
 }
 
 impl<'a> Ctx<'a> {
