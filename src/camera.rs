@@ -138,6 +138,25 @@ impl Camera {
         )
     }
 
+    /// A lens point in world space from `u` (uniform over the lens, density 1 / lens area;
+    /// the centre for a pinhole).
+    pub fn sample_lens(&self, u: Vec2) -> Vec3 {
+        self.pos + self.frame.to_world(self.lens_point(u))
+    }
+
+    /// The ray from world lens point `p_lens` through raster point `raster` (through its
+    /// point on the plane of focus for a thin lens): the inverse of [`Camera::raster_of_ray`].
+    pub fn ray_from_lens(&self, p_lens: Vec3, raster: Vec2) -> Ray {
+        let dir = self.plane_point(raster);
+        let local_dir = if self.is_pinhole() {
+            dir.normalize()
+        } else {
+            let lens = self.frame.to_local(p_lens - self.pos);
+            (dir * self.focus_distance - lens).normalize()
+        };
+        Ray::new(p_lens, self.frame.to_world(local_dir))
+    }
+
     /// Raster position of the ray leaving lens point `p_lens` in world direction `w`.
     pub fn raster_of_ray(&self, p_lens: Vec3, w: Vec3) -> Option<Vec2> {
         let wl = self.frame.to_local(w);

@@ -7,12 +7,13 @@ use crate::error::InputError;
 use crate::filter::FilterKind;
 use crate::image_io::{self, Image};
 use crate::integrator::{self, INTERRUPTED};
-use crate::mlt::{MltSettings, SmallStepKind};
+use crate::mlt::{DirectKind, MltSettings, SmallStepKind};
 use crate::scene::Scene;
 use crate::scene::source::Source;
 use crate::scene::toml::{MAX_RESOLUTION, load_scene, parse_scene};
 use crate::settings::{Mode, RenderSettings};
 use crate::stats::RenderStats;
+use crate::veach::params::MutationMix;
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -128,12 +129,31 @@ struct RenderArgs {
     /// whole image in pssmlt) and DIR/visits.exr (chain visits per pixel relative to the mean).
     #[arg(long)]
     debug_images: Option<PathBuf>,
+    /// veach: the fixed mutation mixture, NAME=WEIGHT,... (normalised; unnamed ones get 0).
+    #[arg(long, value_parser = parse_mutations, default_value = "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1")]
+    mutations: MutationMix,
+    /// veach: `separate` renders direct illumination (paths of up to one bounce) with light
+    /// and BSDF sampling and MIS and leaves the chain the rest; `mlt` (default) the chain
+    /// renders everything.
+    #[arg(long, value_enum, default_value_t = DirectKind::Mlt)]
+    direct: DirectKind,
+    /// veach --direct separate: samples per pixel of the direct pass.
+    #[arg(long, default_value_t = 16)]
+    direct_spp: u32,
+    /// veach: verify every proposal (kept vertices untouched, the acceptance ratio recomputed
+    /// the direct way on delta-free paths) and report in the stats; on in debug builds.
+    #[arg(long)]
+    check: bool,
     /// Mitsuba scenes: override a `<default name=... value=...>` (as Mitsuba's -D).
     #[arg(short = 'D', value_parser = parse_define)]
     define: Vec<(String, String)>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+fn parse_mutations(v: &str) -> Result<MutationMix, String> {
+    MutationMix::parse(v).map_err(|e| e.to_string())
 }
 
 fn parse_define(v: &str) -> Result<(String, String), String> {
@@ -261,6 +281,10 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
             kelemen_weights: a.kelemen_weights,
             keep_groups: false,
             debug_images: a.debug_images.is_some(),
+            mutations: a.mutations,
+            direct: a.direct,
+            direct_spp: a.direct_spp,
+            check: a.check || cfg!(debug_assertions),
         },
     };
     settings.validate()?;

@@ -75,8 +75,8 @@ pub fn summary(scene: &Scene) -> String {
     line(format!("filter       {:?}", d.filter).to_lowercase());
     let f = &scene.features;
     line(format!(
-        "features     textures {}, specular {}, thin lens {}, shading normals {}",
-        f.textures, f.specular, f.thin_lens, f.shading_normals
+        "features     textures {}, specular {}, glossy {}, thin lens {}, shading normals {}",
+        f.textures, f.specular, f.glossy, f.thin_lens, f.shading_normals
     ));
     line(format!(
         "scale        world units x {} internally",

@@ -86,6 +86,16 @@ impl Material {
         !self.emission.is_black()
     }
 
+    /// Is its BSDF a Dirac delta (a smooth conductor or dielectric)? `None` for diffuse.
+    pub fn is_delta(&self) -> Option<bool> {
+        let smooth = |m: &Option<Microfacet>| m.is_none_or(|m| m.effectively_smooth());
+        match &self.kind {
+            MaterialKind::Diffuse { .. } => None,
+            MaterialKind::Conductor { roughness, .. }
+            | MaterialKind::Dielectric { roughness, .. } => Some(smooth(roughness)),
+        }
+    }
+
     /// The BSDF at a surface point with texture coordinates `uv`.
     pub fn bsdf(&self, uv: Vec2, textures: &[Bitmap]) -> Bsdf {
         let rough = |m: Option<Microfacet>| m.filter(|m| !m.effectively_smooth());

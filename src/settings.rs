@@ -16,6 +16,8 @@ pub enum Mode {
     Pssmlt,
     /// Multiplexed MLT: path depth per chain, strategy as a dimension (Hachisuka 2014).
     Mmlt,
+    /// Path-space MLT: Veach and Guibas 1997's mutations of an explicit path.
+    Veach,
 }
 
 impl Mode {
@@ -25,6 +27,7 @@ impl Mode {
             Mode::Bdpt => "bdpt",
             Mode::Pssmlt => "pssmlt",
             Mode::Mmlt => "mmlt",
+            Mode::Veach => "veach",
         }
     }
 }

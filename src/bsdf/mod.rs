@@ -114,6 +114,23 @@ impl Bsdf {
         }
     }
 
+    /// The delta lobe of a smooth BSDF that reflects (`reflect`) or transmits, with `pdf` the
+    /// probability that [`Bsdf::sample_local`] picks it; `None` for non-delta BSDFs and for
+    /// a lobe that cannot occur (transmission through a conductor, refraction under total
+    /// internal reflection).
+    pub fn delta_lobe_local(
+        &self,
+        wo: Vec3,
+        reflect: bool,
+        mode: TransportMode,
+    ) -> Option<BsdfSample> {
+        match self {
+            Bsdf::Conductor { r, fresnel } if reflect => conductor::sample_smooth(*r, *fresnel, wo),
+            Bsdf::Dielectric { eta } => specular::dielectric_lobe(*eta, wo, reflect, mode),
+            _ => None,
+        }
+    }
+
     /// A bound on the fraction of energy one scattering event keeps, independent of the
     /// directions: the survival probability of BDPT's Russian roulette, which must be a
     /// function of the vertex alone so that both walk directions agree on it.
@@ -218,5 +235,24 @@ impl SurfaceBsdf {
 
     pub fn is_delta(&self) -> bool {
         self.bsdf.is_delta()
+    }
+
+    /// The delta lobe that reflects (`reflect`) or transmits `wo`, in world space, with the
+    /// same side checks and adjoint correction as [`SurfaceBsdf::sample`]: its `wi` is where a
+    /// specular chain continues, `f |wi.ns|` the lobe's throughput and `pdf` the probability of
+    /// choosing it (Veach's perturbations retrace the same lobes and so leave that out).
+    pub fn delta_lobe(&self, wo: Vec3, reflect: bool, mode: TransportMode) -> Option<BsdfSample> {
+        let lo = self.shading.to_local(wo);
+        if lo.z == 0.0 || (self.one_sided && wo.dot(self.ng) <= 0.0) {
+            return None;
+        }
+        let mut s = self.bsdf.delta_lobe_local(lo, reflect, mode)?;
+        let li = s.wi;
+        s.wi = self.shading.to_world(li).normalize();
+        if !self.sides_agree(wo, s.wi, lo, li) || !(s.pdf > 0.0) {
+            return None;
+        }
+        s.f *= self.shading_correction(wo, s.wi, mode);
+        Some(s)
     }
 }

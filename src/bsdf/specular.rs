@@ -68,3 +68,25 @@ pub fn sample_dielectric(eta: f32, wo: Vec3, uc: f32, mode: TransportMode) -> Op
         delta: true,
     })
 }
+
+/// One chosen lobe of the smooth dielectric (`reflect` or refract), as a sample whose `pdf` is
+/// the probability [`sample_dielectric`] gives that lobe: the Veach mutations evaluate a kept
+/// or retraced specular vertex lobe by lobe. `None` when the lobe has probability zero.
+pub fn dielectric_lobe(
+    eta: f32,
+    wo: Vec3,
+    reflect: bool,
+    mode: TransportMode,
+) -> Option<BsdfSample> {
+    let f = fresnel_dielectric(wo.z, eta);
+    if reflect {
+        if !(f > 0.0) {
+            return None;
+        }
+        return sample_dielectric(eta, wo, 0.0, mode);
+    }
+    if !(f < 1.0) {
+        return None;
+    }
+    sample_dielectric(eta, wo, 1.0, mode)
+}

@@ -90,6 +90,14 @@ pub fn render(
                 pt::radiance(scene, ray, s, max_depth, c)
             },
         ),
+        Mode::Veach => {
+            return crate::veach::driver::render(scene, settings, progress).map(
+                |(mut out, stats)| {
+                    out.mlt = Some(stats);
+                    out
+                },
+            );
+        }
         Mode::Pssmlt | Mode::Mmlt => {
             return crate::mlt::render(scene, settings, progress).map(|(mut out, stats, debug)| {
                 out.mlt = Some(stats);

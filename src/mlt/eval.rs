@@ -62,7 +62,7 @@ impl RasterWindow {
             area_ratio: ww * wh / (w * h),
         }
     }
-    fn raster(&self, u: Vec2) -> Vec2 {
+    pub fn raster(&self, u: Vec2) -> Vec2 {
         Vec2::new(
             u.x * self.width - self.margin,
             u.y * self.height - self.margin,

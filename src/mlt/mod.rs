@@ -62,6 +62,26 @@ pub struct MltSettings {
     /// Also return the image of each target (path depth) and the chains' visit density.
     #[serde(skip)]
     pub debug_images: bool,
+    /// veach: the fixed mutation mixture (`--mutations`).
+    pub mutations: crate::veach::params::MutationMix,
+    /// veach: who renders direct illumination (`--direct`).
+    pub direct: DirectKind,
+    /// veach `--direct separate`: samples per pixel of the direct-lighting pass.
+    pub direct_spp: u32,
+    /// veach: verify every proposal (`--check`; always on in debug builds).
+    pub check: bool,
+}
+
+/// Who renders paths of fewer than two bounces in `veach` mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum DirectKind {
+    /// The Metropolis chain renders every path.
+    #[default]
+    Mlt,
+    /// Light and BSDF sampling with MIS (`pt` at depth <= 1) render emitters seen directly and
+    /// direct illumination; the chain renders paths of two or more bounces (Veach 11.5).
+    Separate,
 }
 
 impl Default for MltSettings {
@@ -74,6 +94,10 @@ impl Default for MltSettings {
             kelemen_weights: false,
             keep_groups: false,
             debug_images: false,
+            mutations: crate::veach::params::MutationMix::default(),
+            direct: DirectKind::Mlt,
+            direct_spp: 16,
+            check: cfg!(debug_assertions),
         }
     }
 }

@@ -45,6 +45,9 @@ pub struct MltStats {
     /// Median over image regions of N sigma^2_iid / sigma^2_batch-means (groups as batches).
     pub effective_sample_size: f64,
     pub bootstrap_seconds: f64,
+    /// veach mode: per-mutation and per-depth figures.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub veach: Option<crate::veach::stats::VeachStats>,
 }
 
 /// ESS of the image-region means: for region j, N s_j^2 / Var_bm with s_j^2 the

@@ -24,6 +24,9 @@ pub struct Connection {
     pub raster: Option<Vec2>,
     /// MIS weight w_{s,t} (1 when weights are off).
     pub weight: f32,
+    /// The endpoint the strategy sampled afresh (s = 1: the light vertex; t = 1: the lens
+    /// vertex), which replaces the subpath's own in the full path.
+    pub sampled: Option<Vertex>,
 }
 
 /// The directional factor of an emitter endpoint towards `to` (1 or 0); its radiance (or
@@ -34,7 +37,7 @@ fn emitter_factor(scene: &Scene, v: &Vertex, to: &Vertex) -> f32 {
 
 /// Shadow-ray test between two vertices, counted; towards an environment vertex the ray is
 /// unbounded along its direction.
-fn unoccluded(scene: &Scene, a: &Vertex, b: &Vertex, c: &mut Counters) -> bool {
+pub fn unoccluded(scene: &Scene, a: &Vertex, b: &Vertex, c: &mut Counters) -> bool {
     c.shadow_rays += 1;
     match (a.kind, b.kind) {
         (_, VertexKind::Environment) => !scene.occluded(&a.spawn_point().spawn(b.ng)),
@@ -148,7 +151,12 @@ pub fn connect<S: Sampler>(
     } else {
         1.0
     };
-    Some(Connection { l, raster, weight })
+    Some(Connection {
+        l,
+        raster,
+        weight,
+        sampled,
+    })
 }
 
 /// Copy the path's densities into flat arrays and fill the entries the connection decides

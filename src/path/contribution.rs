@@ -21,7 +21,7 @@ use crate::scene::Scene;
 
 /// G(a, b) = |cos_a| |cos_b| / r^2 with the geometric normals; an environment end counts
 /// in solid angle, a point light has no cosine.
-fn geometry_geo(a: &Vertex, b: &Vertex) -> f32 {
+pub fn geometry_geo(a: &Vertex, b: &Vertex) -> f32 {
     let cos = |v: &Vertex, w: glam::Vec3| {
         if v.kind == VertexKind::PointLight {
             1.0
@@ -54,6 +54,26 @@ fn shading_factor(v: &Vertex, w: glam::Vec3) -> f32 {
     if g == 0.0 { 0.0 } else { w.dot(v.ns).abs() / g }
 }
 
+/// The factor of f(x) at vertex i of path `x` (light to camera), given both its neighbours:
+/// Le(x_0 -> x_1) at the emitter (radiance, or a point light's intensity), We(x_{n-1} ->
+/// x_{n-2}) at the lens (zero outside the raster window widened by `margin`), and in between
+/// the radiance-mode BSDF with Veach's shading-normal factor, f_s |w.ns| / |w.ng| for w
+/// towards the light side (zero at a delta vertex, whose f is a distribution).
+pub fn vertex_factor(scene: &Scene, x: &[Vertex], i: usize, margin: f32) -> Rgb {
+    let n = x.len();
+    if i == 0 {
+        return x[0].le(scene, &x[1]);
+    }
+    if i == n - 1 {
+        let cam = &x[n - 1];
+        let (we, _) = scene.camera.we(cam.p, direction(cam, &x[n - 2]), margin);
+        return Rgb::splat(we);
+    }
+    // Radiance flows x_{i-1} -> x_i -> x_{i+1}: wo towards the camera side.
+    x[i].f(&x[i + 1], &x[i - 1], TransportMode::Radiance)
+        * shading_factor(&x[i], direction(&x[i], &x[i - 1]))
+}
+
 /// f(x) for a path without delta vertices (a delta vertex's f is a distribution), area
 /// measure on every vertex; zero if any factor is. Visibility is not tested.
 pub fn path_contribution(scene: &Scene, x: &[Vertex], margin: f32) -> Rgb {
@@ -61,19 +81,14 @@ pub fn path_contribution(scene: &Scene, x: &[Vertex], margin: f32) -> Rgb {
     if n < 2 {
         return Rgb::ZERO;
     }
-    let mut f = x[0].le(scene, &x[1]);
-    for i in 0..n - 1 {
-        f *= geometry_geo(&x[i], &x[i + 1]);
-        if i >= 1 {
-            // Radiance flows x_{i-1} -> x_i -> x_{i+1}: wo towards the camera side.
-            f *= x[i].f(&x[i + 1], &x[i - 1], TransportMode::Radiance)
-                * shading_factor(&x[i], direction(&x[i], &x[i - 1]));
+    let mut f = Rgb::ONE;
+    for i in 0..n {
+        f *= vertex_factor(scene, x, i, margin);
+        if i + 1 < n {
+            f *= geometry_geo(&x[i], &x[i + 1]);
         }
     }
-    let cam = &x[n - 1];
-    let w = direction(cam, &x[n - 2]);
-    let (we, _) = scene.camera.we(cam.p, w, margin);
-    f * we
+    f
 }
 
 /// Densities of every vertex of `x` under both walk directions, from scratch (what the walks

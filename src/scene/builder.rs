@@ -5,7 +5,7 @@ use crate::camera::{Camera, CameraDesc};
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
 use crate::light::{AreaLight, ConstantLight, Light, LightSet, PointLight};
-use crate::material::{Material, MaterialKind};
+use crate::material::Material;
 use crate::texture::Bitmap;
 use glam::{Mat4, Vec2, Vec3};
 
@@ -180,10 +180,8 @@ impl SceneBuilder {
         })?;
         let features = Features {
             textures: self.materials.iter().any(|m| m.kind.is_textured()),
-            specular: self
-                .materials
-                .iter()
-                .any(|m| !matches!(m.kind, MaterialKind::Diffuse { .. })),
+            specular: self.materials.iter().any(|m| m.is_delta() == Some(true)),
+            glossy: self.materials.iter().any(|m| m.is_delta() == Some(false)),
             thin_lens: desc.lens_radius > 0.0,
             shading_normals: self.attrs.iter().any(|a| a.normals.is_some()),
         };

@@ -55,7 +55,10 @@ impl Default for RenderDefaults {
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Features {
     pub textures: bool,
+    /// Some material is a Dirac delta (smooth mirror, conductor or glass).
     pub specular: bool,
+    /// Some material is a rough microfacet conductor or dielectric.
+    pub glossy: bool,
     pub thin_lens: bool,
     pub shading_normals: bool,
 }

@@ -2,7 +2,30 @@
 //! a chain whose state is an explicit path, mutated by bidirectional mutations,
 //! perturbations and lens subpath mutations through the path-space core of [`crate::path`].
 //!
-//! In progress (issue 5): so far the mutations' parameter distributions and the fixed
-//! mutation mixture ([`params`]); the chain and the mutations themselves follow.
+//! - [`path`]: the state and the per-vertex factors every acceptance ratio is built from;
+//! - [`bidir`], [`perturb`], [`lens_subpath`]: the mutations; [`local`]: local sampling;
+//! - [`params`]: their parameter distributions and the fixed mixture;
+//! - [`seed`]: the BDPT bootstrap; [`driver`]: the chains; [`check`]: `--check`.
 
+pub mod bidir;
+pub mod check;
+pub mod driver;
+pub mod lens_subpath;
+pub mod local;
 pub mod params;
+pub mod path;
+pub mod perturb;
+pub mod seed;
+pub mod stats;
+
+/// What a mutation made of the current path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Outcome {
+    /// The path does not have the form the mutation needs (a rejection: the chain stays).
+    NotApplicable,
+    /// A proposal was lost before it could be evaluated: a sample absorbed, a ray escaping,
+    /// a change of form, a blocked connection, zero contribution.
+    Rejected,
+    /// A proposal with acceptance probability `a`.
+    Proposed { a: f64 },
+}

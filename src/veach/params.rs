@@ -8,7 +8,7 @@ use std::fmt;
 
 /// Longest subpath a bidirectional mutation deletes or adds (vertices), and the size of the
 /// length tables.
-pub const MAX_LENGTH: usize = 66;
+pub const MAX_LENGTH: usize = 132;
 
 /// A probability mass function over 1..=n (index 0 unused), normalised.
 #[derive(Clone, Debug)]
@@ -88,6 +88,29 @@ pub fn addition_lengths(kd: usize, ka_max: usize) -> Option<LengthPmf> {
     })
 }
 
+/// pa1 as the bidirectional mutation uses it on a path of `k` edges: [`addition_lengths`]
+/// truncated to the added lengths that keep the new path within `min_edges..=max_edges`
+/// edges (k' = k - kd + ka), without the identity move kd = ka = 1, normalised.
+pub fn addition_lengths_for(
+    kd: usize,
+    k: usize,
+    min_edges: usize,
+    max_edges: usize,
+) -> Option<LengthPmf> {
+    let lo = (min_edges + kd).saturating_sub(k).max(1);
+    let hi = (max_edges + kd).saturating_sub(k);
+    LengthPmf::from_weights(hi, |ka| {
+        if ka < lo || (kd == 1 && ka == 1) {
+            return 0.0;
+        }
+        match ka.abs_diff(kd) {
+            0 => 0.5,
+            1 => 0.15,
+            j => 0.2 * 0.5f32.powi(j as i32),
+        }
+    })
+}
+
 /// A size drawn log-uniformly from [lo, hi]: x = lo (hi / lo)^u, density 1 / (x ln(hi/lo)).
 /// Lens perturbations draw a raster distance (pixels), caustic perturbations an angle
 /// (radians) (thesis 11.4.3).
@@ -164,7 +187,7 @@ impl Mutation {
 
 /// Fixed selection probabilities, one per mutation; they never depend on the current path
 /// (a mutation that does not apply to it is a rejection), which keeps detailed balance.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct MutationMix {
     pub p: [f32; 5],
 }

@@ -1,0 +1,254 @@
+//! The bidirectional mutation (Veach and Guibas 1997; thesis 11.4.2): delete the vertices
+//! strictly between x_l and x_m (-1 <= l < m <= k + 1, so that either end, or both, can be
+//! regenerated), then add ka - 1 new vertices, l' from the light side and m' from the eye
+//! side, joined by a connection.
+//!
+//! T(x -> y) = pd1[kd] pd2[l | kd] pa1[ka | kd] sum_{l'} (1 / ka) p_{l'}(new vertices): the
+//! sum runs over every split that could have produced y (the lecture's worked example), and
+//! [`VeachPath::q_sampled`] evaluates f / T from it as a product of per-vertex factors.
+//! pd2 importance-samples l from the weights w_{l,m} of the lecture: the factors of the
+//! acceptance ratio known before y exists (1 / Q(x) of the deleted run, the unknown
+//! factors set to one), mixed with a uniform choice (1/4) so no start is starved.
+
+use super::Outcome;
+use super::local::{Ctx, Record};
+use super::params::{LengthPmf, addition_lengths_for, deletion_lengths};
+use super::path::{VeachPath, as_light_endpoint, lum, normalized};
+use crate::path::VertexKind;
+use crate::path::connect::unoccluded;
+
+/// Weight of the uniform part of pd2.
+const UNIFORM_SHARE: f64 = 0.25;
+
+/// pd2[l | kd] over l = -1 ..= k + 1 - kd (index l + 1).
+struct StartPmf {
+    p: Vec<f64>,
+}
+
+impl StartPmf {
+    /// The deletions of `kd` edges possible on `x`, with the lecture's weights. A deletion
+    /// of one edge (nothing deleted) must be interior: adding vertices beyond an endpoint
+    /// would make the old light or lens vertex a scattering vertex.
+    fn new(x: &VeachPath, kd: usize) -> Option<Self> {
+        let k = x.len() - 1;
+        if kd > k + 2 {
+            return None;
+        }
+        let count = k + 3 - kd;
+        let mut w = vec![0.0f64; count];
+        for (i, wi) in w.iter_mut().enumerate() {
+            let l = i as isize - 1;
+            if kd == 1 && (l < 0 || l as usize >= k) {
+                continue;
+            }
+            // The reverse move regenerates x's run l+1 ..= m-1; 1 / Q(x) with the unknown
+            // discrete factors set to one.
+            let a = (l + 1) as usize;
+            let b = l + kd as isize - 1;
+            if let Some(q) = x.q_sampled(a, b, 1.0) {
+                let v = 1.0 / lum(q);
+                if v.is_finite() && v > 0.0 {
+                    *wi = v;
+                }
+            }
+        }
+        let total: f64 = w.iter().sum();
+        let valid = w.iter().filter(|&&v| v > 0.0).count();
+        if valid == 0 || !(total > 0.0) {
+            return None;
+        }
+        let p = w
+            .iter()
+            .map(|&v| {
+                if v > 0.0 {
+                    UNIFORM_SHARE / valid as f64 + (1.0 - UNIFORM_SHARE) * v / total
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Some(Self { p })
+    }
+
+    fn prob(&self, l: isize) -> f64 {
+        self.p.get((l + 1) as usize).copied().unwrap_or(0.0)
+    }
+
+    fn sample(&self, u: f64) -> isize {
+        let mut acc = 0.0;
+        let mut last = 0;
+        for (i, &p) in self.p.iter().enumerate() {
+            if p > 0.0 {
+                last = i;
+                acc += p;
+                if u < acc {
+                    return i as isize - 1;
+                }
+            }
+        }
+        last as isize - 1
+    }
+}
+
+/// The discrete part of T for deleting `kd` edges at `l` on `x` and adding `ka`.
+pub fn discrete(ctx: &Ctx, x: &VeachPath, kd: usize, l: isize, ka: usize) -> f64 {
+    let k = x.len() - 1;
+    let (Some(pd1), Some(pd2), Some(pa1)) = (
+        deletion_lengths(k + 2),
+        StartPmf::new(x, kd),
+        addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges),
+    ) else {
+        return 0.0;
+    };
+    pd1.prob(kd) as f64 * pd2.prob(l) * pa1.prob(ka) as f64
+}
+
+/// Propose y from x; on [`Outcome::Proposed`] `y` holds the new path.
+pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let n = x.len();
+    let k = n - 1;
+    let Some(pd1) = deletion_lengths(k + 2) else {
+        return Outcome::NotApplicable;
+    };
+    let kd = pd1.sample(ctx.rng.uniform());
+    let Some(pd2) = StartPmf::new(x, kd) else {
+        return Outcome::NotApplicable;
+    };
+    let l = pd2.sample(ctx.rng.uniform_f64());
+    let m = l + kd as isize;
+    let pa1: LengthPmf = match addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges) {
+        Some(p) => p,
+        None => return Outcome::NotApplicable,
+    };
+    let ka = pa1.sample(ctx.rng.uniform());
+    let lp = ((ctx.rng.uniform() * ka as f32) as usize).min(ka - 1);
+    let mp = ka - 1 - lp;
+
+    // Light side: the kept prefix x_0..x_l, then l' new vertices.
+    y.x.clear();
+    y.x.extend_from_slice(&x.x[..(l + 1) as usize]);
+    for _ in 0..lp {
+        match ctx.extend_light(&y.x) {
+            Some(v) => y.x.push(v),
+            None => return Outcome::Rejected,
+        }
+    }
+    // Eye side: from x_m (seeded with x_{m+1}, x_m so the walk knows where it came from),
+    // or from a new lens point when m = k + 1.
+    let mut eye = std::mem::take(ctx.eye);
+    eye.clear();
+    let m_us = m as usize;
+    if m_us <= k {
+        if m_us < k {
+            eye.push(x.x[m_us + 1]);
+        }
+        eye.push(x.x[m_us]);
+    }
+    let seeds = eye.len();
+    let mut lost = false;
+    for _ in 0..mp {
+        match ctx.extend_eye(&eye) {
+            Some(v) => {
+                let env = v.kind == VertexKind::Environment;
+                eye.push(v);
+                if env {
+                    break;
+                }
+            }
+            None => {
+                lost = true;
+                break;
+            }
+        }
+    }
+    let outcome = if lost || eye.len() - seeds != mp {
+        Outcome::Rejected
+    } else {
+        assemble(ctx, x, y, l, lp, &eye, seeds, m_us)
+    };
+    *ctx.eye = eye;
+    let Outcome::Proposed { .. } = outcome else {
+        return outcome;
+    };
+
+    // Acceptance: Q(y) / Q(x) with the kept factors' colour.
+    let (a_y, b_y) = ((l + 1) as usize, l + ka as isize - 1);
+    let fwd = pd1.prob(kd) as f64 * pd2.prob(l) * pa1.prob(ka) as f64;
+    let Some(qy) = y.q_sampled(a_y, b_y, fwd) else {
+        return Outcome::Rejected;
+    };
+    let rev = discrete(ctx, y, ka, l, kd);
+    let kept = x.kept_chroma([0..l.max(0) as usize, (m_us + 1).min(n)..n]);
+    let Some(color) = normalized(kept * qy) else {
+        return Outcome::Rejected;
+    };
+    let num = lum(kept * qy);
+    let a = match x.q_sampled((l + 1) as usize, m - 1, rev) {
+        Some(qx) if lum(kept * qx) > 0.0 => (num / lum(kept * qx)).min(1.0),
+        _ => 0.0,
+    };
+    y.color = color;
+    ctx.record = Record {
+        l,
+        m: m_us,
+        m_y: (l + ka as isize) as usize,
+        kd,
+        ka,
+    };
+    Outcome::Proposed { a }
+}
+
+/// Join the new light-side vertices (already in `y.x`) to the new eye-side ones
+/// (`eye[seeds..]`, eye order) and the kept suffix x_m.., test the connection, and fill
+/// y's caches.
+#[allow(clippy::too_many_arguments)]
+fn assemble(
+    ctx: &mut Ctx,
+    x: &VeachPath,
+    y: &mut VeachPath,
+    l: isize,
+    lp: usize,
+    eye: &[crate::path::Vertex],
+    seeds: usize,
+    m: usize,
+) -> Outcome {
+    let k = x.len() - 1;
+    let joined_at_light = l == -1 && lp == 0;
+    let start = y.x.len();
+    for v in eye[seeds..].iter().rev() {
+        y.x.push(*v);
+    }
+    if m <= k {
+        y.x.extend_from_slice(&x.x[m..]);
+    }
+    let ny = y.x.len();
+    if ny < 2 || ny - 1 < ctx.min_edges || ny - 1 > ctx.max_edges {
+        return Outcome::Rejected;
+    }
+    if joined_at_light {
+        // The eye walk (or the kept x_m) ended on the emitter: it becomes y_0.
+        match as_light_endpoint(&y.x[0]) {
+            Some(v) => y.x[0] = v,
+            None => return Outcome::Rejected,
+        }
+    }
+    if y.x[1..]
+        .iter()
+        .any(|v| v.kind == VertexKind::Environment || v.is_light())
+    {
+        return Outcome::Rejected;
+    }
+    if !y.update(ctx.scene, ctx.margin(), ctx.pdfs) {
+        return Outcome::Rejected;
+    }
+    if !joined_at_light {
+        // The connection edge (y_c, y_{c+1}), c = l + l'.
+        let c = start - 1;
+        if !y.connectible(c + 1) || !unoccluded(ctx.scene, &y.x[c], &y.x[c + 1], ctx.counters) {
+            return Outcome::Rejected;
+        }
+    } else if !y.connectible(0) {
+        return Outcome::Rejected;
+    }
+    Outcome::Proposed { a: 0.0 }
+}

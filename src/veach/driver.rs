@@ -1,0 +1,365 @@
+//! The `veach` mode: the Metropolis driver of [`crate::mlt`] (bootstrap, chains in a fixed
+//! number of groups, rounds, expected-value splatting, normalisation by b) with a chain whose
+//! state is an explicit path, mutated in path space.
+//!
+//! Each iteration picks one mutation from the fixed mixture (`--mutations`); one that does
+//! not apply to the current path is a rejection. The proposal y is splatted with weight a,
+//! the current path with 1 - a (Veach 11.3.2), each as b / chains times its colour (f scaled
+//! to luminance one, so that c / f is the colour). With `--direct separate`, paths of fewer
+//! than two bounces are left to a `pt` pass at depth <= 1 (light and BSDF sampling with MIS)
+//! and the two images are added (Veach 11.5).
+
+use super::check;
+use super::lens_subpath::{self, stratified};
+use super::local::{ChainRng, Ctx};
+use super::params::{Mutation, MutationMix};
+use super::path::{VeachPath, d3, normalized};
+use super::seed::{SeedSpec, Seeds};
+use super::stats::VeachStats;
+use super::{Outcome, bidir, perturb};
+use crate::color::Rgb;
+use crate::film::Film;
+use crate::filter::Filter;
+use crate::integrator::bdpt::BdptScratch;
+use crate::integrator::{Counters, RenderOutput, interrupted};
+use crate::mlt::eval::RasterWindow;
+use crate::mlt::{DirectKind, GROUPS, MltStats};
+use crate::path::mis::PathPdfs;
+use crate::sampler::hash_u64;
+use crate::scene::Scene;
+use crate::settings::{Mode, RenderSettings};
+use glam::Vec2;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Can mutation `m` ever apply in `scene` with paths of at most `max_depth` bounces? A lens
+/// or caustic perturbation needs a D vertex between the lens and the (D|L) end; a
+/// multi-chain perturbation two specular chains, so delta BSDFs and four bounces.
+pub fn applies(scene: &Scene, m: Mutation, max_depth: u32) -> bool {
+    match m {
+        Mutation::Bidirectional | Mutation::LensSubpath => true,
+        Mutation::Lens | Mutation::Caustic => max_depth >= 1,
+        Mutation::MultiChain => scene.features.specular && max_depth >= 4,
+    }
+}
+
+struct PathChain {
+    rng: ChainRng,
+    current: VeachPath,
+    proposal: VeachPath,
+    lens_shift: Vec2,
+    lens_index: u64,
+}
+
+struct Group {
+    chains: Vec<PathChain>,
+    film: Film,
+    counters: Counters,
+    stats: VeachStats,
+}
+
+/// Fixed per-run parameters of the chains.
+struct Run<'a> {
+    scene: &'a Scene,
+    window: RasterWindow,
+    mix: MutationMix,
+    min_edges: usize,
+    max_edges: usize,
+    /// b / chains: each splat's weight per unit acceptance.
+    splat: f64,
+    check: bool,
+}
+
+impl Group {
+    fn run(&mut self, run: &Run, iterations: u64) {
+        let mut pdfs = PathPdfs::default();
+        let mut eye = Vec::new();
+        for ch in self.chains.iter_mut() {
+            for _ in 0..iterations {
+                let m = run.mix.sample(ch.rng.uniform());
+                let mi = Mutation::ALL.iter().position(|&x| x == m).expect("listed");
+                let mut ctx = Ctx {
+                    scene: run.scene,
+                    window: run.window,
+                    min_edges: run.min_edges,
+                    max_edges: run.max_edges,
+                    rng: &mut ch.rng,
+                    counters: &mut self.counters,
+                    pdfs: &mut pdfs,
+                    eye: &mut eye,
+                    record: Default::default(),
+                };
+                let (x, y) = (&ch.current, &mut ch.proposal);
+                let outcome = match m {
+                    Mutation::Bidirectional => bidir::propose(&mut ctx, x, y),
+                    Mutation::Lens => perturb::lens(&mut ctx, x, y),
+                    Mutation::Caustic => perturb::caustic(&mut ctx, x, y),
+                    Mutation::MultiChain => perturb::multi_chain(&mut ctx, x, y),
+                    Mutation::LensSubpath => {
+                        let u = stratified(ch.lens_shift, ch.lens_index);
+                        ch.lens_index += 1;
+                        lens_subpath::propose(&mut ctx, x, y, u)
+                    }
+                };
+                let st = &mut self.stats.mutations[mi];
+                st.proposed += 1;
+                let a = match outcome {
+                    Outcome::NotApplicable => {
+                        st.not_applicable += 1;
+                        0.0
+                    }
+                    Outcome::Rejected => {
+                        st.rejected_early += 1;
+                        0.0
+                    }
+                    Outcome::Proposed { a } => {
+                        st.a_sum += a;
+                        if run.check {
+                            check::verify(&mut ctx, m, x, y, a, &mut self.stats);
+                        }
+                        a
+                    }
+                };
+                if a > 0.0 {
+                    splat(&mut self.film, y, a * run.splat);
+                }
+                if a < 1.0 {
+                    splat(&mut self.film, &ch.current, (1.0 - a) * run.splat);
+                }
+                if a > 0.0 && ch.rng.uniform_f64() < a {
+                    self.stats.mutations[mi].accepted += 1;
+                    std::mem::swap(&mut ch.current, &mut ch.proposal);
+                }
+                let d = ch.current.depth();
+                if self.stats.depth_counts.len() <= d {
+                    self.stats.depth_counts.resize(d + 1, 0);
+                }
+                self.stats.depth_counts[d] += 1;
+            }
+        }
+    }
+}
+
+fn splat(film: &mut Film, p: &VeachPath, weight: f64) {
+    let c = p.color * weight;
+    let v = Rgb::new(c.x as f32, c.y as f32, c.z as f32);
+    if v.is_valid() {
+        film.splat(p.raster, v);
+    }
+}
+
+/// Render with `--mode veach`.
+pub fn render(
+    scene: &Scene,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u32, u32) + Sync),
+) -> Result<(RenderOutput, MltStats), String> {
+    let start = Instant::now();
+    let ms = settings.mlt;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let filter = Filter::new(settings.filter);
+    let window = RasterWindow::new(scene, filter.radius);
+    let max_depth = settings.max_depth;
+    let separate = ms.direct == DirectKind::Separate;
+    let mut counters = Counters::default();
+    let (mix, off) = ms
+        .mutations
+        .restricted(|m| applies(scene, m, max_depth))
+        .map_err(|e| format!("--mutations: {e}"))?;
+    if !off.is_empty() {
+        eprintln!(
+            "veach: switched off {} (cannot apply to this scene at --max-depth {max_depth})",
+            off.join(", ")
+        );
+    }
+    let mut vstats = VeachStats::new(mix.p);
+    vstats.switched_off = off;
+
+    // The direct pass first, so that a time budget is shared.
+    let mut direct: Option<RenderOutput> = None;
+    if separate {
+        let mut ds = settings.clone();
+        ds.mode = Mode::Pt;
+        ds.max_depth = max_depth.min(1);
+        ds.spp = ms.direct_spp;
+        ds.time = None;
+        let out = crate::integrator::render(scene, &ds, &|_, _| {})?;
+        counters.add(&out.counters);
+        vstats.direct_spp = Some(out.spp_done);
+        direct = Some(out);
+    }
+
+    let min_depth = if separate { 2 } else { 0 };
+    let spec = SeedSpec {
+        seed: settings.seed,
+        window,
+        min_depth,
+        max_depth,
+    };
+    let seeds = Seeds::run(scene, spec, ms.bootstrap, &mut counters);
+    let mut stats = MltStats {
+        chains: 0,
+        bootstrap_samples: seeds.f.len(),
+        b: seeds.b,
+        b_se: seeds.b_se,
+        bootstrap_seconds: start.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+    let chain_part = seeds.b > 0.0 && max_depth >= min_depth;
+    if !chain_part && !separate {
+        return Err(format!(
+            "no light-carrying path found in {} bootstrap samples: the image would be black (try more --bootstrap)",
+            ms.bootstrap
+        ));
+    }
+
+    // Start paths, resampled from the bootstrap.
+    let n_chains = if chain_part { ms.chains } else { 0 };
+    let groups_n = GROUPS.min(n_chains.max(1));
+    let mut groups: Vec<Group> = (0..groups_n)
+        .map(|_| Group {
+            chains: Vec::new(),
+            film: Film::new(w, h, filter.clone()),
+            counters: Counters::default(),
+            stats: VeachStats::new(mix.p),
+        })
+        .collect();
+    let mut scratch = BdptScratch::new(max_depth);
+    let mut pdfs = PathPdfs::default();
+    let mut path = Vec::new();
+    let mut failed_starts = 0u64;
+    for id in 0..n_chains {
+        let mut rng = ChainRng(Xoshiro256PlusPlus::seed_from_u64(hash_u64(&[
+            settings.seed,
+            0x7EAC,
+            id as u64,
+        ])));
+        let mut current = VeachPath::default();
+        let mut found = false;
+        for _ in 0..64 {
+            let (u1, u2) = (rng.uniform(), rng.uniform());
+            let Some(c) = seeds.start_path(scene, u1, u2, &mut scratch, &mut counters, &mut path)
+            else {
+                failed_starts += 1;
+                continue;
+            };
+            current.x.clone_from(&path);
+            match normalized(d3(c)) {
+                Some(color) if current.update(scene, window.margin, &mut pdfs) => {
+                    current.color = color;
+                    found = true;
+                    break;
+                }
+                _ => failed_starts += 1,
+            }
+        }
+        if !found {
+            return Err("veach: no bootstrap path could start a chain".into());
+        }
+        let shift = Vec2::new(rng.uniform(), rng.uniform());
+        groups[id % groups_n].chains.push(PathChain {
+            rng,
+            proposal: VeachPath::default(),
+            current,
+            lens_shift: shift,
+            lens_index: 0,
+        });
+    }
+    if failed_starts > 0 {
+        eprintln!(
+            "warning: veach: {failed_starts} bootstrap paths could not start a chain (redrawn)"
+        );
+    }
+    stats.chains = n_chains;
+
+    let run = Run {
+        scene,
+        window,
+        mix,
+        min_edges: min_depth as usize + 1,
+        max_edges: max_depth as usize + 1,
+        splat: seeds.b / n_chains.max(1) as f64,
+        check: ms.check,
+    };
+    let total_mutations = settings.spp as u64 * w as u64 * h as u64;
+    let per_chain = if n_chains > 0 {
+        (total_mutations / n_chains as u64).max(1)
+    } else {
+        0
+    };
+    // Rounds as in `mlt::render`: 32 with fixed work (deterministic), sized from the
+    // measured speed with --time.
+    let mut done = 0u64;
+    let mut was_interrupted = false;
+    let mut round = if settings.time.is_some() {
+        1
+    } else {
+        per_chain.div_ceil(32).max(1)
+    };
+    while done < per_chain {
+        if interrupted() {
+            was_interrupted = true;
+            break;
+        }
+        let its = round.min(per_chain - done);
+        let t0 = Instant::now();
+        groups.par_iter_mut().for_each(|g| g.run(&run, its));
+        done += its;
+        progress(
+            (done * settings.spp as u64 / per_chain) as u32,
+            settings.spp,
+        );
+        if let Some(budget) = settings.time {
+            let per_it = t0.elapsed().as_secs_f64() / its as f64;
+            let left = budget - start.elapsed().as_secs_f64();
+            let target = (budget / 50.0).min(left).max(0.0);
+            let next = (target / per_it.max(1e-12)) as u64;
+            if next == 0 {
+                break;
+            }
+            round = next.min(4 * round.max(1));
+        }
+    }
+
+    let mut film = Film::new(w, h, filter.clone());
+    for g in &groups {
+        film.add_film(&g.film);
+        counters.add(&g.counters);
+        vstats.add(&g.stats);
+    }
+    vstats.finish();
+    stats.mutations = done * n_chains as u64;
+    stats.mutations_per_chain = done;
+    let accepted: u64 = vstats.mutations.iter().map(|m| m.accepted).sum();
+    stats.acceptance_small = accepted as f64 / stats.mutations.max(1) as f64;
+    stats.veach = Some(vstats);
+    let scale = if done > 0 {
+        (w as f64 * h as f64 / done as f64) as f32
+    } else {
+        0.0
+    };
+    let mut pixels = film.image(scale);
+    if let Some(d) = &direct {
+        for (p, q) in pixels.iter_mut().zip(&d.pixels) {
+            *p += *q;
+        }
+    }
+    let spp_done = (stats.mutations / (w as u64 * h as u64)) as u32;
+    Ok((
+        RenderOutput {
+            width: w,
+            height: h,
+            pixels,
+            layers: Vec::new(),
+            mlt: None,
+            mlt_debug: None,
+            counters,
+            spp_done,
+            render_seconds: start.elapsed().as_secs_f64(),
+            interrupted: was_interrupted,
+        },
+        stats,
+    ))
+}

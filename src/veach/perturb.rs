@@ -1,0 +1,281 @@
+//! Veach's perturbations (thesis 11.4.3): small moves of a subpath that keep its form.
+//!
+//! - Lens perturbation of E S* D (D|L): move the raster point by a log-uniform distance in
+//!   a uniform direction, retrace the same specular lobes, reconnect to the kept (D|L).
+//! - Caustic perturbation of E D S* (D|L): turn the direction leaving the light-side end by a
+//!   log-uniform angle, retrace the specular chain towards the eye, reconnect to the lens.
+//! - Multi-chain perturbation of E S+ D S+ D ... (D|L): a lens perturbation of the first
+//!   chain, then each further D S+ direction turned in turn.
+//!
+//! The perturbation densities depend only on the distance (raster) or angle between old
+//! and new, so they are the same both ways and cancel in T(y->x) / T(x->y); what remains
+//! of T is the conversion to area measure of the vertices they reach, and specular chains
+//! are deterministic given the lobes ([`Regen::Retraced`]). Paths are written from the
+//! light, so "from the eye" means down from x_{n-1}.
+
+use super::Outcome;
+use super::local::{Ctx, Record};
+use super::params::{CAUSTIC_ANGLES, lens_radii};
+use super::path::{Regen, VeachPath, lum, normalized};
+use crate::bsdf::TransportMode;
+use crate::geometry::{Frame, Ray};
+use crate::path::connect::unoccluded;
+use crate::path::{Vertex, VertexKind, direction};
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// Follow `ray` through new specular vertices that take, one by one, the lobes x takes at
+/// `lobes` (in walk order), then to one more hit, which must be a non-delta surface. The new
+/// vertices are pushed onto `out`; `false` when the form changes or a ray escapes.
+fn retrace(
+    ctx: &mut Ctx,
+    x: &VeachPath,
+    mut ray: Ray,
+    lobes: impl Iterator<Item = usize>,
+    mode: TransportMode,
+    out: &mut Vec<Vertex>,
+) -> bool {
+    for i in lobes {
+        let Some(v) = ctx.trace(&ray, false) else {
+            return false;
+        };
+        let Some(b) = v.bsdf.filter(|b| b.is_delta()) else {
+            return false;
+        };
+        let Some(s) = b.delta_lobe(-ray.d, x.reflects(i), mode) else {
+            return false;
+        };
+        out.push(v);
+        ray = v.spawn_point().spawn(s.wi);
+    }
+    match ctx.trace(&ray, false) {
+        Some(v) if v.bsdf.is_some_and(|b| !b.is_delta()) => {
+            out.push(v);
+            true
+        }
+        _ => false,
+    }
+}
+
+/// `w` turned by a log-uniform angle (Veach's caustic perturbation range) about itself in a
+/// uniformly random direction.
+fn turn(ctx: &mut Ctx, w: Vec3) -> Vec3 {
+    let theta = CAUSTIC_ANGLES.sample(ctx.rng.uniform());
+    let phi = 2.0 * PI * ctx.rng.uniform();
+    let (s, c) = theta.sin_cos();
+    Frame::from_z(w)
+        .to_world(Vec3::new(s * phi.cos(), s * phi.sin(), c))
+        .normalize()
+}
+
+/// The acceptance of a perturbation that regenerated a..=b of x into y (the eye side when
+/// `c = a - 1`, the light side when `c = b`), the kept factors being those of 0..a-1.
+fn accept(
+    ctx: &mut Ctx,
+    x: &VeachPath,
+    y: &mut VeachPath,
+    a: usize,
+    c: isize,
+    perturbed: &[usize],
+) -> Outcome {
+    let n = x.len();
+    if !y.update(ctx.scene, ctx.margin(), ctx.pdfs) {
+        return Outcome::Rejected;
+    }
+    let cu = c as usize;
+    if !y.connectible(cu + 1) || !unoccluded(ctx.scene, &y.x[cu], &y.x[cu + 1], ctx.counters) {
+        return Outcome::Rejected;
+    }
+    let b = n as isize - 2;
+    let kept = x.kept_chroma([0..a.saturating_sub(1), n..n]);
+    let qy = match y.run_contribution(a, b, c, Regen::Retraced, perturbed) {
+        Some(q) => kept * q,
+        None => return Outcome::Rejected,
+    };
+    let Some(color) = normalized(qy) else {
+        return Outcome::Rejected;
+    };
+    let accept = match x.run_contribution(a, b, c, Regen::Retraced, perturbed) {
+        Some(q) if lum(kept * q) > 0.0 => (lum(qy) / lum(kept * q)).min(1.0),
+        _ => 0.0,
+    };
+    y.color = color;
+    ctx.record = Record {
+        l: a as isize - 1,
+        m: n - 1,
+        m_y: y.len() - 1,
+        kd: 0,
+        ka: 0,
+    };
+    Outcome::Proposed { a: accept }
+}
+
+/// The first non-delta vertex below x_{n-1}, if the eye subpath is E S* D with D a surface.
+fn first_diffuse(x: &VeachPath) -> Option<usize> {
+    let n = x.len();
+    let d = n - 2 - x.specular_run_down(n - 2);
+    (d >= 1 && x.x[d].kind == VertexKind::Surface).then_some(d)
+}
+
+/// A new raster point for the lens perturbation, or `None` outside the window.
+fn perturbed_ray(ctx: &mut Ctx, x: &VeachPath) -> Option<Ray> {
+    let cam = &ctx.scene.camera;
+    let r = lens_radii(cam.width, cam.height).sample(ctx.rng.uniform());
+    let phi = 2.0 * PI * ctx.rng.uniform();
+    let raster = x.raster + r * Vec2::new(phi.cos(), phi.sin());
+    if !cam.in_window(raster, ctx.margin()) {
+        return None;
+    }
+    Some(cam.ray_from_lens(x.x[x.len() - 1].p, raster))
+}
+
+/// Lens perturbation of E S* D (D|L).
+pub fn lens(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let n = x.len();
+    let Some(d) = first_diffuse(x) else {
+        return Outcome::NotApplicable;
+    };
+    if x.delta[d - 1] {
+        return Outcome::NotApplicable;
+    }
+    let Some(ray) = perturbed_ray(ctx, x) else {
+        return Outcome::Rejected;
+    };
+    let mut eye = std::mem::take(ctx.eye);
+    eye.clear();
+    let ok = retrace(
+        ctx,
+        x,
+        ray,
+        (d + 1..n - 1).rev(),
+        TransportMode::Radiance,
+        &mut eye,
+    );
+    if ok {
+        y.x.clear();
+        y.x.extend_from_slice(&x.x[..d]);
+        y.x.extend(eye.iter().rev());
+        y.x.push(x.x[n - 1]);
+    }
+    *ctx.eye = eye;
+    if !ok {
+        return Outcome::Rejected;
+    }
+    accept(ctx, x, y, d, d as isize - 1, &[])
+}
+
+/// Caustic perturbation of E D S* (D|L).
+pub fn caustic(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let n = x.len();
+    if n < 3 || x.delta[n - 2] || x.x[n - 2].kind != VertexKind::Surface {
+        return Outcome::NotApplicable;
+    }
+    let s = if n >= 4 {
+        x.specular_run_down(n - 3)
+    } else {
+        0
+    };
+    let e = n - 3 - s;
+    if x.delta[e] || x.x[e].kind == VertexKind::Environment {
+        return Outcome::NotApplicable;
+    }
+    let w = turn(ctx, direction(&x.x[e], &x.x[e + 1]));
+    let ray = x.x[e].spawn_point().spawn(w);
+    let mut out = std::mem::take(ctx.eye);
+    out.clear();
+    let ok = retrace(
+        ctx,
+        x,
+        ray,
+        e + 1..n - 2,
+        TransportMode::Importance,
+        &mut out,
+    );
+    if ok {
+        y.x.clear();
+        y.x.extend_from_slice(&x.x[..=e]);
+        y.x.extend_from_slice(&out);
+        y.x.push(x.x[n - 1]);
+    }
+    *ctx.eye = out;
+    if !ok {
+        return Outcome::Rejected;
+    }
+    accept(ctx, x, y, e + 1, n as isize - 2, &[e + 1])
+}
+
+/// Most specular chains a multi-chain perturbation follows.
+const MAX_CHAINS: usize = 8;
+
+/// Multi-chain perturbation of E S+ D S+ D ... (D|L).
+pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let n = x.len();
+    // The chain ends (D vertices) from the eye: d_1 > d_2 > ... > d_last.
+    let mut ends = [0usize; MAX_CHAINS];
+    let mut count = 0;
+    let mut top = n - 2;
+    loop {
+        let s = x.specular_run_down(top);
+        if s == 0 || count == MAX_CHAINS || top < s + 1 {
+            break;
+        }
+        let d = top - s;
+        if x.x[d].kind != VertexKind::Surface {
+            break;
+        }
+        ends[count] = d;
+        count += 1;
+        if !x.delta[d - 1] {
+            break;
+        }
+        top = d - 1;
+    }
+    // At least two chains, the last D followed (towards the light) by a non-delta vertex.
+    if count < 2 || x.delta[ends[count - 1] - 1] {
+        return Outcome::NotApplicable;
+    }
+    let Some(mut ray) = perturbed_ray(ctx, x) else {
+        return Outcome::Rejected;
+    };
+    let mut eye = std::mem::take(ctx.eye);
+    eye.clear();
+    let mut ok = true;
+    let mut hi = n - 1;
+    for (j, &d) in ends[..count].iter().enumerate() {
+        if j > 0 {
+            // Turn the direction x leaves its D vertex with, from y's new D vertex.
+            let from = *eye.last().expect("previous chain's D");
+            let w = turn(ctx, direction(&x.x[hi], &x.x[hi - 1]));
+            ray = from.spawn_point().spawn(w);
+        }
+        if !retrace(
+            ctx,
+            x,
+            ray,
+            (d + 1..hi).rev(),
+            TransportMode::Radiance,
+            &mut eye,
+        ) {
+            ok = false;
+            break;
+        }
+        hi = d;
+    }
+    let last = ends[count - 1];
+    if ok {
+        y.x.clear();
+        y.x.extend_from_slice(&x.x[..last]);
+        y.x.extend(eye.iter().rev());
+        y.x.push(x.x[n - 1]);
+    }
+    *ctx.eye = eye;
+    if !ok {
+        return Outcome::Rejected;
+    }
+    // The first vertex of every chain after the first is reached by a turned direction.
+    let mut turned = [0usize; MAX_CHAINS];
+    for j in 1..count {
+        turned[j - 1] = ends[j - 1] - 1;
+    }
+    accept(ctx, x, y, last, last as isize - 1, &turned[..count - 1])
+}

@@ -1,0 +1,206 @@
+//! The bootstrap of the path-space chains (Veach thesis 11.3.1): independent BDPT samples
+//! estimate b = integral of f (f = luminance of the path contribution) and give the start
+//! paths: a sample chosen in proportion to its total luminance, then one of its (s, t)
+//! paths in proportion to its MIS-weighted contribution w_{s,t} C*_{s,t}, which together
+//! distribute the start path in proportion to f as the bootstrap grows.
+
+use super::path::as_light_endpoint;
+use crate::color::Rgb;
+use crate::distribution::Distribution1D;
+use crate::integrator::Counters;
+use crate::integrator::bdpt::BdptScratch;
+use crate::mlt::eval::RasterWindow;
+use crate::path::walk::{camera_subpath, light_subpath};
+use crate::path::{Vertex, connect};
+use crate::sampler::{Independent, Sampler, Stream};
+use crate::scene::Scene;
+use rayon::prelude::*;
+
+/// What the bootstrap samples: paths of `min_depth..=max_depth` bounces.
+#[derive(Clone, Copy, Debug)]
+pub struct SeedSpec {
+    pub seed: u64,
+    pub window: RasterWindow,
+    pub min_depth: u32,
+    pub max_depth: u32,
+}
+
+/// Run BDPT sample `index` (Russian roulette on, as in `bdpt`), push its strategies'
+/// weighted luminances (camera-side ones over the raster window) to `out`, and with `build = Some(j)` write the full path of candidate j
+/// (light to camera) into `path` and return its contribution.
+#[allow(clippy::too_many_arguments)]
+fn bdpt_sample(
+    scene: &Scene,
+    spec: &SeedSpec,
+    index: u64,
+    scratch: &mut BdptScratch,
+    c: &mut Counters,
+    out: &mut Vec<f32>,
+    build: Option<usize>,
+    path: &mut Vec<Vertex>,
+) -> Option<Rgb> {
+    out.clear();
+    let mut smp = Independent::new(spec.seed, 0x5EED_B007, index);
+    smp.start_stream(Stream::Camera);
+    let raster = spec.window.raster(smp.next_2d());
+    scratch.pdfs.rr = true;
+    camera_subpath(
+        scene,
+        raster,
+        &mut smp,
+        spec.max_depth,
+        true,
+        &mut scratch.cam,
+        c,
+    );
+    light_subpath(scene, &mut smp, spec.max_depth, true, &mut scratch.light, c);
+    smp.start_stream(Stream::Connection);
+    let (nc, nl) = (scratch.cam.len(), scratch.light.len());
+    let mut built = None;
+    for t in 1..=nc {
+        for s in 0..=nl {
+            let depth = (s + t) as i64 - 2;
+            if depth < spec.min_depth as i64 || depth > spec.max_depth as i64 || (s == 0 && t == 1)
+            {
+                continue;
+            }
+            let margin = spec.window.margin;
+            let Some(conn) = connect(
+                scene,
+                &scratch.light,
+                &scratch.cam,
+                s,
+                t,
+                &mut smp,
+                margin,
+                true,
+                &mut scratch.pdfs,
+                c,
+            ) else {
+                continue;
+            };
+            let mut v = conn.l * conn.weight;
+            if conn.raster.is_none() {
+                // Camera-side strategies sampled the raster over the window, not the image.
+                v *= spec.window.area_ratio;
+            }
+            let lum = v.luminance();
+            if !v.is_valid() || !(lum > 0.0) {
+                continue;
+            }
+            if build == Some(out.len()) {
+                path.clear();
+                path.extend_from_slice(&scratch.light[..s]);
+                path.extend(scratch.cam[..t].iter().rev());
+                if let Some(z) = conn.sampled {
+                    let at = if z.kind == crate::path::VertexKind::Camera {
+                        s
+                    } else {
+                        0
+                    };
+                    path[at] = z;
+                }
+                if s == 0 {
+                    path[0] = as_light_endpoint(&path[0])?;
+                }
+                built = Some(v);
+            }
+            out.push(lum);
+        }
+    }
+    built
+}
+
+/// The bootstrap: per sample its total luminance, b and its standard error.
+pub struct Seeds {
+    spec: SeedSpec,
+    pub f: Vec<f32>,
+    pub b: f64,
+    pub b_se: f64,
+    distribution: Option<Distribution1D>,
+}
+
+impl Seeds {
+    pub fn run(scene: &Scene, spec: SeedSpec, n: usize, c: &mut Counters) -> Self {
+        const CHUNK: usize = 256;
+        let chunks: Vec<(Vec<f32>, Counters)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|k| {
+                let mut scratch = BdptScratch::new(spec.max_depth);
+                let mut cands = Vec::new();
+                let mut path = Vec::new();
+                let mut c = Counters::default();
+                let f = (k * CHUNK..((k + 1) * CHUNK).min(n))
+                    .map(|i| {
+                        bdpt_sample(
+                            scene,
+                            &spec,
+                            i as u64,
+                            &mut scratch,
+                            &mut c,
+                            &mut cands,
+                            None,
+                            &mut path,
+                        );
+                        cands.iter().sum::<f32>()
+                    })
+                    .collect();
+                (f, c)
+            })
+            .collect();
+        let mut f = Vec::with_capacity(n);
+        for (v, cc) in chunks {
+            f.extend(v);
+            c.add(&cc);
+        }
+        let nn = f.len().max(1) as f64;
+        let b = f.iter().map(|&v| v as f64).sum::<f64>() / nn;
+        let var = f.iter().map(|&v| (v as f64 - b).powi(2)).sum::<f64>() / (nn - 1.0).max(1.0);
+        let distribution = Distribution1D::new(&f);
+        Self {
+            spec,
+            f,
+            b,
+            b_se: (var / nn).sqrt(),
+            distribution,
+        }
+    }
+
+    /// A start path: a sample chosen by `u1` in proportion to its luminance, one of its
+    /// paths by `u2` in proportion to its own; the path and its contribution's colour.
+    pub fn start_path(
+        &self,
+        scene: &Scene,
+        u1: f32,
+        u2: f32,
+        scratch: &mut BdptScratch,
+        c: &mut Counters,
+        path: &mut Vec<Vertex>,
+    ) -> Option<Rgb> {
+        let (i, _, _) = self.distribution.as_ref()?.sample(u1);
+        let mut cands = Vec::new();
+        bdpt_sample(
+            scene, &self.spec, i as u64, scratch, c, &mut cands, None, path,
+        );
+        let total: f32 = cands.iter().sum();
+        let mut acc = 0.0;
+        let mut j = cands.len().checked_sub(1)?;
+        for (k, lum) in cands.iter().enumerate() {
+            acc += lum;
+            if u2 * total < acc {
+                j = k;
+                break;
+            }
+        }
+        bdpt_sample(
+            scene,
+            &self.spec,
+            i as u64,
+            scratch,
+            c,
+            &mut cands,
+            Some(j),
+            path,
+        )
+    }
+}

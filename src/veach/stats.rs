@@ -1,0 +1,108 @@
+//! What a `veach` run reports (the stats JSON's `mlt.veach`): per mutation, how many were
+//! proposed, lost before evaluation and accepted; the chain's time per path depth; the
+//! `--check` results.
+
+use super::params::Mutation;
+use serde::Serialize;
+
+/// One mutation type's counts.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct MutationStats {
+    pub name: &'static str,
+    /// Its share of the fixed mixture after switching off what cannot apply.
+    pub probability: f64,
+    /// Times it was chosen.
+    pub proposed: u64,
+    /// The current path did not have its form (counted as a rejection).
+    pub not_applicable: u64,
+    /// Lost before the acceptance test: a sample absorbed, a ray escaped, the form changed,
+    /// the connection blocked, zero contribution.
+    pub rejected_early: u64,
+    pub accepted: u64,
+    /// Sum of the acceptance probabilities of evaluated proposals.
+    #[serde(skip)]
+    pub a_sum: f64,
+    /// accepted / proposed.
+    pub acceptance: f64,
+    /// Mean acceptance probability of the proposals that reached the test.
+    pub mean_a: f64,
+}
+
+/// `--check`: proposals whose acceptance ratio was recomputed from scratch.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct CheckStats {
+    pub checked: u64,
+    /// Proposals whose factored ratio disagreed with the direct one by more than 1e-3
+    /// (relative), or that changed vertices outside the mutated range.
+    pub mismatches: u64,
+    pub max_relative_error: f64,
+}
+
+/// The Veach-specific part of the statistics.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct VeachStats {
+    pub mutations: Vec<MutationStats>,
+    /// Mutations that can never apply to this scene, switched off at start.
+    pub switched_off: Vec<&'static str>,
+    /// Share of the chains' iterations spent at each path depth (index = bounces).
+    pub time_share_by_depth: Vec<f64>,
+    #[serde(skip)]
+    pub depth_counts: Vec<u64>,
+    pub check: Option<CheckStats>,
+    /// `--direct separate`: samples per pixel of the direct pass.
+    pub direct_spp: Option<u32>,
+}
+
+impl VeachStats {
+    pub fn new(probabilities: [f32; 5]) -> Self {
+        Self {
+            mutations: Mutation::ALL
+                .iter()
+                .zip(probabilities)
+                .map(|(m, p)| MutationStats {
+                    name: m.name(),
+                    probability: p as f64,
+                    ..Default::default()
+                })
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    pub fn add(&mut self, o: &VeachStats) {
+        for (a, b) in self.mutations.iter_mut().zip(&o.mutations) {
+            a.proposed += b.proposed;
+            a.not_applicable += b.not_applicable;
+            a.rejected_early += b.rejected_early;
+            a.accepted += b.accepted;
+            a.a_sum += b.a_sum;
+        }
+        if self.depth_counts.len() < o.depth_counts.len() {
+            self.depth_counts.resize(o.depth_counts.len(), 0);
+        }
+        for (a, b) in self.depth_counts.iter_mut().zip(&o.depth_counts) {
+            *a += b;
+        }
+        if let Some(oc) = o.check {
+            let c = self.check.get_or_insert_with(CheckStats::default);
+            c.checked += oc.checked;
+            c.mismatches += oc.mismatches;
+            c.max_relative_error = c.max_relative_error.max(oc.max_relative_error);
+        }
+    }
+
+    /// Turn the counts into the reported ratios.
+    pub fn finish(&mut self) {
+        for m in &mut self.mutations {
+            m.acceptance = m.accepted as f64 / m.proposed.max(1) as f64;
+            let evaluated = m.proposed - m.not_applicable - m.rejected_early;
+            m.mean_a = m.a_sum / evaluated.max(1) as f64;
+        }
+        let total: u64 = self.depth_counts.iter().sum();
+        self.time_share_by_depth = self
+            .depth_counts
+            .iter()
+            .map(|&c| c as f64 / total.max(1) as f64)
+            .collect();
+    }
+}
