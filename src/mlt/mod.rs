@@ -428,6 +428,7 @@ pub fn render(
         DebugImages {
             per_target: per_target.iter().map(|f| f.image(scale)).collect(),
             visits: visits.iter().map(|v| Rgb::splat(v / mean_visits)).collect(),
+            group_visits: Vec::new(),
         }
     });
     let spp_done = (stats.mutations / (w as u64 * h as u64)) as u32;

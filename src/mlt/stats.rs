@@ -9,6 +9,8 @@ use serde::Serialize;
 pub struct DebugImages {
     pub per_target: Vec<Vec<Rgb>>,
     pub visits: Vec<Rgb>,
+    /// veach: each chain group's visits per pixel (counts; independent batches).
+    pub group_visits: Vec<Vec<f32>>,
 }
 
 /// Per-depth figures of MMLT (or the single target of PSSMLT, depth = max depth).

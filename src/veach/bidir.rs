@@ -90,13 +90,18 @@ impl StartPmf {
     }
 }
 
+/// Does deleting `kd` edges after x_l (on a path of `k` edges) take the emitter or the lens?
+fn touches_end(l: isize, kd: usize, k: usize) -> bool {
+    l == -1 || l + kd as isize == k as isize + 1
+}
+
 /// The discrete part of T for deleting `kd` edges at `l` on `x` and adding `ka`.
 pub fn discrete(ctx: &Ctx, x: &VeachPath, kd: usize, l: isize, ka: usize) -> f64 {
     let k = x.len() - 1;
     let (Some(pd1), Some(pd2), Some(pa1)) = (
         deletion_lengths(k + 2),
         StartPmf::new(x, kd),
-        addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges),
+        addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges, touches_end(l, kd, k)),
     ) else {
         return 0.0;
     };
@@ -116,13 +121,22 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     };
     let l = pd2.sample(ctx.rng.uniform_f64());
     let m = l + kd as isize;
-    let pa1: LengthPmf = match addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges) {
+    let endpoint = touches_end(l, kd, k);
+    let pa1: LengthPmf = match addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges, endpoint) {
         Some(p) => p,
         None => return Outcome::NotApplicable,
     };
     let ka = pa1.sample(ctx.rng.uniform());
     let lp = ((ctx.rng.uniform() * ka as f32) as usize).min(ka - 1);
     let mp = ka - 1 - lp;
+    // Recorded before the attempt can fail: tests count attempts per parameter set.
+    ctx.record = Record {
+        l,
+        m: m as usize,
+        m_y: (l + ka as isize) as usize,
+        kd,
+        ka,
+    };
 
     // Light side: the kept prefix x_0..x_l, then l' new vertices.
     y.x.clear();
@@ -188,13 +202,6 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         _ => 0.0,
     };
     y.color = color;
-    ctx.record = Record {
-        l,
-        m: m_us,
-        m_y: (l + ka as isize) as usize,
-        kd,
-        ka,
-    };
     Outcome::Proposed { a }
 }
 

@@ -19,17 +19,18 @@ fn same(a: &Vertex, b: &Vertex) -> bool {
     a.p == b.p && a.kind == b.kind && a.ng == b.ng
 }
 
-/// T's densities of the new vertices a..=b of `p` by split c, recomputed from scratch.
+/// T's densities of the new vertices a..=b of `p` by split c, recomputed from scratch
+/// (raster positions are drawn over the window: pbrt's density over its area ratio).
 fn split_density(ctx: &mut Ctx, p: &VeachPath, a: usize, b: isize, c: isize) -> f64 {
     path_pdfs(ctx.scene, &p.x, ctx.pdfs);
     let mut d = 1.0f64;
     for j in a as isize..=b {
         let j = j as usize;
         d *= if j as isize <= c {
-            ctx.pdfs.p_light[j]
+            ctx.pdfs.p_light[j] as f64
         } else {
-            ctx.pdfs.p_eye[j]
-        } as f64;
+            eye_density(ctx, p, j)
+        };
     }
     d
 }
@@ -59,6 +60,18 @@ pub fn verify(
 ) {
     let r = ctx.record;
     let c = st.check.get_or_insert_with(CheckStats::default);
+    if a == 0.0 {
+        c.zero_reverse += 1;
+        if std::env::var("MLT_CHECK_DEBUG").is_ok() {
+            eprintln!(
+                "zero reverse {m:?} n={} ny={} rec={r:?} delta x {:?} y {:?}",
+                x.len(),
+                y.len(),
+                x.delta,
+                y.delta
+            );
+        }
+    }
     let kept_ok = (0..=r.l).all(|i| same(&x.x[i as usize], &y.x[i as usize]))
         && x.len() - r.m == y.len() - r.m_y
         && (r.m..x.len()).all(|i| same(&x.x[i], &y.x[i - r.m + r.m_y]));
@@ -82,7 +95,12 @@ pub fn verify(
         }
         // The raster offset's density is symmetric; what differs is the raster-to-area
         // Jacobian at the first hit, p_eye[n-2] up to the constant 1 / (W H).
-        Mutation::Lens => eye_density(ctx, x, n - 2) / eye_density(ctx, y, ny - 2),
+        Mutation::Lens => {
+            path_pdfs(ctx.scene, &x.x, ctx.pdfs);
+            let px = eye_density(ctx, x, n - 2);
+            path_pdfs(ctx.scene, &y.x, ctx.pdfs);
+            px / eye_density(ctx, y, ny - 2)
+        }
         // The turned direction's density is symmetric; the conversion to area remains.
         Mutation::Caustic => {
             let e = r.l as usize;
@@ -126,7 +144,12 @@ fn f_direct(ctx: &Ctx, x: &[Vertex]) -> DVec3 {
     f
 }
 
-fn eye_density(ctx: &mut Ctx, p: &VeachPath, j: usize) -> f64 {
-    path_pdfs(ctx.scene, &p.x, ctx.pdfs);
-    ctx.pdfs.p_eye[j] as f64
+/// p_eye[j] of `p` from densities already in `ctx.pdfs`, over the window.
+fn eye_density(ctx: &Ctx, p: &VeachPath, j: usize) -> f64 {
+    let ratio = if j + 2 == p.len() {
+        ctx.window.area_ratio as f64
+    } else {
+        1.0
+    };
+    ctx.pdfs.p_eye[j] as f64 / ratio
 }

@@ -23,7 +23,7 @@ use crate::filter::Filter;
 use crate::integrator::bdpt::BdptScratch;
 use crate::integrator::{Counters, RenderOutput, interrupted};
 use crate::mlt::eval::RasterWindow;
-use crate::mlt::{DirectKind, GROUPS, MltStats};
+use crate::mlt::{DebugImages, DirectKind, GROUPS, MltStats};
 use crate::path::mis::PathPdfs;
 use crate::sampler::hash_u64;
 use crate::scene::Scene;
@@ -58,6 +58,9 @@ struct Group {
     film: Film,
     counters: Counters,
     stats: VeachStats,
+    /// `--debug-images`: the chains' visits per pixel (the current state after each
+    /// iteration).
+    visits: Option<Vec<f32>>,
 }
 
 /// Fixed per-run parameters of the chains.
@@ -131,6 +134,13 @@ impl Group {
                 if a > 0.0 && ch.rng.uniform_f64() < a {
                     self.stats.mutations[mi].accepted += 1;
                     std::mem::swap(&mut ch.current, &mut ch.proposal);
+                }
+                if let Some(v) = &mut self.visits {
+                    let r = ch.current.raster;
+                    let (w, h) = (run.scene.camera.width, run.scene.camera.height);
+                    if r.x >= 0.0 && r.y >= 0.0 && r.x < w as f32 && r.y < h as f32 {
+                        v[r.y as usize * w as usize + r.x as usize] += 1.0;
+                    }
                 }
                 let d = ch.current.depth();
                 if self.stats.depth_counts.len() <= d {
@@ -224,6 +234,7 @@ pub fn render(
             film: Film::new(w, h, filter.clone()),
             counters: Counters::default(),
             stats: VeachStats::new(mix.p),
+            visits: ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
         })
         .collect();
     let mut scratch = BdptScratch::new(max_depth);
@@ -346,15 +357,37 @@ pub fn render(
             *p += *q;
         }
     }
+    // Each group holds an equal share of exchangeable chains: its image times the number of
+    // groups is an independent estimate of the whole (the batches of batch means).
+    let layers = if ms.keep_groups {
+        groups
+            .iter()
+            .map(|g| g.film.image(scale * groups_n as f32))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let debug = ms.debug_images.then(|| {
+        let group_visits: Vec<Vec<f32>> = groups.iter().filter_map(|g| g.visits.clone()).collect();
+        let mean = (stats.mutations as f64 / (w as f64 * h as f64)).max(1e-30) as f32;
+        let visits = (0..(w * h) as usize)
+            .map(|i| Rgb::splat(group_visits.iter().map(|v| v[i]).sum::<f32>() / mean))
+            .collect();
+        DebugImages {
+            per_target: Vec::new(),
+            visits,
+            group_visits,
+        }
+    });
     let spp_done = (stats.mutations / (w as u64 * h as u64)) as u32;
     Ok((
         RenderOutput {
             width: w,
             height: h,
             pixels,
-            layers: Vec::new(),
+            layers,
             mlt: None,
-            mlt_debug: None,
+            mlt_debug: debug,
             counters,
             spp_done,
             render_seconds: start.elapsed().as_secs_f64(),

@@ -14,14 +14,22 @@ use crate::path::connect::unoccluded;
 use crate::sampler::Sampler;
 use glam::Vec2;
 
-/// The R2 sequence's increments (Roberts 2018: the plastic number's powers), a rank-1
-/// lattice that stays well stratified for any prefix length.
-const R2: Vec2 = Vec2::new(0.754_877_7, 0.569_840_3);
+/// The R2 sequence's increments (Roberts 2018: powers of the plastic number's inverse) in
+/// 0.64 fixed point: a rank-1 lattice that stays well stratified for any prefix length,
+/// computed exactly (an f32 product would lose the fraction after a few million points).
+const R2: [u64; 2] = [
+    (0.754_877_666_246_692_7 * 18_446_744_073_709_551_616.0) as u64,
+    (0.569_840_290_998_053_3 * 18_446_744_073_709_551_616.0) as u64,
+];
 
-/// Point `index` of a chain's stratified raster sequence with random `shift`.
+/// Point `index` of a chain's stratified raster sequence with random `shift` in [0, 1)^2.
 pub fn stratified(shift: Vec2, index: u64) -> Vec2 {
-    let i = (index % (1 << 24)) as f32;
-    (shift + i * R2).fract()
+    let unit = |s: f32, a: u64| {
+        let fixed = ((s as f64) * 18_446_744_073_709_551_616.0) as u64;
+        let v = fixed.wrapping_add(index.wrapping_mul(a));
+        ((v >> 40) as f32) * (1.0 / (1u64 << 24) as f32)
+    };
+    Vec2::new(unit(shift.x, R2[0]), unit(shift.y, R2[1]))
 }
 
 /// Lens subpath mutation; `u` is the chain's next stratified point in [0, 1)^2.

@@ -90,14 +90,20 @@ pub fn addition_lengths(kd: usize, ka_max: usize) -> Option<LengthPmf> {
 
 /// pa1 as the bidirectional mutation uses it on a path of `k` edges: [`addition_lengths`]
 /// truncated to the added lengths that keep the new path within `min_edges..=max_edges`
-/// edges (k' = k - kd + ka), without the identity move kd = ka = 1, normalised.
+/// edges (k' = k - kd + ka), normalised. Adding one edge (no vertex) is left out for
+/// kd = 1 (the identity move) and for a deletion that takes an endpoint (`endpoint`): its
+/// reverse would delete one edge beyond an endpoint, which makes the old emitter or lens
+/// an interior vertex and is not a move the mutation makes.
 pub fn addition_lengths_for(
     kd: usize,
     k: usize,
     min_edges: usize,
     max_edges: usize,
+    endpoint: bool,
 ) -> Option<LengthPmf> {
-    let lo = (min_edges + kd).saturating_sub(k).max(1);
+    let lo = (min_edges + kd)
+        .saturating_sub(k)
+        .max(if endpoint { 2 } else { 1 });
     let hi = (max_edges + kd).saturating_sub(k);
     LengthPmf::from_weights(hi, |ka| {
         if ka < lo || (kd == 1 && ka == 1) {

@@ -58,7 +58,8 @@ pub struct VeachPath {
     /// G(x_i, x_{i+1}) with geometric normals.
     pub g: Vec<f64>,
     /// Area density of x_i generated from x_{i-1} (light walk) and from x_{i+1} (eye walk);
-    /// the lens and emitter endpoints by their own sampling (pbrt's, uniform raster).
+    /// the lens and emitter endpoints by their own sampling (pbrt's, with the raster
+    /// uniform over the window).
     pub p_light: Vec<f64>,
     pub p_eye: Vec<f64>,
     pub delta: Vec<bool>,
@@ -114,9 +115,13 @@ impl VeachPath {
         pdfs.rr = false;
         path_pdfs(scene, x, pdfs);
         self.origin = pdfs.origin;
+        // The mutations draw raster positions over the window (the image widened by the
+        // filter radius), not the image: the density of the vertex seen from the lens is
+        // pbrt's divided by the window / image area ratio.
+        let area_ratio = crate::mlt::eval::RasterWindow::new(scene, margin).area_ratio as f64;
         for i in 0..n {
             self.p_light[i] = pdfs.p_light[i] as f64;
-            self.p_eye[i] = pdfs.p_eye[i] as f64;
+            self.p_eye[i] = pdfs.p_eye[i] as f64 / if i == n - 2 { area_ratio } else { 1.0 };
             if i + 1 < n {
                 self.g[i] = geometry_geo(&x[i], &x[i + 1]) as f64;
             }

@@ -36,6 +36,8 @@ pub struct CheckStats {
     /// (relative), or that changed vertices outside the mutated range.
     pub mismatches: u64,
     pub max_relative_error: f64,
+    /// Proposals whose reverse move has zero density (acceptance 0): there should be none.
+    pub zero_reverse: u64,
 }
 
 /// The Veach-specific part of the statistics.
@@ -88,6 +90,7 @@ impl VeachStats {
             c.checked += oc.checked;
             c.mismatches += oc.mismatches;
             c.max_relative_error = c.max_relative_error.max(oc.max_relative_error);
+            c.zero_reverse += oc.zero_reverse;
         }
     }
 

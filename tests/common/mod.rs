@@ -10,6 +10,8 @@ use mlt::scene::toml::parse_scene;
 use mlt::settings::{Mode, RenderSettings};
 use std::path::{Path, PathBuf};
 
+pub mod chains;
+
 /// The crate's `scenes/` folder.
 pub fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")

@@ -1,0 +1,528 @@
+//! Veach path-space MLT (`veach`): each mutation's proposals against the transition density
+//! its acceptance uses, detailed balance end to end, the furnace, and agreement with BDPT on
+//! the Cornell box, a caustic scene and a scene seen only through a mirror.
+
+mod common;
+
+use common::chains::*;
+use common::*;
+use mlt::filter::FilterKind;
+use mlt::integrator::bdpt::BdptScratch;
+use mlt::integrator::{Counters, RenderOutput};
+use mlt::mlt::DirectKind;
+use mlt::mlt::eval::RasterWindow;
+use mlt::path::contribution::path_pdfs;
+use mlt::path::mis::PathPdfs;
+use mlt::scene::Scene;
+use mlt::settings::{Mode, RenderSettings};
+use mlt::veach::local::{ChainRng, Ctx, Record};
+use mlt::veach::params::{CAUSTIC_ANGLES, MutationMix, lens_radii};
+use mlt::veach::path::{VeachPath, d3, normalized};
+use mlt::veach::seed::{SeedSpec, Seeds};
+use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// A grey floor under a point light, seen from above: every path is E D L, and every
+/// perturbation of it that stays in the image is a valid path (nothing can block it).
+const PLANE: &str = r#"
+[camera]
+eye = [0.0, 3.0, 0.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov = 50
+width = 32
+height = 32
+
+[render]
+max_depth = 1
+
+[materials.grey]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "grey"
+transform = { scale = 10.0, rotate = [1, 0, 0, -90] }
+
+[[light]]
+type = "point"
+position = [0.3, 1.0, -0.2]
+intensity = [4.0, 4.0, 4.0]
+"#;
+
+/// A mirror turned 45 degrees towards an area light outside the field of view, above a
+/// grey floor: the light is seen only through the mirror (paths E S L, which neither
+/// perturbation can move), the floor directly and in the mirror.
+const MIRROR: &str = r#"
+[camera]
+eye = [0.0, 0.0, 3.0]
+look_at = [0.0, 0.0, 0.0]
+fov = 30
+width = 32
+height = 32
+
+[render]
+max_depth = 4
+
+[materials.grey]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[materials.chrome]
+type = "mirror"
+reflectance = [0.9, 0.9, 0.9]
+
+[materials.lamp]
+type = "diffuse"
+reflectance = [0.0, 0.0, 0.0]
+emission = [20.0, 20.0, 20.0]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "chrome"
+transform = { scale = 0.6, rotate = [0, 1, 0, 45] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "lamp"
+transform = { scale = 0.3, rotate = [0, 1, 0, -90], translate = [3.0, 0.2, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "grey"
+transform = { scale = 5.0, rotate = [1, 0, 0, -90], translate = [0.0, -1.5, 0.0] }
+"#;
+
+fn veach_settings(
+    mpp: u32,
+    max_depth: u32,
+    seed: u64,
+    chains: usize,
+    bootstrap: usize,
+) -> RenderSettings {
+    let mut s = mlt_settings(Mode::Veach, mpp, max_depth, seed, chains, bootstrap);
+    s.mlt.check = true;
+    s
+}
+
+/// `--check` saw no mismatch, no reverse move of density zero, no non-finite sample.
+fn assert_checked(out: &RenderOutput, name: &str) {
+    let v = out
+        .mlt
+        .as_ref()
+        .unwrap()
+        .veach
+        .as_ref()
+        .expect("veach stats");
+    let c = v.check.expect("check ran");
+    assert_eq!(c.mismatches, 0, "{name}: {c:?}");
+    assert_eq!(c.zero_reverse, 0, "{name}: {c:?}");
+    assert_eq!(out.counters.nonfinite, 0, "{name}");
+    eprintln!(
+        "{name}: {} proposals checked, max relative error {:.1e}",
+        c.checked, c.max_relative_error
+    );
+}
+
+/// A chain's context and a start path of `n` vertices from the BDPT bootstrap.
+struct Bench {
+    scene: Scene,
+    window: RasterWindow,
+    rng: ChainRng,
+    counters: Counters,
+    pdfs: PathPdfs,
+    eye: Vec<mlt::path::Vertex>,
+    max_depth: u32,
+}
+
+impl Bench {
+    fn new(scene: Scene, max_depth: u32) -> Self {
+        let window = RasterWindow::new(&scene, 0.5);
+        Self {
+            scene,
+            window,
+            rng: ChainRng(Xoshiro256PlusPlus::seed_from_u64(7)),
+            counters: Counters::default(),
+            pdfs: PathPdfs::default(),
+            eye: Vec::new(),
+            max_depth,
+        }
+    }
+
+    fn ctx(&mut self) -> Ctx<'_> {
+        Ctx {
+            scene: &self.scene,
+            window: self.window,
+            min_edges: 1,
+            max_edges: self.max_depth as usize + 1,
+            rng: &mut self.rng,
+            counters: &mut self.counters,
+            pdfs: &mut self.pdfs,
+            eye: &mut self.eye,
+            record: Record::default(),
+        }
+    }
+
+    /// A start path of `n` vertices whose raster lies near `near` (pixels).
+    fn start(&mut self, n: usize, near: glam::Vec2) -> VeachPath {
+        let spec = SeedSpec {
+            seed: 1,
+            window: self.window,
+            min_depth: 0,
+            max_depth: self.max_depth,
+        };
+        let seeds = Seeds::run(&self.scene, spec, 4000, &mut self.counters);
+        let mut scratch = BdptScratch::new(self.max_depth);
+        let mut path = Vec::new();
+        for i in 0..100_000 {
+            let u = |k: u64| ((i * 7919 + k * 104_729) % 10_007) as f32 / 10_007.0;
+            let Some(c) = seeds.start_path(
+                &self.scene,
+                u(1),
+                u(2),
+                &mut scratch,
+                &mut self.counters,
+                &mut path,
+            ) else {
+                continue;
+            };
+            let mut x = VeachPath {
+                x: path.clone(),
+                ..Default::default()
+            };
+            if path.len() == n
+                && x.update(&self.scene, 0.5, &mut self.pdfs)
+                && (x.raster - near).length() < 4.0
+            {
+                x.color = normalized(d3(c)).expect("positive");
+                return x;
+            }
+        }
+        panic!("no start path of {n} vertices near {near}");
+    }
+}
+
+/// Chi-square statistic of observed counts against expected ones (cells with expected >= 5).
+fn chi2(obs: &[f64], exp: &[f64]) -> (f64, usize) {
+    let mut s = 0.0;
+    let mut dof = 0usize;
+    for (o, e) in obs.iter().zip(exp) {
+        if *e >= 5.0 {
+            s += (o - e) * (o - e) / e;
+            dof += 1;
+        }
+    }
+    (s, dof.saturating_sub(1))
+}
+
+/// Upper 1e-4 quantile of chi-square with `dof` degrees of freedom (Wilson-Hilferty).
+fn chi2_bound(dof: usize) -> f64 {
+    let k = dof as f64;
+    let z = 3.72; // one-sided 1e-4
+    k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3)
+}
+
+/// Bidirectional mutation, one new vertex between the light and the lens (kd = ka = 2,
+/// l = 0) on the plane: the new floor point's histogram over a grid matches N times the
+/// integral over each cell of T = (p_light + p_eye) / 2 (the sum over both splits), with
+/// the densities recomputed by the path-space core, not the mutation's factored form.
+#[test]
+fn bidirectional_proposals_follow_their_transition_density() {
+    let mut b = Bench::new(scene_from_text("plane.toml", PLANE), 1);
+    let x = b.start(3, glam::Vec2::new(16.0, 16.0));
+    // The grid: the floor square [-1.2, 1.2]^2 (the view covers about +-1.4), in the
+    // scene's internal units.
+    let (g, half) = (6usize, 1.2f32 * b.scene.scale);
+    let cell = |p: glam::Vec3| -> Option<usize> {
+        let (i, j) = (
+            ((p.x + half) / (2.0 * half) * g as f32).floor(),
+            ((p.z + half) / (2.0 * half) * g as f32).floor(),
+        );
+        (i >= 0.0 && j >= 0.0 && (i as usize) < g && (j as usize) < g)
+            .then(|| j as usize * g + i as usize)
+    };
+    let mut obs = vec![0.0f64; g * g];
+    let mut attempts = 0u64;
+    let mut y = VeachPath::default();
+    for _ in 0..800_000 {
+        let mut ctx = b.ctx();
+        let out = bidir::propose(&mut ctx, &x, &mut y);
+        let rec = ctx.record;
+        if (rec.kd, rec.l, rec.ka) != (2, 0, 2) {
+            continue;
+        }
+        attempts += 1;
+        if let Outcome::Proposed { a } = out {
+            assert!(a > 0.0, "reverse move without density");
+            if let Some(c) = cell(y.x[1].p) {
+                obs[c] += 1.0;
+            }
+        }
+    }
+    assert!(
+        attempts > 10_000,
+        "{attempts} attempts with the tested parameters"
+    );
+    // Expected: attempts * integral over the cell of T(y) dA, by a midpoint rule.
+    let q = 24;
+    let mut yy = x.clone();
+    let mut pdfs = PathPdfs::default();
+    let area_ratio = b.window.area_ratio as f64;
+    let exp: Vec<f64> = (0..g * g)
+        .map(|c| {
+            let (ci, cj) = (c % g, c / g);
+            let mut sum = 0.0;
+            for k in 0..q * q {
+                let px =
+                    -half + (ci as f32 + ((k % q) as f32 + 0.5) / q as f32) * 2.0 * half / g as f32;
+                let pz =
+                    -half + (cj as f32 + ((k / q) as f32 + 0.5) / q as f32) * 2.0 * half / g as f32;
+                yy.x[1].p = glam::Vec3::new(px, 0.0, pz);
+                path_pdfs(&b.scene, &yy.x, &mut pdfs);
+                // In the image (plus the window) or it is not proposed.
+                if !yy.update(&b.scene, 0.5, &mut PathPdfs::default()) {
+                    continue;
+                }
+                let t = 0.5 * (pdfs.p_light[1] as f64 + pdfs.p_eye[1] as f64 / area_ratio);
+                sum += t;
+            }
+            let cell_area = (2.0 * half as f64 / g as f64).powi(2);
+            attempts as f64 * sum / (q * q) as f64 * cell_area
+        })
+        .collect();
+    let (s, dof) = chi2(&obs, &exp);
+    eprintln!("bidir: {attempts} attempts, chi2 {s:.1} on {dof} dof");
+    assert!(s < chi2_bound(dof), "chi2 {s} on {dof} dof");
+}
+
+/// Lens perturbation on the plane: the raster offsets are log-uniform in length between
+/// r1 = 0.1 px and r2 (5% of the image) and uniform in angle, the density whose symmetry
+/// the acceptance relies on; and the factored acceptance equals the direct one (`--check`).
+#[test]
+fn lens_and_caustic_perturbations_follow_their_densities() {
+    let mut b = Bench::new(scene_from_text("plane.toml", PLANE), 1);
+    let x = b.start(3, glam::Vec2::new(16.0, 16.0));
+    let radii = lens_radii(32, 32);
+    let bins = 10;
+    let (mut r_obs, mut phi_obs) = (vec![0.0; bins], vec![0.0; bins]);
+    let (mut a_obs, mut n) = (vec![0.0; bins], 0.0);
+    let mut y = VeachPath::default();
+    let w_old = (x.x[1].p.as_dvec3() - x.x[0].p.as_dvec3()).normalize();
+    for _ in 0..40_000 {
+        let mut ctx = b.ctx();
+        let Outcome::Proposed { a } = perturb::lens(&mut ctx, &x, &mut y) else {
+            panic!("every lens perturbation of the plane's centre path is valid");
+        };
+        assert!(a > 0.0);
+        let d = y.raster - x.raster;
+        let u = (d.length() / radii.lo).ln() / (radii.hi / radii.lo).ln();
+        r_obs[((u * bins as f32) as usize).min(bins - 1)] += 1.0;
+        let phi = d.y.atan2(d.x) / std::f32::consts::TAU + 0.5;
+        phi_obs[((phi * bins as f32) as usize).min(bins - 1)] += 1.0;
+        let mut ctx = b.ctx();
+        if let Outcome::Proposed { .. } = perturb::caustic(&mut ctx, &x, &mut y) {
+            // In f64 and by atan2: acos of an f32 dot product cannot resolve 1e-4 rad.
+            let w = (y.x[1].p.as_dvec3() - y.x[0].p.as_dvec3()).normalize();
+            let theta = w.cross(w_old).length().atan2(w.dot(w_old)) as f32;
+            let u = (theta / CAUSTIC_ANGLES.lo).ln() / (CAUSTIC_ANGLES.hi / CAUSTIC_ANGLES.lo).ln();
+            a_obs[((u * bins as f32) as usize).min(bins - 1)] += 1.0;
+            n += 1.0;
+        }
+    }
+    let flat = |total: f64| vec![total / bins as f64; bins];
+    for (name, obs, total) in [
+        ("radius", &r_obs, 40_000.0),
+        ("angle", &phi_obs, 40_000.0),
+        ("caustic angle", &a_obs, n),
+    ] {
+        let (s, dof) = chi2(obs, &flat(total));
+        eprintln!("{name}: chi2 {s:.1} on {dof} dof");
+        assert!(
+            s < chi2_bound(dof),
+            "{name}: chi2 {s} on {dof} dof: {obs:?}"
+        );
+    }
+    // Caustic proposals whose image point leaves the window are lost; the angles of the
+    // smallest perturbations (1e-4 rad at the light) never do.
+    assert!(n > 30_000.0, "{n} caustic proposals");
+}
+
+/// Lens subpath mutation: raster positions are stratified over the window (every 8x8
+/// block of a 32x32 image gets its share within a few samples, far tighter than random).
+#[test]
+fn lens_subpath_mutation_stratifies_the_image() {
+    let mut b = Bench::new(scene_from_text("plane.toml", PLANE), 1);
+    let x = b.start(3, glam::Vec2::new(16.0, 16.0));
+    let mut counts = vec![0.0f64; 16];
+    let mut y = VeachPath::default();
+    let n = 16_000;
+    for i in 0..n {
+        let u = lens_subpath::stratified(glam::Vec2::new(0.3, 0.7), i);
+        let mut ctx = b.ctx();
+        if let Outcome::Proposed { a } = lens_subpath::propose(&mut ctx, &x, &mut y, u) {
+            assert!(a > 0.0);
+            let r = y.raster;
+            if r.x >= 0.0 && r.y >= 0.0 && r.x < 32.0 && r.y < 32.0 {
+                counts[(r.y as usize / 8) * 4 + r.x as usize / 8] += 1.0;
+            }
+        }
+    }
+    let mean = counts.iter().sum::<f64>() / 16.0;
+    for c in &counts {
+        // Poisson noise would be ~sqrt(900) = 30; stratification keeps it near 1.
+        assert!((c - mean).abs() < 8.0, "block counts {counts:?}");
+    }
+}
+
+/// Furnace (Kd = 0.5, Le = 0.5, radiance 1 - 0.5^(D+1) at depth D): mean within 2%, every
+/// 8x8 block within its batch-means error, every proposal checked.
+#[test]
+fn veach_furnace() {
+    let scene = load("furnace.toml");
+    let s = veach_settings(16, 4, 3, 256, 20_000);
+    let out = render(&scene, &s);
+    assert_checked(&out, "furnace");
+    let expected = 1.0 - 0.5f64.powi(5);
+    let lum = luminance(&out.pixels);
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    assert!(
+        (mean / expected - 1.0).abs() < 0.02,
+        "mean {mean} vs {expected}"
+    );
+    let (blocks, se) = blocks_with_se(&out);
+    for (j, (b, s)) in blocks.iter().zip(&se).enumerate() {
+        assert!(
+            (b - mean).abs() < 4.5 * s + 1e-6,
+            "block {j} = {b}, mean {mean}, se {s}"
+        );
+    }
+}
+
+/// Detailed balance end to end: the chains' time per pixel is proportional to the image
+/// (the integral of f over the pixel), checked per 8x8 block against BDPT, with the chain
+/// groups as batches for the visits' error.
+#[test]
+fn chains_visit_states_in_proportion_to_f() {
+    let mut scene = load("cornell-box.toml");
+    scene.set_resolution(32, 32);
+    let mut s = veach_settings(64, 4, 5, 512, 100_000);
+    s.mlt.debug_images = true;
+    let out = render(&scene, &s);
+    let dbg = out.mlt_debug.as_ref().expect("visits");
+    let bdpt = render(&scene, &settings(Mode::Bdpt, 256, 4, FilterKind::Box, 2));
+    let (w, h) = (32, 32);
+    let bl = luminance(&bdpt.pixels);
+    let target = block_means(&bl, w, h, 8);
+    let t_sum: f64 = target.iter().sum();
+    let groups: Vec<Vec<f64>> = dbg
+        .group_visits
+        .iter()
+        .map(|v| {
+            let b = block_means(&v.iter().map(|&c| c as f64).collect::<Vec<_>>(), w, h, 8);
+            let total: f64 = b.iter().sum();
+            b.iter().map(|x| x / total).collect()
+        })
+        .collect();
+    assert_eq!(groups.len(), 16);
+    for j in 0..target.len() {
+        let vals: Vec<f64> = groups.iter().map(|v| v[j]).collect();
+        let (m, se) = mean_se(&vals);
+        let want = target[j] / t_sum;
+        // BDPT's error on the block share, from the spread of its pixels.
+        let (bx, by) = (j % (w / 8), j / (w / 8));
+        let px: Vec<f64> = (0..64)
+            .map(|k| bl[(by * 8 + k / 8) * w + bx * 8 + k % 8])
+            .collect();
+        let bse = mean_se(&px).1 / t_sum;
+        let tol = 4.5 * (se * se + bse * bse).sqrt();
+        assert!(
+            (m - want).abs() < tol,
+            "block {j}: visits {m:.4} +- {se:.4} vs f {want:.4} +- {bse:.4}"
+        );
+    }
+}
+
+/// Against BDPT: mean within 2% and every block within the combined noise, on the Cornell
+/// box, a caustic scene (glass and mirror spheres: E S* D paths), and the mirror scene.
+#[test]
+fn veach_matches_bdpt() {
+    for (name, mut scene, depth) in [
+        ("cornell-box", load("cornell-box.toml"), 6),
+        ("glass-mirror", load("glass-mirror.toml"), 6),
+        ("mirror", scene_from_text("mirror.toml", MIRROR), 4),
+    ] {
+        scene.set_resolution(32, 32);
+        let s = veach_settings(64, depth, 10, 512, 200_000);
+        let out = check_against_bdpt_with(&scene, &s, name);
+        assert_checked(&out, name);
+        let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+        for m in &v.mutations {
+            eprintln!(
+                "  {:<12} p {:.2} proposed {:>7} n/a {:>7} lost {:>7} accepted {:>7} mean a {:.3}",
+                m.name,
+                m.probability,
+                m.proposed,
+                m.not_applicable,
+                m.rejected_early,
+                m.accepted,
+                m.mean_a
+            );
+        }
+    }
+}
+
+/// `--direct separate`: direct lighting by light and BSDF sampling, the chain for two or
+/// more bounces; the sum matches BDPT.
+#[test]
+fn direct_separate_matches_bdpt() {
+    let mut scene = load("cornell-box.toml");
+    scene.set_resolution(32, 32);
+    let mut s = veach_settings(64, 6, 11, 512, 200_000);
+    s.mlt.direct = DirectKind::Separate;
+    // Enough direct samples that their noise on the mean is well below the chains'.
+    s.mlt.direct_spp = 256;
+    let out = check_against_bdpt_with(&scene, &s, "cornell-box separate");
+    let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+    assert_eq!(v.direct_spp, Some(256));
+    assert!(
+        v.time_share_by_depth.iter().take(2).all(|&t| t == 0.0),
+        "{:?}",
+        v.time_share_by_depth
+    );
+}
+
+/// Only bidirectional mutations (the ergodic one alone) still converge, and a mixture
+/// without multi-chain in a scene without delta BSDFs is left as it is.
+#[test]
+fn bidirectional_mutation_alone_converges() {
+    let mut scene = load("cornell-box.toml");
+    scene.set_resolution(32, 32);
+    let mut s = veach_settings(64, 6, 12, 512, 200_000);
+    s.mlt.mutations = MutationMix::parse("bidir=1").unwrap();
+    let out = check_against_bdpt_with(&scene, &s, "cornell-box bidir only");
+    let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+    assert!(v.switched_off.is_empty());
+    assert_eq!(v.mutations[0].proposed, out.mlt.as_ref().unwrap().mutations);
+}
+
+/// The same seed gives a bit-identical image for any thread count.
+#[test]
+fn veach_is_deterministic_across_threads() {
+    let mut scene = load("glass-mirror.toml");
+    scene.set_resolution(24, 24);
+    let s = veach_settings(8, 6, 3, 64, 5_000);
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| render(&scene, &s).pixels)
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(
+        a.iter().zip(&b).all(|(p, q)| p == q),
+        "images differ between 1 and 2 threads"
+    );
+}
