@@ -52,9 +52,26 @@ pub struct RenderSettings {
     pub mlt: crate::mlt::MltSettings,
 }
 
-/// The deepest paths the bidirectional modes handle (bounces): BDPT's flat density arrays
-/// hold two full subpaths ([`crate::path::mis::MAX_VERTICES`]). `pt` has no limit.
+/// The default bounce cap: Mitsuba's unlimited `max_depth` (-1) imports as this, and `mmlt`
+/// (one bootstrap and set of chains per depth 0..=max_depth) and bdpt's `--strategy-images`
+/// (one image per strategy: (D + 2)(D + 3)/2 - 1 of them) stop here.
 pub const MAX_DEPTH: u32 = 64;
+
+/// The deepest paths `bdpt` and `pssmlt` accept (bounces). Their per-thread scratch holds
+/// two subpaths and the flat density arrays of max depth + 2 vertices, sized once.
+pub const MAX_DEPTH_BDPT: u32 = 1000;
+
+impl Mode {
+    /// The largest `--max-depth` this mode accepts; `None`: no limit (`pt` keeps no
+    /// per-path state).
+    pub fn depth_cap(self) -> Option<u32> {
+        match self {
+            Mode::Pt => None,
+            Mode::Bdpt | Mode::Pssmlt => Some(MAX_DEPTH_BDPT),
+            Mode::Mmlt => Some(MAX_DEPTH),
+        }
+    }
+}
 
 impl RenderSettings {
     pub fn validate(&self) -> InputResult<()> {
@@ -68,9 +85,11 @@ impl RenderSettings {
                 "--time must be a positive number of seconds",
             ));
         }
-        if self.mode != Mode::Pt && self.max_depth > MAX_DEPTH {
+        if let Some(cap) = self.mode.depth_cap()
+            && self.max_depth > cap
+        {
             return Err(InputError::new(format!(
-                "--max-depth must be at most {MAX_DEPTH} bounces in {} mode, got {}",
+                "--max-depth must be at most {cap} bounces in {} mode, got {}",
                 self.mode.name(),
                 self.max_depth
             )));
@@ -87,11 +106,17 @@ impl RenderSettings {
         if self.strategy_images && self.mode != Mode::Bdpt {
             return Err(InputError::new("--strategy-images needs --mode bdpt"));
         }
+        if self.strategy_images && self.max_depth > MAX_DEPTH {
+            return Err(InputError::new(format!(
+                "--strategy-images needs --max-depth at most {MAX_DEPTH}, got {}",
+                self.max_depth
+            )));
+        }
         if let Some((s, t)) = self.strategy {
             if self.mode != Mode::Bdpt {
                 return Err(InputError::new("--strategy needs --mode bdpt"));
             }
-            if t < 1 || s + t < 2 {
+            if t < 1 || u64::from(s) + u64::from(t) < 2 {
                 return Err(InputError::new(format!(
                     "--strategy {s},{t}: needs t >= 1 and s + t >= 2"
                 )));

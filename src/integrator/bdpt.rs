@@ -6,7 +6,7 @@
 
 use super::{Counters, Record};
 use crate::color::Rgb;
-use crate::path::mis::PathPdfs;
+use crate::path::mis::{PathPdfs, vertices_for_depth};
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
 use crate::sampler::{Sampler, Stream};
@@ -17,16 +17,17 @@ use glam::Vec2;
 pub struct BdptScratch {
     pub cam: Vec<Vertex>,
     pub light: Vec<Vertex>,
-    pub pdfs: Box<PathPdfs>,
+    pub pdfs: PathPdfs,
 }
 
 impl BdptScratch {
+    /// Buffers for paths of up to `max_depth` bounces (`max_depth + 2` vertices).
     pub fn new(max_depth: u32) -> Self {
-        let n = max_depth as usize + 2;
+        let n = vertices_for_depth(max_depth);
         Self {
             cam: Vec::with_capacity(n),
             light: Vec::with_capacity(n),
-            pdfs: Box::default(),
+            pdfs: PathPdfs::with_capacity(n),
         }
     }
 }

@@ -165,6 +165,7 @@ pub fn fill_pdfs<'a>(
     pdfs: &'a mut PathPdfs,
 ) -> &'a PathPdfs {
     let n = s + t;
+    pdfs.reserve(n);
     pdfs.n = n;
     // A sampled endpoint (s = 1: a light point; t = 1: a lens point) replaces the walk's.
     let light_v = |i: usize| -> &Vertex {

@@ -80,6 +80,7 @@ pub fn path_contribution(scene: &Scene, x: &[Vertex], margin: f32) -> Rgb {
 /// and connections should have produced; pbrt's densities with uniform raster sampling).
 pub fn path_pdfs<'a>(scene: &Scene, x: &[Vertex], pdfs: &'a mut PathPdfs) -> &'a PathPdfs {
     let n = x.len();
+    pdfs.reserve(n);
     pdfs.n = n;
     pdfs.origin = x[0].origin();
     for i in 0..n {

@@ -48,36 +48,28 @@ pub enum Origin {
     Infinite,
 }
 
-/// Largest path (vertices) handled without allocation.
-pub const MAX_VERTICES: usize = 2 * 64 + 4;
-
-/// Flat per-vertex densities of one path, light to camera.
-#[derive(Clone, Debug)]
+/// Flat per-vertex densities of one path, light to camera. Entries `0..n` are the path's;
+/// the arrays are at least `n` long and only ever grow ([`PathPdfs::reserve`]), so a
+/// per-thread scratch sized once for its deepest path ([`PathPdfs::with_capacity`]) never
+/// allocates per sample.
+#[derive(Clone, Debug, Default)]
 pub struct PathPdfs {
     pub n: usize,
-    pub p_light: [f32; MAX_VERTICES],
-    pub p_eye: [f32; MAX_VERTICES],
-    pub delta: [bool; MAX_VERTICES],
+    pub p_light: Vec<f32>,
+    pub p_eye: Vec<f32>,
+    pub delta: Vec<bool>,
     /// What x_0 is.
     pub origin: Origin,
     /// Russian roulette survival basis of each vertex (used when `rr`).
-    pub albedo: [f32; MAX_VERTICES],
+    pub albedo: Vec<f32>,
     /// The walks used Russian roulette ([`rr_survival`]): densities include survival.
     pub rr: bool,
 }
 
-impl Default for PathPdfs {
-    fn default() -> Self {
-        Self {
-            n: 0,
-            p_light: [0.0; MAX_VERTICES],
-            p_eye: [0.0; MAX_VERTICES],
-            delta: [false; MAX_VERTICES],
-            origin: Origin::Surface,
-            albedo: [1.0; MAX_VERTICES],
-            rr: false,
-        }
-    }
+/// Vertices of the longest path with `max_depth` bounces: depth + 2 (the emitter, the
+/// bounces, the lens).
+pub fn vertices_for_depth(max_depth: u32) -> usize {
+    max_depth as usize + 2
 }
 
 /// pbrt's remap0: a zero density (delta vertex) stands as 1 in the ratios; such strategies
@@ -87,6 +79,24 @@ fn remap0(p: f32) -> f32 {
 }
 
 impl PathPdfs {
+    /// Arrays for paths of up to `max_vertices` vertices.
+    pub fn with_capacity(max_vertices: usize) -> Self {
+        let mut p = Self::default();
+        p.reserve(max_vertices);
+        p
+    }
+
+    /// Make the arrays at least `n` long. Never shrinks, so after the first path of a given
+    /// length it costs a comparison (amortised: no allocation per sample).
+    pub fn reserve(&mut self, n: usize) {
+        if self.p_light.len() < n {
+            self.p_light.resize(n, 0.0);
+            self.p_eye.resize(n, 0.0);
+            self.delta.resize(n, false);
+            self.albedo.resize(n, 1.0);
+        }
+    }
+
     /// Can strategy `k` (k light vertices, connection edge (x_{k-1}, x_k)) produce this path?
     pub fn possible(&self, k: usize) -> bool {
         if k == 0 {
