@@ -4,7 +4,7 @@ use crate::color::Rgb;
 use crate::geometry::{Frame, Ray, SpawnPoint, gamma};
 use crate::sampling::{cosine_hemisphere, uniform_triangle};
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, PI};
+use std::f32::consts::FRAC_1_PI;
 
 /// A diffusely emitting triangle: constant radiance `le` from its front side (the side its
 /// counter-clockwise winding faces), or from both sides.
@@ -31,8 +31,9 @@ impl AreaLight {
     }
 
     /// Emitted flux Phi = pi * A * Le (per side), the weight of light selection.
-    pub fn power(&self) -> f32 {
-        PI * self.area * self.le.luminance() * if self.two_sided { 2.0 } else { 1.0 }
+    pub fn power(&self) -> f64 {
+        let sides = if self.two_sided { 2.0 } else { 1.0 };
+        std::f64::consts::PI * self.area as f64 * self.le.luminance() as f64 * sides
     }
 
     /// A uniform point on the triangle (density 1 / area, area measure) and its error bound.

@@ -24,8 +24,9 @@ pub struct ConstantLight {
 impl ConstantLight {
     /// Phi = 4 pi * pi r^2 * L (pbrt-v4 `UniformInfiniteLight::Phi`): the flux through the
     /// bounding sphere's cross-section from every direction, the weight of light selection.
-    pub fn power(&self) -> f32 {
-        4.0 * PI * PI * self.radius * self.radius * self.radiance.luminance()
+    pub fn power(&self) -> f64 {
+        let r = self.radius as f64;
+        4.0 * std::f64::consts::PI.powi(2) * r * r * self.radiance.luminance() as f64
     }
 
     /// Area density 1 / (pi r^2) of a light ray's origin on the disk facing its direction.

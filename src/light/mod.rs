@@ -28,8 +28,9 @@ pub enum Light {
 }
 
 impl Light {
-    /// Emitted flux, the weight of light selection (see each kind's `power`).
-    pub fn power(&self) -> f32 {
+    /// Emitted flux, the weight of light selection (see each kind's `power`), in f64: at
+    /// the canonical scale (areas up to ~1e7) a radiance above ~1e30 overflows it in f32.
+    pub fn power(&self) -> f64 {
         match self {
             Light::Area(l) => l.power(),
             Light::Point(l) => l.power(),
@@ -88,7 +89,14 @@ pub struct LightSet {
 impl LightSet {
     /// `None` when no light emits (such a scene is rejected at load time).
     pub fn new(lights: Vec<Light>) -> Option<Self> {
-        let powers: Vec<f32> = lights.iter().map(|l| l.power()).collect();
+        // Selection needs relative powers only: divided by the largest they fit in f32 even
+        // when a power is beyond f32 (a finite radiance near f32::MAX on a large light).
+        let powers: Vec<f64> = lights.iter().map(|l| l.power()).collect();
+        let max = powers.iter().fold(0.0f64, |m, &p| m.max(p));
+        let powers: Vec<f32> = powers
+            .iter()
+            .map(|&p| if max > 0.0 { (p / max) as f32 } else { 0.0 })
+            .collect();
         let distribution = Distribution1D::new(&powers)?;
         let mut envs = lights
             .iter()

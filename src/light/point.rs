@@ -4,7 +4,6 @@ use crate::color::Rgb;
 use crate::geometry::Ray;
 use crate::sampling::{UNIFORM_SPHERE_PDF, uniform_sphere};
 use glam::{Vec2, Vec3};
-use std::f32::consts::PI;
 
 /// A point light of radiant intensity `intensity` (W/sr, the same in every direction) at
 /// `p`, both in the scene's canonical units: a world intensity I becomes I * scale^2, so that
@@ -17,8 +16,8 @@ pub struct PointLight {
 
 impl PointLight {
     /// Emitted flux Phi = 4 pi I (pbrt-v4 `PointLight::Phi`), the weight of light selection.
-    pub fn power(&self) -> f32 {
-        4.0 * PI * self.intensity.luminance()
+    pub fn power(&self) -> f64 {
+        4.0 * std::f64::consts::PI * self.intensity.luminance() as f64
     }
 
     /// A light ray from the light in a uniform direction (solid-angle density 1 / (4 pi)),
