@@ -22,12 +22,18 @@ pub struct Contributions {
 }
 
 impl Contributions {
-    fn finish(&mut self) {
+    /// f = luminance of the records' sum; a state whose f is not finite (finite records
+    /// whose sum overflows) is discarded like any non-finite sample, and counted in
+    /// `c.nonfinite`.
+    fn finish(&mut self, c: &mut Counters) {
         let mut sum = Rgb::ZERO;
         for r in &self.records {
             sum += r.value;
         }
         let f = sum.luminance();
+        if !f.is_finite() {
+            c.nonfinite += 1;
+        }
         // Below the smallest normal f32, 1 / f (the splat weight) would overflow.
         self.f = if f.is_finite() && f >= f32::MIN_POSITIVE {
             f
@@ -138,13 +144,13 @@ pub fn evaluate<S: Sampler>(
                     c,
                 );
                 if scratch.cam.len() != t {
-                    return out.finish();
+                    return out.finish(c);
                 }
             }
             if s >= 1 {
                 light_subpath(scene, smp, (s - 1) as u32, false, &mut scratch.light, c);
                 if scratch.light.len() != s {
-                    return out.finish();
+                    return out.finish(c);
                 }
             }
             smp.start_stream(Stream::Connection);
@@ -180,5 +186,5 @@ pub fn evaluate<S: Sampler>(
             }
         }
     }
-    out.finish();
+    out.finish(c);
 }
