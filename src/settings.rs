@@ -71,7 +71,7 @@ impl Mode {
         match self {
             Mode::Pt => None,
             Mode::Bdpt | Mode::Pssmlt => Some(MAX_DEPTH_BDPT),
-            Mode::Mmlt => Some(MAX_DEPTH),
+            Mode::Mmlt | Mode::Veach => Some(MAX_DEPTH),
         }
     }
 }

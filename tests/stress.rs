@@ -39,7 +39,7 @@ use mlt::stats::RenderStats;
 use std::path::Path;
 use std::time::Instant;
 
-const MODES: [Mode; 4] = [Mode::Pt, Mode::Bdpt, Mode::Pssmlt, Mode::Mmlt];
+const MODES: [Mode; 5] = [Mode::Pt, Mode::Bdpt, Mode::Pssmlt, Mode::Mmlt, Mode::Veach];
 
 const FURNACE_OBJ: &str = include_str!("../scenes/furnace.obj");
 const CUBE_OBJ: &str = include_str!("data/cube.obj");
@@ -193,17 +193,22 @@ fn furnace_spp(mode: Mode) -> u32 {
         Mode::Bdpt => 4,
         Mode::Pssmlt => 16,
         Mode::Mmlt => 256,
+        Mode::Veach => 16,
     }
 }
 
-/// Scene scale 1e-4 and 1e5: the furnace still converges to 1 (depth 1000; mmlt, capped
-/// at 64 and costly per depth, at depth 10).
+/// Scene scale 1e-4 and 1e5: the furnace still converges to 1 (depth 1000; veach at its cap
+/// of 64; mmlt, costly per depth, at depth 10).
 #[test]
 fn furnace_at_extreme_scales() {
     for scale in [1e-4, 1e5] {
         let sc = furnace(scale, 0.5, 0.5, 16);
         for (k, mode) in MODES.into_iter().enumerate() {
-            let depth = if mode == Mode::Mmlt { 10 } else { 1000 };
+            let depth = match mode {
+                Mode::Mmlt => 10,
+                Mode::Veach => 64,
+                _ => 1000,
+            };
             let s = stress_settings(mode, furnace_spp(mode), depth, 100 + k as u64);
             let what = format!("scale {scale:e}");
             check_furnace(&sc, &s, furnace_radiance(0.5, 0.5, depth), &what);
@@ -230,6 +235,7 @@ fn depth_one_and_depth_1000() {
             Mode::Bdpt => 16,
             Mode::Pssmlt => 32,
             Mode::Mmlt => 64,
+            Mode::Veach => 32,
         };
         let s = stress_settings(mode, spp, depth, 210 + k as u64);
         check_furnace(
@@ -249,7 +255,7 @@ fn depth_one_and_depth_1000() {
     );
 }
 
-/// The limits: pt has none, bdpt and pssmlt take 1000, mmlt and strategy images 64.
+/// The limits: pt has none, bdpt and pssmlt take 1000, mmlt, veach and strategy images 64.
 #[test]
 fn depth_limits_per_mode() {
     let ok = |mode, d| settings(mode, 1, d, FilterKind::Box, 0).validate().is_ok();
@@ -258,6 +264,7 @@ fn depth_limits_per_mode() {
         assert!(ok(mode, 1000) && !ok(mode, 1001), "{mode:?}");
     }
     assert!(ok(Mode::Mmlt, 64) && !ok(Mode::Mmlt, 65));
+    assert!(ok(Mode::Veach, 64) && !ok(Mode::Veach, 65));
     let mut s = settings(Mode::Bdpt, 1, 65, FilterKind::Box, 0);
     s.strategy_images = true;
     assert!(s.validate().is_err());
@@ -342,8 +349,17 @@ fn grazing_views_along_a_plane() {
         let sc = scene(&toml, &[("plane.obj", &plane)]);
         for (k, mode) in MODES.into_iter().enumerate() {
             let what = format!("grazing h = {h:e} r = {r:e} {mode:?}");
-            let spp = if mode == Mode::Pt { 16 } else { 64 };
-            let s = stress_settings(mode, spp, 5, 400 + k as u64);
+            let spp = match mode {
+                Mode::Pt => 16,
+                Mode::Veach => 256,
+                _ => 64,
+            };
+            let mut s = stress_settings(mode, spp, 5, 400 + k as u64);
+            if mode == Mode::Veach {
+                // Path-space chains cross between sky (E L) and floor (E D L) only by
+                // bidirectional mutations: more chains, so the groups' batches agree.
+                s.mlt.chains = 256;
+            }
             let out = run(&sc, &s, &what);
             assert_eq!(out.counters.nonfinite, 0, "{what}");
             let rows = |y0: usize, y1: usize| -> Vec<usize> { (y0 * 16..y1 * 16).collect() };
@@ -386,7 +402,11 @@ fn degenerate_triangles_in_the_furnace() {
         &[("furnace.obj", FURNACE_OBJ), ("junk.obj", JUNK_OBJ)],
     );
     for (k, mode) in MODES.into_iter().enumerate() {
-        let depth = if mode == Mode::Mmlt { 10 } else { 1000 };
+        let depth = match mode {
+            Mode::Mmlt => 10,
+            Mode::Veach => 64,
+            _ => 1000,
+        };
         let s = stress_settings(mode, furnace_spp(mode), depth, 500 + k as u64);
         check_furnace(&sc, &s, furnace_radiance(0.5, 0.5, depth), "junk");
     }
@@ -441,8 +461,10 @@ fn glass_with_extreme_ior() {
         let sc = furnace_with_sphere(&format!(
             "[materials.m]\ntype = \"dielectric\"\nior = {ior}\n"
         ));
-        for (j, (mode, spp)) in [(Mode::Pt, 32), (Mode::Bdpt, 8)].into_iter().enumerate() {
-            let s = stress_settings(mode, spp, 1000, 700 + 10 * k as u64 + j as u64);
+        let modes = [(Mode::Pt, 32), (Mode::Bdpt, 8), (Mode::Veach, 64)];
+        for (j, (mode, spp)) in modes.into_iter().enumerate() {
+            let depth = mode.depth_cap().unwrap_or(1000).min(1000);
+            let s = stress_settings(mode, spp, depth, 700 + 10 * k as u64 + j as u64);
             check_furnace(&sc, &s, 1.0, &format!("glass ior {ior}"));
         }
     }

@@ -13,7 +13,7 @@ use super::check;
 use super::lens_subpath::{self, stratified};
 use super::local::{ChainRng, Ctx};
 use super::params::{Mutation, MutationMix};
-use super::path::{VeachPath, d3, normalized};
+use super::path::{VeachPath, normalized};
 use super::seed::{SeedSpec, Seeds};
 use super::stats::VeachStats;
 use super::{Outcome, bidir, perturb};
@@ -251,14 +251,23 @@ pub fn render(
         let mut found = false;
         for _ in 0..64 {
             let (u1, u2) = (rng.uniform(), rng.uniform());
-            let Some(c) = seeds.start_path(scene, u1, u2, &mut scratch, &mut counters, &mut path)
-            else {
+            if seeds
+                .start_path(scene, u1, u2, &mut scratch, &mut counters, &mut path)
+                .is_none()
+            {
                 failed_starts += 1;
                 continue;
-            };
+            }
             current.x.clone_from(&path);
-            match normalized(d3(c)) {
-                Some(color) if current.update(scene, window.margin, &mut pdfs) => {
+            if !current.update(scene, window.margin, &mut pdfs) {
+                failed_starts += 1;
+                continue;
+            }
+            // The colour of f from the path's own factors in f64 (the BDPT estimate's f32
+            // can overflow where f's factors do not).
+            let n = current.len();
+            match normalized(current.kept_chroma([0..n, n..n])) {
+                Some(color) => {
                     current.color = color;
                     found = true;
                     break;

@@ -142,7 +142,14 @@ impl Seeds {
                             None,
                             &mut path,
                         );
-                        cands.iter().sum::<f32>()
+                        // A sum that overflows is discarded and counted, as in pssmlt.
+                        let f = cands.iter().sum::<f32>();
+                        if f.is_finite() {
+                            f
+                        } else {
+                            c.nonfinite += 1;
+                            0.0
+                        }
                     })
                     .collect();
                 (f, c)
@@ -182,12 +189,12 @@ impl Seeds {
         bdpt_sample(
             scene, &self.spec, i as u64, scratch, c, &mut cands, None, path,
         );
-        let total: f32 = cands.iter().sum();
-        let mut acc = 0.0;
+        let total: f64 = cands.iter().map(|&l| l as f64).sum();
+        let mut acc = 0.0f64;
         let mut j = cands.len().checked_sub(1)?;
         for (k, lum) in cands.iter().enumerate() {
-            acc += lum;
-            if u2 * total < acc {
+            acc += *lum as f64;
+            if u2 as f64 * total < acc {
                 j = k;
                 break;
             }
