@@ -78,6 +78,23 @@ pub fn summary(scene: &Scene) -> String {
         "features     textures {}, specular {}, glossy {}, thin lens {}, shading normals {}",
         f.textures, f.specular, f.glossy, f.thin_lens, f.shading_normals
     ));
+    // Which Veach mutations can ever apply at the scene's depth (the others are switched
+    // off at the start of a veach render).
+    let (on, off): (Vec<_>, Vec<_>) = crate::veach::params::Mutation::ALL
+        .iter()
+        .partition(|&&m| crate::veach::driver::applies(scene, m, d.max_depth));
+    let names = |v: &[&crate::veach::params::Mutation]| {
+        v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
+    };
+    line(format!(
+        "mutations    veach: {}{}",
+        names(&on),
+        if off.is_empty() {
+            String::new()
+        } else {
+            format!(" (never apply here: {})", names(&off))
+        }
+    ));
     line(format!(
         "scale        world units x {} internally",
         scene.scale
