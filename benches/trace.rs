@@ -364,7 +364,7 @@ fn pt_samples(c: &mut Criterion) {
     let mut scene = mlt::cli::load(None).expect("built-in Cornell box");
     let (w, h, spp) = (128, 128, 2);
     scene.set_resolution(w, h);
-    for mode in [Mode::Pt, Mode::Bdpt, Mode::Pssmlt, Mode::Mmlt] {
+    for mode in [Mode::Pt, Mode::Bdpt, Mode::Pssmlt, Mode::Mmlt, Mode::Veach] {
         let mut g = c.benchmark_group(mode.name());
         configure(&mut g);
         g.measurement_time(Duration::from_secs(3));

@@ -526,3 +526,82 @@ fn veach_is_deterministic_across_threads() {
         "images differ between 1 and 2 threads"
     );
 }
+
+/// Multi-chain perturbation on a path of the form E S+ D S+ D (D|L) found in the glass and
+/// mirror scene's bootstrap: its proposals keep the form, keep the vertices beyond the last
+/// chain, have reverse moves of non-zero density, and move the raster point by the lens
+/// perturbation's distances (in [r1, r2]; most large moves of a path through two small
+/// spheres change its form and are lost, so the distances are not tested for their law).
+#[test]
+fn multi_chain_perturbation_keeps_its_form() {
+    let mut scene = load("glass-mirror.toml");
+    scene.set_resolution(32, 32);
+    let mut b = Bench::new(scene, 8);
+    let spec = SeedSpec {
+        seed: 2,
+        window: b.window,
+        min_depth: 4,
+        max_depth: 8,
+    };
+    let seeds = Seeds::run(&b.scene, spec, 200_000, &mut b.counters);
+    let mut scratch = BdptScratch::new(8);
+    let mut path = Vec::new();
+    let mut y = VeachPath::default();
+    let mut found = None;
+    for i in 0..200_000u64 {
+        let u = |k: u64| ((i * 7919 + k * 104_729) % 100_003) as f32 / 100_003.0;
+        if seeds
+            .start_path(
+                &b.scene,
+                u(1),
+                u(2),
+                &mut scratch,
+                &mut b.counters,
+                &mut path,
+            )
+            .is_none()
+        {
+            continue;
+        }
+        let mut x = VeachPath {
+            x: path.clone(),
+            ..Default::default()
+        };
+        if !x.update(&b.scene, 0.5, &mut b.pdfs) {
+            continue;
+        }
+        let n = x.len();
+        x.color = normalized(x.kept_chroma([0..n, n..n])).unwrap();
+        let mut ctx = b.ctx();
+        if perturb::multi_chain(&mut ctx, &x, &mut y) != Outcome::NotApplicable {
+            found = Some(x);
+            break;
+        }
+    }
+    let x = found.expect("a path of the multi-chain form in the bootstrap");
+    let radii = lens_radii(32, 32);
+    let (mut proposed, mut bins) = (0, vec![0.0; 5]);
+    for _ in 0..20_000 {
+        let mut ctx = b.ctx();
+        if let Outcome::Proposed { a } = perturb::multi_chain(&mut ctx, &x, &mut y) {
+            let r = ctx.record;
+            assert!(a > 0.0 && a <= 1.0);
+            assert_eq!(y.len(), x.len(), "form kept");
+            assert!(y.delta == x.delta, "same S/D sequence");
+            assert!(
+                (0..=r.l as usize).all(|i| y.x[i].p == x.x[i].p),
+                "kept vertices"
+            );
+            let d = (y.raster - x.raster).length();
+            assert!(d >= radii.lo * 0.999 && d <= radii.hi * 1.001, "offset {d}");
+            let u = (d / radii.lo).ln() / (radii.hi / radii.lo).ln();
+            bins[((u * 5.0) as usize).min(4)] += 1.0;
+            proposed += 1;
+        }
+    }
+    assert!(proposed > 200, "{proposed} multi-chain proposals");
+    eprintln!(
+        "multichain: {proposed} proposals from a path of {} vertices, offsets {bins:?}",
+        x.len()
+    );
+}
