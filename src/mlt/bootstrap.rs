@@ -16,6 +16,24 @@ pub fn sample_seed(seed: u64, target_id: u64, index: u64) -> u64 {
     hash_u64(&[seed, 0xB007, target_id, index])
 }
 
+/// Join the bootstrap's chunks in order: every sample's f, their mean b (the estimate of the
+/// integral of f) and its standard error; the chunks' counters are added to `c`.
+pub fn gather(
+    chunks: Vec<(Vec<f32>, Counters)>,
+    n: usize,
+    c: &mut Counters,
+) -> (Vec<f32>, f64, f64) {
+    let mut f = Vec::with_capacity(n);
+    for (v, cc) in chunks {
+        f.extend(v);
+        c.add(&cc);
+    }
+    let nn = f.len().max(1) as f64;
+    let b = f.iter().map(|&v| v as f64).sum::<f64>() / nn;
+    let var = f.iter().map(|&v| (v as f64 - b).powi(2)).sum::<f64>() / (nn - 1.0).max(1.0);
+    (f, b, (var / nn).sqrt())
+}
+
 /// Bootstrap results for one target (all of PSSMLT, or one depth of MMLT).
 pub struct Bootstrap {
     pub target: Target,
@@ -69,21 +87,14 @@ impl Bootstrap {
                 (f, c)
             })
             .collect();
-        let mut f = Vec::with_capacity(n);
-        for (v, cc) in chunks {
-            f.extend(v);
-            c.add(&cc);
-        }
-        let nn = f.len().max(1) as f64;
-        let b = f.iter().map(|&v| v as f64).sum::<f64>() / nn;
-        let var = f.iter().map(|&v| (v as f64 - b).powi(2)).sum::<f64>() / (nn - 1.0).max(1.0);
+        let (f, b, b_se) = gather(chunks, n, c);
         let distribution = Distribution1D::new(&f);
         Self {
             target,
             target_id,
             f,
             b,
-            b_se: (var / nn).sqrt(),
+            b_se,
             distribution,
         }
     }

@@ -119,6 +119,50 @@ impl SmallStepKind {
     }
 }
 
+/// Run `step(iterations)` (every chain makes that many mutations) in rounds until each chain
+/// has made `per_chain`: 32 rounds with fixed work (deterministic); with `--time`, rounds
+/// sized from the measured speed to take about 1/50 of the budget each, stopping before one
+/// would end past it; Ctrl-C stops between rounds. Returns (mutations per chain, interrupted).
+/// Shared by the primary-sample and path-space drivers.
+pub(crate) fn run_rounds(
+    per_chain: u64,
+    settings: &RenderSettings,
+    start: Instant,
+    progress: &(dyn Fn(u32, u32) + Sync),
+    mut step: impl FnMut(u64),
+) -> (u64, bool) {
+    let mut done = 0u64;
+    let mut round = if settings.time.is_some() {
+        1
+    } else {
+        per_chain.div_ceil(32).max(1)
+    };
+    while done < per_chain {
+        if interrupted() {
+            return (done, true);
+        }
+        let its = round.min(per_chain - done);
+        let t0 = Instant::now();
+        step(its);
+        done += its;
+        progress(
+            (done * settings.spp as u64 / per_chain) as u32,
+            settings.spp,
+        );
+        if let Some(budget) = settings.time {
+            let per_it = t0.elapsed().as_secs_f64() / its as f64;
+            let left = budget - start.elapsed().as_secs_f64();
+            let target = (budget / 50.0).min(left).max(0.0);
+            let next = (target / per_it.max(1e-12)) as u64;
+            if next == 0 {
+                break;
+            }
+            round = next.min(4 * round.max(1));
+        }
+    }
+    (done, false)
+}
+
 /// Render with `pssmlt` or `mmlt`.
 pub fn render(
     scene: &Scene,
@@ -315,44 +359,11 @@ pub fn render(
         );
     }
 
-    // Rounds in which every chain makes the same number of mutations. With fixed work: 32
-    // rounds (deterministic). With --time: rounds sized from the measured speed to take
-    // about 1/50 of the budget each, stopping before one would end past the budget.
-    let mut done = 0u64;
-    let mut was_interrupted = false;
-    let fixed_round = per_chain.div_ceil(32).max(1);
-    let mut round = if settings.time.is_some() {
-        1
-    } else {
-        fixed_round
-    };
-    while done < per_chain {
-        if interrupted() {
-            was_interrupted = true;
-            break;
-        }
-        let its = round.min(per_chain - done);
-        let t0 = Instant::now();
+    let (done, was_interrupted) = run_rounds(per_chain, settings, start, progress, |its| {
         groups
             .par_iter_mut()
-            .for_each(|g| g.run(scene, &targets, &window, its, &ms, max_depth));
-        done += its;
-        progress(
-            (done * settings.spp as u64 / per_chain) as u32,
-            settings.spp,
-        );
-        if let Some(budget) = settings.time {
-            let per_it = t0.elapsed().as_secs_f64() / its as f64;
-            let left = budget - start.elapsed().as_secs_f64();
-            // Next round: ~budget/50, never past the budget.
-            let target = (budget / 50.0).min(left).max(0.0);
-            let next = (target / per_it.max(1e-12)) as u64;
-            if next == 0 {
-                break;
-            }
-            round = next.min(4 * round.max(1));
-        }
-    }
+            .for_each(|g| g.run(scene, &targets, &window, its, &ms, max_depth))
+    });
 
     // Merge in group order.
     let mut film = Film::new(w, h, filter.clone());

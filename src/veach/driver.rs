@@ -21,9 +21,9 @@ use crate::color::Rgb;
 use crate::film::Film;
 use crate::filter::Filter;
 use crate::integrator::bdpt::BdptScratch;
-use crate::integrator::{Counters, RenderOutput, interrupted};
+use crate::integrator::{Counters, RenderOutput};
 use crate::mlt::eval::RasterWindow;
-use crate::mlt::{DebugImages, DirectKind, GROUPS, MltStats};
+use crate::mlt::{DebugImages, DirectKind, GROUPS, MltStats, run_rounds};
 use crate::path::mis::PathPdfs;
 use crate::sampler::hash_u64;
 use crate::scene::Scene;
@@ -309,39 +309,9 @@ pub fn render(
     } else {
         0
     };
-    // Rounds as in `mlt::render`: 32 with fixed work (deterministic), sized from the
-    // measured speed with --time.
-    let mut done = 0u64;
-    let mut was_interrupted = false;
-    let mut round = if settings.time.is_some() {
-        1
-    } else {
-        per_chain.div_ceil(32).max(1)
-    };
-    while done < per_chain {
-        if interrupted() {
-            was_interrupted = true;
-            break;
-        }
-        let its = round.min(per_chain - done);
-        let t0 = Instant::now();
-        groups.par_iter_mut().for_each(|g| g.run(&run, its));
-        done += its;
-        progress(
-            (done * settings.spp as u64 / per_chain) as u32,
-            settings.spp,
-        );
-        if let Some(budget) = settings.time {
-            let per_it = t0.elapsed().as_secs_f64() / its as f64;
-            let left = budget - start.elapsed().as_secs_f64();
-            let target = (budget / 50.0).min(left).max(0.0);
-            let next = (target / per_it.max(1e-12)) as u64;
-            if next == 0 {
-                break;
-            }
-            round = next.min(4 * round.max(1));
-        }
-    }
+    let (done, was_interrupted) = run_rounds(per_chain, settings, start, progress, |its| {
+        groups.par_iter_mut().for_each(|g| g.run(&run, its))
+    });
 
     let mut film = Film::new(w, h, filter.clone());
     for g in &groups {

@@ -9,6 +9,7 @@ use crate::color::Rgb;
 use crate::distribution::Distribution1D;
 use crate::integrator::Counters;
 use crate::integrator::bdpt::BdptScratch;
+use crate::mlt::bootstrap::gather;
 use crate::mlt::eval::RasterWindow;
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
@@ -155,20 +156,13 @@ impl Seeds {
                 (f, c)
             })
             .collect();
-        let mut f = Vec::with_capacity(n);
-        for (v, cc) in chunks {
-            f.extend(v);
-            c.add(&cc);
-        }
-        let nn = f.len().max(1) as f64;
-        let b = f.iter().map(|&v| v as f64).sum::<f64>() / nn;
-        let var = f.iter().map(|&v| (v as f64 - b).powi(2)).sum::<f64>() / (nn - 1.0).max(1.0);
+        let (f, b, b_se) = gather(chunks, n, c);
         let distribution = Distribution1D::new(&f);
         Self {
             spec,
             f,
             b,
-            b_se: (var / nn).sqrt(),
+            b_se,
             distribution,
         }
     }
