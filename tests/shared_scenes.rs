@@ -10,9 +10,10 @@
 //! per-channel values at the 1% level; see `shared/scenes/README.md`):
 //! - the image mean within [`MEAN_TOLERANCE`];
 //! - the mean of every block of a grid tiling the image within
-//!   [`REFERENCE_FLOOR`] + [`SIGMAS`] sigma, where sigma is the block's relative standard
-//!   error of our render, estimated from two renders with independent seeds (see
-//!   [`Noise`]).
+//!   [`REFERENCE_FLOOR`] + [`SIGMAS`] sigma, where sigma combines the block's relative
+//!   standard error of our render, estimated from two renders with independent seeds (see
+//!   [`Noise`]), and the reference's own, estimated from its full-resolution pixels (see
+//!   [`reference_noise`]: veach-bidir's reference still has fireflies inside the egg).
 //!
 //! Both leave out the pixels whose footprint in the full-resolution reference holds a
 //! pixel brighter than [`HOT`] times the reference's mean: small, very bright emitters seen
@@ -207,6 +208,40 @@ fn noise(a: &[f64], b: &[f64], grid: &Grid) -> Noise {
     Noise { var, chi2 }
 }
 
+/// Per-block variance of the reference's own block mean (absolute luminance), estimated
+/// from its full-resolution pixels in the block's footprint: the reference is a Monte Carlo
+/// render too, and where it is unconverged (fireflies from paths its path tracer finds
+/// only by chance) its noise belongs in the tolerance. Pixels two apart are independent
+/// under its tent filter of radius one pixel, so E[(p(x) - p(x+2))^2] = 2 var(p) where the
+/// image is smooth; the tent makes var(p) about 0.44 of a box-filtered pixel's ((2/3)^2 in
+/// two dimensions), whose n-pixel block mean has variance var / n. Image gradients only
+/// add to the estimate (a weaker test at sharp edges, never a stricter one).
+fn reference_noise(full: &Image, f: usize, grid: &Grid) -> Vec<f64> {
+    let (fw, fh) = (full.width, full.height);
+    let mut sum = vec![0.0f64; grid.len()];
+    let mut count = vec![0usize; grid.len()];
+    for y in 0..fh {
+        for x in 0..fw - 2 {
+            let ours = (y / f) * grid.w + x / f;
+            if !grid.keep[ours] || !grid.keep[(y / f) * grid.w + (x + 2) / f] {
+                continue;
+            }
+            let d = full.at(x, y).luminance() as f64 - full.at(x + 2, y).luminance() as f64;
+            let b = grid.block_of(ours);
+            sum[b] += d * d;
+            count[b] += 1;
+        }
+    }
+    (0..grid.len())
+        .map(|b| {
+            let var_px = sum[b] / (2.0 * count[b].max(1) as f64);
+            // n full-resolution pixels per block; var of a box pixel = var_px / 0.44.
+            let n = (grid.count[b] * f * f).max(1) as f64;
+            var_px / 0.44 / n
+        })
+        .collect()
+}
+
 fn ratios(a: [f64; 3], b: [f64; 3]) -> String {
     format!(
         "R {:.3} G {:.3} B {:.3}",
@@ -302,8 +337,9 @@ fn check(case: &Case) {
     let dev: Vec<f64> = (0..grid.len())
         .map(|i| (bo[i] - br[i]) / denom[i])
         .collect();
+    let ref_var = reference_noise(&full, f, &grid);
     let sigma: Vec<f64> = (0..grid.len())
-        .map(|i| nz.var[i].sqrt() / denom[i])
+        .map(|i| (nz.var[i] + ref_var[i]).sqrt() / denom[i])
         .collect();
     let bound: Vec<f64> = sigma.iter().map(|s| REFERENCE_FLOOR + SIGMAS * s).collect();
     let mut sorted: Vec<f64> = used.iter().map(|&i| sigma[i]).collect();
@@ -464,10 +500,17 @@ fn bdpt_matches_shared_veach_ajar() {
 }
 
 /// Known discrepancy, not yet explained (issue 6 stays open for it): one block, the caustic
-/// the glass egg throws on the table, is 10% darker than the reference (its brightest row
-/// 25-30%), with the image mean (+0.08%) and every other block within noise; at depth 6 that
-/// block is brighter than the reference and 13 other blocks fail. Ignored so that CI stays
-/// meaningful; run it with `cargo test --release --test shared_scenes -- --ignored`.
+/// the glass egg throws on the table, is 10% darker than the reference (R 0.89, G 0.90,
+/// B 0.92: the missing light is the warm lamp's), with the image mean (+0.08%) and every
+/// other block within noise. `veach` agrees with `bdpt` there (-11%), so our estimators do
+/// not disagree with each other. The block is the most depth-sensitive of the image (0.55,
+/// 0.94, 1.06 of the reference at 4, 5, 6 bounces, where the rest moves by 3-4%): its light
+/// bounces inside the lamp's smooth-normal rough-conductor shade before the egg. Ruled out:
+/// the shading/geometric-normal consistency rejection (Tungsten's default is off; turning
+/// ours off changes nothing), not counting specular bounces (the block overshoots to +12%,
+/// the image to +1.6%), flipped normals on the egg (winding and vertex normals all point
+/// out), the emitters' orientation. Ignored so that CI stays meaningful; run it with
+/// `cargo test --release --test shared_scenes -- --ignored`.
 #[test]
 #[ignore = "known discrepancy in one caustic block (-10%); see its doc comment"]
 fn bdpt_matches_shared_veach_bidir() {
