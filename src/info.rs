@@ -96,6 +96,10 @@ pub fn summary(scene: &Scene) -> String {
         }
     ));
     line(format!(
+        "bvh          built in {:.1} ms",
+        scene.bvh.build_time.as_secs_f64() * 1e3
+    ));
+    line(format!(
         "scale        world units x {} internally",
         scene.scale
     ));
