@@ -219,11 +219,22 @@ impl SurfaceBsdf {
     /// Sample an outgoing direction; `None` when the sample is lost (absorbed, or below
     /// the geometric surface).
     pub fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
+        self.place(wo, mode, |lo| self.bsdf.sample_local(lo, uc, u, mode))
+    }
+
+    /// A local-frame sample `local(wo in the local frame)` taken to world space, with the side
+    /// checks and the adjoint correction every world-space sample needs.
+    fn place(
+        &self,
+        wo: Vec3,
+        mode: TransportMode,
+        local: impl FnOnce(Vec3) -> Option<BsdfSample>,
+    ) -> Option<BsdfSample> {
         let lo = self.shading.to_local(wo);
         if lo.z == 0.0 || (self.one_sided && wo.dot(self.ng) <= 0.0) {
             return None;
         }
-        let mut s = self.bsdf.sample_local(lo, uc, u, mode)?;
+        let mut s = local(lo)?;
         let li = s.wi;
         s.wi = self.shading.to_world(li).normalize();
         if !self.sides_agree(wo, s.wi, lo, li) || !(s.pdf > 0.0) {
@@ -242,17 +253,6 @@ impl SurfaceBsdf {
     /// specular chain continues, `f |wi.ns|` the lobe's throughput and `pdf` the probability of
     /// choosing it (Veach's perturbations retrace the same lobes and so leave that out).
     pub fn delta_lobe(&self, wo: Vec3, reflect: bool, mode: TransportMode) -> Option<BsdfSample> {
-        let lo = self.shading.to_local(wo);
-        if lo.z == 0.0 || (self.one_sided && wo.dot(self.ng) <= 0.0) {
-            return None;
-        }
-        let mut s = self.bsdf.delta_lobe_local(lo, reflect, mode)?;
-        let li = s.wi;
-        s.wi = self.shading.to_world(li).normalize();
-        if !self.sides_agree(wo, s.wi, lo, li) || !(s.pdf > 0.0) {
-            return None;
-        }
-        s.f *= self.shading_correction(wo, s.wi, mode);
-        Some(s)
+        self.place(wo, mode, |lo| self.bsdf.delta_lobe_local(lo, reflect, mode))
     }
 }
