@@ -49,7 +49,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (the built-in Cornell box when SCENE is omitted).
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Compare an image with a reference: mean, RMSE, relMSE, max difference.
     Compare(CompareArgs),
     /// Describe a scene: geometry, lights, materials, camera, defaults (max_depth counts
@@ -78,6 +78,10 @@ struct RenderArgs {
     /// Wall-clock budget in seconds (stops at whichever of --time and --spp comes first).
     #[arg(long)]
     time: Option<f64>,
+    /// Budgets in seconds: write the image as it stood at the first pass (pt, bdpt) or round
+    /// (MLT) boundary after each as OUT.snapN.exr (sets --time to the largest if absent).
+    #[arg(long, value_delimiter = ',')]
+    snapshots: Vec<f64>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Worker threads (0: one per core).
@@ -234,6 +238,29 @@ pub fn load_with(
     }
 }
 
+/// `OUT.snapN.exr` for output `OUT.exr` and a snapshot at `budget` seconds.
+pub fn snapshot_path(output: &Path, budget: f64) -> PathBuf {
+    output.with_extension(format!("snap{budget}.exr"))
+}
+
+/// The `--time` of a render with `--snapshots`: the largest budget unless `--time` is given,
+/// which must then be at least that.
+fn snapshot_time(snapshots: &[f64], time: Option<f64>) -> Result<Option<f64>, Failure> {
+    if snapshots.iter().any(|&b| !(b > 0.0) || !b.is_finite()) {
+        return Err(input("--snapshots must be positive numbers of seconds"));
+    }
+    let Some(max) = snapshots.iter().copied().reduce(f64::max) else {
+        return Ok(time);
+    };
+    match time {
+        None => Ok(Some(max)),
+        Some(t) if t >= max => Ok(Some(t)),
+        Some(t) => Err(input(format!(
+            "--time {t} is less than the largest --snapshots budget {max}"
+        ))),
+    }
+}
+
 /// `OUT.stats.json` for output `OUT.exr`.
 pub fn stats_path(output: &Path) -> PathBuf {
     output.with_extension("stats.json")
@@ -263,10 +290,11 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         scene.set_resolution(w, h);
     }
     let load_seconds = wall.elapsed().as_secs_f64();
+    let time = snapshot_time(&a.snapshots, a.time)?;
     let settings = RenderSettings {
         mode: a.mode,
         spp: a.spp.unwrap_or(scene.defaults.spp),
-        time: a.time,
+        time,
         seed: a.seed,
         threads: a.threads,
         max_depth: a.max_depth.unwrap_or(scene.defaults.max_depth),
@@ -309,7 +337,14 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         b
     };
     let out = pool
-        .install(|| integrator::render(&scene, &settings, &|done, _| bar.set_position(done as u64)))
+        .install(|| {
+            integrator::render_with_snapshots(
+                &scene,
+                &settings,
+                &|done, _| bar.set_position(done as u64),
+                &a.snapshots,
+            )
+        })
         .map_err(Failure::Render)?;
     bar.finish_and_clear();
 
@@ -336,6 +371,13 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         .map_err(|e| Failure::Render(format!("{e:#}")))?;
     if let Some(p) = &a.png {
         image_io::write_png(p, &image_io::to_srgb8(&image))
+            .map_err(|e| Failure::Render(format!("{e:#}")))?;
+    }
+    for snap in &out.snapshots {
+        let img = Image::new(out.width as usize, out.height as usize, snap.pixels.clone());
+        let mut attrs = attrs.clone();
+        attrs.push(("mlt.snapshot_seconds".to_string(), snap.seconds.to_string()));
+        image_io::write_exr(&snapshot_path(&a.output, snap.budget), &img, &attrs)
             .map_err(|e| Failure::Render(format!("{e:#}")))?;
     }
     if let Some(dir) = &a.strategy_images {
@@ -484,7 +526,7 @@ pub fn main() -> i32 {
         }
     };
     let res = match cli.command {
-        Command::Render(a) => render(a),
+        Command::Render(a) => render(*a),
         Command::Compare(a) => compare(a),
         Command::Info(a) => info(a),
     };

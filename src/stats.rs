@@ -28,13 +28,17 @@ pub struct RenderStats<'a> {
     /// MLT modes: mutations, acceptance, b and b_k with standard errors, ESS.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mlt: Option<crate::mlt::MltStats>,
+    /// `--snapshots`: budget, seconds, samples or mutations, rays, acceptance of each
+    /// `OUT.snapN.exr`.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    pub snapshots: &'a [crate::integrator::snapshot::Snapshot],
 }
 
 impl<'a> RenderStats<'a> {
     pub fn new(
         scene: &'a str,
         settings: &'a RenderSettings,
-        out: &RenderOutput,
+        out: &'a RenderOutput,
         threads: usize,
         load_seconds: f64,
         bvh_build_seconds: f64,
@@ -64,6 +68,7 @@ impl<'a> RenderStats<'a> {
             },
             interrupted: out.interrupted,
             mlt: out.mlt.clone(),
+            snapshots: &out.snapshots,
         }
     }
 }

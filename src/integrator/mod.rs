@@ -7,6 +7,7 @@
 
 pub mod bdpt;
 pub mod pt;
+pub mod snapshot;
 
 use crate::color::Rgb;
 use crate::film::{Film, Tile, tiles};
@@ -18,6 +19,7 @@ use bdpt::{BdptScratch, Strategies};
 use glam::Vec2;
 use rayon::prelude::*;
 use serde::Serialize;
+use snapshot::{Snapshot, SnapshotPlan, State};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -69,6 +71,8 @@ pub struct RenderOutput {
     /// Seconds from the start of rendering (scene already loaded).
     pub render_seconds: f64,
     pub interrupted: bool,
+    /// `--snapshots`: the image at each budget (empty without).
+    pub snapshots: Vec<Snapshot>,
 }
 
 /// Render `scene` with `settings` on the current rayon pool; `progress(done, total)` is called
@@ -78,12 +82,45 @@ pub fn render(
     settings: &RenderSettings,
     progress: &(dyn Fn(u32, u32) + Sync),
 ) -> Result<RenderOutput, String> {
+    render_with_snapshots(scene, settings, progress, &[])
+}
+
+/// [`render`], also keeping the image as it stood at the first pass (pt, bdpt) or round (MLT
+/// modes) boundary after each of `budgets` (seconds from the start of rendering) in
+/// [`RenderOutput::snapshots`]; a budget the render did not reach gets the final image.
+pub fn render_with_snapshots(
+    scene: &Scene,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u32, u32) + Sync),
+    budgets: &[f64],
+) -> Result<RenderOutput, String> {
+    let mut plan = SnapshotPlan::new(budgets);
+    let mut out = render_mode(scene, settings, progress, &mut plan)?;
+    let mutations = out.mlt.as_ref().map(|m| m.mutations);
+    plan.finish(out.render_seconds, || State {
+        pixels: out.pixels.clone(),
+        samples: mutations.unwrap_or(out.counters.samples),
+        rays: out.counters.rays,
+        shadow_rays: out.counters.shadow_rays,
+        acceptance: out.mlt.as_ref().map(|m| m.acceptance()),
+    });
+    out.snapshots = plan.into_snapshots();
+    Ok(out)
+}
+
+fn render_mode(
+    scene: &Scene,
+    settings: &RenderSettings,
+    progress: &(dyn Fn(u32, u32) + Sync),
+    plan: &mut SnapshotPlan,
+) -> Result<RenderOutput, String> {
     let max_depth = settings.max_depth;
     Ok(match settings.mode {
         Mode::Pt => render_passes(
             scene,
             settings,
             progress,
+            plan,
             || (),
             |scene, raster, s, _, c, _| {
                 let ray = scene.camera.generate_ray(raster, s.next_2d());
@@ -91,7 +128,7 @@ pub fn render(
             },
         ),
         Mode::Veach => {
-            return crate::veach::driver::render(scene, settings, progress).map(
+            return crate::veach::driver::render(scene, settings, progress, plan).map(
                 |(mut out, stats)| {
                     out.mlt = Some(stats);
                     out
@@ -99,11 +136,13 @@ pub fn render(
             );
         }
         Mode::Pssmlt | Mode::Mmlt => {
-            return crate::mlt::render(scene, settings, progress).map(|(mut out, stats, debug)| {
-                out.mlt = Some(stats);
-                out.mlt_debug = debug;
-                out
-            });
+            return crate::mlt::render(scene, settings, progress, plan).map(
+                |(mut out, stats, debug)| {
+                    out.mlt = Some(stats);
+                    out.mlt_debug = debug;
+                    out
+                },
+            );
         }
         Mode::Bdpt => {
             let strategies = match settings.strategy {
@@ -116,6 +155,7 @@ pub fn render(
                 scene,
                 settings,
                 progress,
+                plan,
                 || BdptScratch::new(max_depth),
                 |scene, raster, s, scratch, c, splats| {
                     bdpt::sample(
@@ -212,6 +252,7 @@ fn render_passes<T, M, F>(
     scene: &Scene,
     settings: &RenderSettings,
     progress: &(dyn Fn(u32, u32) + Sync),
+    plan: &mut SnapshotPlan,
     make_scratch: M,
     f: F,
 ) -> RenderOutput
@@ -267,6 +308,13 @@ where
         }
         done += 1;
         progress(done, settings.spp);
+        plan.at_boundary(start.elapsed().as_secs_f64(), || State {
+            pixels: film.image(1.0 / done as f32),
+            samples: counters.samples,
+            rays: counters.rays,
+            shadow_rays: counters.shadow_rays,
+            acceptance: None,
+        });
     }
     let scale = if done > 0 { 1.0 / done as f32 } else { 0.0 };
     RenderOutput {
@@ -280,5 +328,6 @@ where
         spp_done: done,
         render_seconds: start.elapsed().as_secs_f64(),
         interrupted: was_interrupted,
+        snapshots: Vec::new(),
     }
 }

@@ -25,6 +25,7 @@ use crate::color::Rgb;
 use crate::film::Film;
 use crate::filter::Filter;
 use crate::integrator::bdpt::BdptScratch;
+use crate::integrator::snapshot::{SnapshotPlan, State};
 use crate::integrator::{Counters, RenderOutput, interrupted};
 use crate::sampler::{PrimarySample, SmallStep, hash_u64, to_unit_f32};
 use crate::scene::Scene;
@@ -119,17 +120,20 @@ impl SmallStepKind {
     }
 }
 
-/// Run `step(iterations)` (every chain makes that many mutations) in rounds until each chain
-/// has made `per_chain`: 32 rounds with fixed work (deterministic); with `--time`, rounds
-/// sized from the measured speed to take about 1/50 of the budget each, stopping before one
-/// would end past it; Ctrl-C stops between rounds. Returns (mutations per chain, interrupted).
-/// Shared by the primary-sample and path-space drivers.
-pub(crate) fn run_rounds(
+/// Run `step(state, iterations)` (every chain makes that many mutations) in rounds until each
+/// chain has made `per_chain`: 32 rounds with fixed work (deterministic); with `--time`,
+/// rounds sized from the measured speed to take about 1/50 of the budget each, stopping
+/// before one would end past it; Ctrl-C stops between rounds. After each round
+/// `after_round(state, mutations per chain so far)` runs (snapshots; it only reads). Returns
+/// (mutations per chain, interrupted). Shared by the primary-sample and path-space drivers.
+pub(crate) fn run_rounds<S>(
     per_chain: u64,
     settings: &RenderSettings,
     start: Instant,
     progress: &(dyn Fn(u32, u32) + Sync),
-    mut step: impl FnMut(u64),
+    state: &mut S,
+    mut step: impl FnMut(&mut S, u64),
+    mut after_round: impl FnMut(&S, u64),
 ) -> (u64, bool) {
     let mut done = 0u64;
     let mut round = if settings.time.is_some() {
@@ -143,14 +147,16 @@ pub(crate) fn run_rounds(
         }
         let its = round.min(per_chain - done);
         let t0 = Instant::now();
-        step(its);
+        step(state, its);
+        let round_seconds = t0.elapsed().as_secs_f64();
         done += its;
         progress(
             (done * settings.spp as u64 / per_chain) as u32,
             settings.spp,
         );
+        after_round(state, done);
         if let Some(budget) = settings.time {
-            let per_it = t0.elapsed().as_secs_f64() / its as f64;
+            let per_it = round_seconds / its as f64;
             let left = budget - start.elapsed().as_secs_f64();
             let target = (budget / 50.0).min(left).max(0.0);
             let next = (target / per_it.max(1e-12)) as u64;
@@ -168,6 +174,7 @@ pub fn render(
     scene: &Scene,
     settings: &RenderSettings,
     progress: &(dyn Fn(u32, u32) + Sync),
+    plan: &mut SnapshotPlan,
 ) -> Result<(RenderOutput, MltStats, Option<DebugImages>), String> {
     let start = Instant::now();
     let ms = settings.mlt;
@@ -359,11 +366,23 @@ pub fn render(
         );
     }
 
-    let (done, was_interrupted) = run_rounds(per_chain, settings, start, progress, |its| {
-        groups
-            .par_iter_mut()
-            .for_each(|g| g.run(scene, &targets, &window, its, &ms, max_depth))
-    });
+    let (done, was_interrupted) = run_rounds(
+        per_chain,
+        settings,
+        start,
+        progress,
+        &mut groups,
+        |groups, its| {
+            groups
+                .par_iter_mut()
+                .for_each(|g| g.run(scene, &targets, &window, its, &ms, max_depth))
+        },
+        |groups, done| {
+            plan.at_boundary(start.elapsed().as_secs_f64(), || {
+                snapshot_state(groups, &counters, &filter, (w, h), done)
+            })
+        },
+    );
 
     // Merge in group order.
     let mut film = Film::new(w, h, filter.clone());
@@ -455,8 +474,37 @@ pub fn render(
             spp_done,
             render_seconds: start.elapsed().as_secs_f64(),
             interrupted: was_interrupted,
+            snapshots: Vec::new(),
         },
         stats,
         debug,
     ))
+}
+
+/// The image and figures after `done` mutations per chain (a `--snapshots` budget passed):
+/// the groups' films merged in order and normalised as at the end.
+fn snapshot_state(
+    groups: &[Group],
+    counters: &Counters,
+    filter: &Filter,
+    (w, h): (u32, u32),
+    done: u64,
+) -> State {
+    let mut film = Film::new(w, h, filter.clone());
+    let mut c = *counters;
+    let (mut steps, mut accepted, mut chains) = (0u64, 0u64, 0u64);
+    for g in groups {
+        film.add_film(&g.film);
+        c.add(&g.counters);
+        steps += g.small.0 + g.large.0;
+        accepted += g.small.1 + g.large.1;
+        chains += g.chains.len() as u64;
+    }
+    State {
+        pixels: film.image((w as f64 * h as f64 / done as f64) as f32),
+        samples: done * chains,
+        rays: c.rays,
+        shadow_rays: c.shadow_rays,
+        acceptance: Some(accepted as f64 / steps.max(1) as f64),
+    }
 }

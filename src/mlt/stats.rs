@@ -52,6 +52,19 @@ pub struct MltStats {
     pub veach: Option<crate::veach::stats::VeachStats>,
 }
 
+impl MltStats {
+    /// Accepted over proposed mutations, small and large steps together (veach: over every
+    /// mutation, which it counts as small steps).
+    pub fn acceptance(&self) -> f64 {
+        let steps = self.small_steps + self.large_steps;
+        if steps > 0 {
+            (self.small_accepted + self.large_accepted) as f64 / steps as f64
+        } else {
+            self.acceptance_small
+        }
+    }
+}
+
 /// ESS of the image-region means: for region j, N s_j^2 / Var_bm with s_j^2 the
 /// per-mutation variance and Var_bm the batch-means variance of the mean (the groups as
 /// batches; approximate where a group holds a different mix of mmlt depths); the median over

@@ -21,6 +21,7 @@ use crate::color::Rgb;
 use crate::film::Film;
 use crate::filter::Filter;
 use crate::integrator::bdpt::BdptScratch;
+use crate::integrator::snapshot::{SnapshotPlan, State};
 use crate::integrator::{Counters, RenderOutput};
 use crate::mlt::eval::RasterWindow;
 use crate::mlt::{DebugImages, DirectKind, GROUPS, MltStats, run_rounds};
@@ -165,6 +166,7 @@ pub fn render(
     scene: &Scene,
     settings: &RenderSettings,
     progress: &(dyn Fn(u32, u32) + Sync),
+    plan: &mut SnapshotPlan,
 ) -> Result<(RenderOutput, MltStats), String> {
     let start = Instant::now();
     let ms = settings.mlt;
@@ -309,9 +311,19 @@ pub fn render(
     } else {
         0
     };
-    let (done, was_interrupted) = run_rounds(per_chain, settings, start, progress, |its| {
-        groups.par_iter_mut().for_each(|g| g.run(&run, its))
-    });
+    let (done, was_interrupted) = run_rounds(
+        per_chain,
+        settings,
+        start,
+        progress,
+        &mut groups,
+        |groups, its| groups.par_iter_mut().for_each(|g| g.run(&run, its)),
+        |groups, done| {
+            plan.at_boundary(start.elapsed().as_secs_f64(), || {
+                snapshot_state(groups, &counters, &filter, direct.as_ref(), (w, h), done)
+            })
+        },
+    );
 
     let mut film = Film::new(w, h, filter.clone());
     for g in &groups {
@@ -371,7 +383,42 @@ pub fn render(
             spp_done,
             render_seconds: start.elapsed().as_secs_f64(),
             interrupted: was_interrupted,
+            snapshots: Vec::new(),
         },
         stats,
     ))
+}
+
+/// The image and figures after `done` mutations per chain (a `--snapshots` budget passed):
+/// the groups' films merged in order, normalised as at the end, plus the direct pass.
+fn snapshot_state(
+    groups: &[Group],
+    counters: &Counters,
+    filter: &Filter,
+    direct: Option<&RenderOutput>,
+    (w, h): (u32, u32),
+    done: u64,
+) -> State {
+    let mut film = Film::new(w, h, filter.clone());
+    let mut c = *counters;
+    let (mut accepted, mut chains) = (0u64, 0u64);
+    for g in groups {
+        film.add_film(&g.film);
+        c.add(&g.counters);
+        accepted += g.stats.mutations.iter().map(|m| m.accepted).sum::<u64>();
+        chains += g.chains.len() as u64;
+    }
+    let mut pixels = film.image((w as f64 * h as f64 / done as f64) as f32);
+    if let Some(d) = direct {
+        for (p, q) in pixels.iter_mut().zip(&d.pixels) {
+            *p += *q;
+        }
+    }
+    State {
+        pixels,
+        samples: done * chains,
+        rays: c.rays,
+        shadow_rays: c.shadow_rays,
+        acceptance: Some(accepted as f64 / (done * chains).max(1) as f64),
+    }
 }
