@@ -153,6 +153,25 @@ pub fn read_exr(path: &Path) -> Result<Image> {
     Ok(Image::new(size.width(), size.height(), px))
 }
 
+/// A reference for a `width` x `height` image: itself, or box-filtered down when its size
+/// is an integer multiple of that (the same factor on both sides); an error otherwise.
+pub fn fit_reference(width: usize, height: usize, reference: Image) -> Result<Image> {
+    if reference.width == width && reference.height == height {
+        return Ok(reference);
+    }
+    if width > 0 && reference.width.is_multiple_of(width) {
+        let f = reference.width / width;
+        if reference.height == height * f {
+            return Ok(reference.downsample(f));
+        }
+    }
+    bail!(
+        "reference is {}x{}, not {width}x{height} or an integer multiple of it",
+        reference.width,
+        reference.height
+    )
+}
+
 /// Error metrics of an image against a reference (`mlt compare`).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Comparison {

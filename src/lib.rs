@@ -11,6 +11,8 @@
 //!   merged in a fixed order) and holds the estimators (`pt`);
 //! - [`film`] states the single estimator convention shared by camera samples and splats;
 //! - [`image_io`] writes EXR/PNG atomically and compares images.
+//! - [`bench`] is the time-vs-error harness (`mlt bench`): snapshots at time budgets
+//!   against references, CSV, plots and a report.
 //!
 //! Data flow: CLI -> [`settings::RenderSettings`] -> scene load -> BVH -> integrator -> film
 //! -> EXR + PNG + stats JSON.
@@ -18,6 +20,7 @@
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod bench;
 pub mod bsdf;
 pub mod camera;
 pub mod cli;

@@ -1,0 +1,281 @@
+//! The bench's written results: `results.csv` (one row per run and budget), the plots and
+//! crop sheets, and `report.md` (the machine, the command, the references, a table per
+//! scene and the ranking of the modes by efficiency 1 / (relMSE x time) at each budget).
+
+use super::plot::{self, Axes, Curve, PALETTE};
+use super::{BenchConfig, Row, SceneResult};
+use crate::image_io::write_atomically;
+use anyhow::Result;
+use std::fmt::Write as _;
+
+/// The header of `results.csv`.
+pub const CSV_HEADER: &str = "scene,mode,parameters,seed,budget,seconds,samples,spp,rays,shadow_rays,mean_r,mean_g,mean_b,rmse_r,rmse_g,rmse_b,relmse,acceptance";
+
+/// A CSV field, quoted when it holds a comma or a quote.
+fn field(s: &str) -> String {
+    if s.contains([',', '"']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// `results.csv`.
+pub fn csv(rows: &[Row]) -> String {
+    let mut out = String::from(CSV_HEADER);
+    out.push('\n');
+    for r in rows {
+        let (s, c) = (&r.snapshot, &r.comparison);
+        let acc = s.acceptance.map(|a| format!("{a:.4}")).unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{:.4},{},{:.3},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{}",
+            field(&r.scene),
+            r.mode.mode.name(),
+            field(&r.mode.parameters()),
+            r.seed,
+            s.budget,
+            s.seconds,
+            s.samples,
+            s.spp,
+            s.rays,
+            s.shadow_rays,
+            c.mean[0],
+            c.mean[1],
+            c.mean[2],
+            c.rmse[0],
+            c.rmse[1],
+            c.rmse[2],
+            c.relmse,
+            acc
+        );
+    }
+    out
+}
+
+/// The seeds of one (scene, mode, budget), summarised.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    pub mode: String,
+    pub budget: f64,
+    pub seconds: f64,
+    pub spp: f64,
+    pub relmse: f64,
+    pub relmse_min: f64,
+    pub relmse_max: f64,
+    pub acceptance: Option<f64>,
+    /// 1 / (mean relMSE x mean seconds).
+    pub efficiency: f64,
+}
+
+/// Means over seeds per mode (in `--modes` order) and budget, for one scene.
+pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summary>> {
+    cfg.modes
+        .iter()
+        .map(|m| {
+            let label = m.label();
+            cfg.times
+                .iter()
+                .filter_map(|&b| {
+                    let sel: Vec<&Row> = rows
+                        .iter()
+                        .filter(|r| {
+                            r.scene == scene && r.mode.label() == label && r.snapshot.budget == b
+                        })
+                        .collect();
+                    if sel.is_empty() {
+                        return None;
+                    }
+                    let n = sel.len() as f64;
+                    let mean = |f: &dyn Fn(&Row) -> f64| sel.iter().map(|r| f(r)).sum::<f64>() / n;
+                    let relmse = mean(&|r| r.comparison.relmse);
+                    let seconds = mean(&|r| r.snapshot.seconds);
+                    let rel = sel.iter().map(|r| r.comparison.relmse);
+                    Some(Summary {
+                        mode: label.clone(),
+                        budget: b,
+                        seconds,
+                        spp: mean(&|r| r.snapshot.spp),
+                        relmse,
+                        relmse_min: rel.clone().fold(f64::MAX, f64::min),
+                        relmse_max: rel.fold(f64::MIN, f64::max),
+                        acceptance: sel[0]
+                            .snapshot
+                            .acceptance
+                            .map(|_| mean(&|r| r.snapshot.acceptance.unwrap_or(0.0))),
+                        efficiency: 1.0 / (relmse * seconds).max(1e-300),
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The modes at `budget`, most efficient first.
+pub fn ranking(summaries: &[Vec<Summary>], budget: f64) -> Vec<&Summary> {
+    let mut at: Vec<&Summary> = summaries
+        .iter()
+        .flatten()
+        .filter(|s| s.budget == budget)
+        .collect();
+    at.sort_by(|a, b| b.efficiency.total_cmp(&a.efficiency));
+    at
+}
+
+/// The CPU model from `/proc/cpuinfo` (as `lscpu` names it) and the number of cores.
+fn machine() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{cores} cores (`nproc`), {model}")
+}
+
+fn fmt_e(v: f64) -> String {
+    format!("{v:.3e}")
+}
+
+/// Write `results.csv`, the pictures and `report.md` into the bench's folder.
+pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<()> {
+    let dir = &cfg.out;
+    let text = csv(rows);
+    write_atomically(&dir.join("results.csv"), |t| Ok(std::fs::write(t, &text)?))?;
+    let mut md = String::new();
+    let threads = if cfg.threads == 0 {
+        "one per core".to_string()
+    } else {
+        cfg.threads.to_string()
+    };
+    let _ = writeln!(md, "# Time against error\n");
+    let _ = writeln!(md, "Command: `{}`\n", cfg.command_line);
+    let _ = writeln!(
+        md,
+        "Machine: {}; threads: {threads}. Budgets {:?} s, seeds 0..{} per mode. Each run renders up to the largest budget and is snapshotted at the first pass (pt, bdpt) or round (MLT) boundary after each budget; time is wall-clock from the start of rendering (scene loaded, BVH built; the MLT bootstrap counts). relMSE = mean((x - r)^2 / (r^2 + 0.01)) over pixels and channels; efficiency = 1 / (relMSE x seconds), higher is better; spp counts camera samples (pt, bdpt) or mutations (MLT modes) per pixel; time and spp are means over seeds. All rows: `results.csv`.\n",
+        machine(),
+        cfg.times,
+        cfg.seeds
+    );
+    let last = *cfg.times.last().unwrap_or(&0.0);
+    let _ = writeln!(md, "## Headline: the most efficient mode at {last} s\n");
+    let _ = writeln!(md, "| scene | 1st | 2nd | 3rd |\n|---|---|---|---|");
+    let all: Vec<_> = scenes
+        .iter()
+        .map(|s| (s, summarise(cfg, rows, &s.label)))
+        .collect();
+    for (s, sum) in &all {
+        let r = ranking(sum, last);
+        let cell = |i: usize| {
+            r.get(i)
+                .map(|x| format!("{} (relMSE {})", x.mode, fmt_e(x.relmse)))
+                .unwrap_or_default()
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            s.label,
+            cell(0),
+            cell(1),
+            cell(2)
+        );
+    }
+    let legend: Vec<String> = cfg
+        .modes
+        .iter()
+        .enumerate()
+        .map(|(i, m)| format!("{} = {}", PALETTE[i % PALETTE.len()].0, m.label()))
+        .collect();
+    let _ = writeln!(
+        md,
+        "\nPlots: relMSE against seconds, both logarithmic, no text in the image: dark grey lines at each power of ten, light grey at 2 and 5 times it; the frame spans the decades given under each plot. A line joins the means over seeds, the bars span min to max. Colours: {}.\n",
+        legend.join(", ")
+    );
+    let _ = writeln!(
+        md,
+        "Crop sheets: columns the reference, then each mode in order (seed 0); rows the image and its relative-squared-error heatmap (log scale, 1e-4 black to 1 white, as `mlt compare --heatmap`) at {} s, then the same at {last} s.\n",
+        cfg.times.first().unwrap_or(&0.0)
+    );
+    for (s, sum) in &all {
+        let curves: Vec<Curve> = sum
+            .iter()
+            .map(|m| Curve {
+                points: m
+                    .iter()
+                    .map(|x| (x.seconds, x.relmse, x.relmse_min, x.relmse_max))
+                    .collect(),
+            })
+            .collect();
+        let axes = Axes::around(&curves);
+        let plot_name = format!("{}.relmse.png", s.label);
+        plot::plot(&dir.join(&plot_name), &curves, &axes)?;
+        let crops_name = format!("{}.crops.png", s.label);
+        plot::crops(&dir.join(&crops_name), s)?;
+        let _ = writeln!(md, "## {}\n", s.label);
+        let _ = writeln!(
+            md,
+            "`{}` at {}x{}, max depth {}. Reference: {}.\n",
+            s.path.display(),
+            s.width,
+            s.height,
+            s.max_depth,
+            s.reference_note
+        );
+        let _ = writeln!(
+            md,
+            "![relMSE against time]({plot_name})\n\nx: {} to {} s; y: relMSE {} to {}.\n",
+            axes.x.0,
+            axes.x.1,
+            fmt_e(axes.y.0),
+            fmt_e(axes.y.1)
+        );
+        let _ = writeln!(
+            md,
+            "| mode | budget s | time s | spp | relMSE mean | min | max | acceptance | efficiency | rank |\n|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for m in sum {
+            for x in m {
+                let rank = ranking(sum, x.budget)
+                    .iter()
+                    .position(|y| y.mode == x.mode)
+                    .map_or(0, |p| p + 1);
+                let acc = x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default();
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.2} | {:.1} | {} | {} | {} | {acc} | {:.3} | {rank} |",
+                    x.mode,
+                    x.budget,
+                    x.seconds,
+                    x.spp,
+                    fmt_e(x.relmse),
+                    fmt_e(x.relmse_min),
+                    fmt_e(x.relmse_max),
+                    x.efficiency,
+                );
+            }
+        }
+        let _ = writeln!(md, "\nRanking by efficiency:\n");
+        for &b in &cfg.times {
+            let r: Vec<String> = ranking(sum, b).iter().map(|x| x.mode.clone()).collect();
+            let _ = writeln!(md, "- {b} s: {}", r.join(" > "));
+        }
+        let _ = writeln!(md, "\n![crops]({crops_name})\n");
+        for (m, seed, e) in &s.failures {
+            let _ = writeln!(md, "- failed: {m} seed {seed}: {e}");
+        }
+    }
+    if scenes
+        .iter()
+        .any(|s| s.reference_note.starts_with("rendered"))
+    {
+        let _ = writeln!(
+            md,
+            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds to every relMSE (most visibly to the longest runs' and to bdpt's), so the lowest errors are upper bounds."
+        );
+    }
+    write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))
+}
