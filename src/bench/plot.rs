@@ -29,14 +29,15 @@ pub struct Curve {
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
-/// The plot's axes: decades covering every point.
+/// The plot's axes (time, relMSE).
 pub struct Axes {
     pub x: (f64, f64),
     pub y: (f64, f64),
 }
 
 impl Axes {
-    /// The smallest decade-aligned box around every point of `curves`.
+    /// A box around every point of `curves`: time from 0.8x the first to 1.25x the last,
+    /// relMSE over whole decades.
     pub fn around(curves: &[Curve]) -> Axes {
         let pts = curves.iter().flat_map(|c| &c.points);
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -54,9 +55,9 @@ impl Axes {
                 y: (1e-3, 1.0),
             };
         }
-        let (x1, y1) = (up(x1 * 1.0001), up(y1 * 1.0001));
+        let y1 = up(y1 * 1.0001);
         Axes {
-            x: (down(x0), x1.max(down(x0) * 10.0)),
+            x: (x0 / 1.25, x1 * 1.25),
             y: (down(y0), y1.max(down(y0) * 10.0)),
         }
     }
@@ -82,11 +83,11 @@ pub fn plot(path: &Path, curves: &[Curve], axes: &Axes) -> Result<()> {
         let grid = RGBColor(225, 225, 225);
         let major = RGBColor(180, 180, 180);
         for (lo, hi, vertical) in [(axes.x.0, axes.x.1, true), (axes.y.0, axes.y.1, false)] {
-            let mut d = lo;
+            let mut d = 10f64.powf(lo.log10().floor());
             while d <= hi * 1.0001 {
                 for (m, colour) in [(1.0, major), (2.0, grid), (5.0, grid)] {
                     let v = d * m;
-                    if v > hi * 1.0001 {
+                    if v < lo * 0.9999 || v > hi * 1.0001 {
                         continue;
                     }
                     let line = if vertical {

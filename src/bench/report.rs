@@ -192,7 +192,7 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
         .collect();
     let _ = writeln!(
         md,
-        "\nPlots: relMSE against seconds, both logarithmic, no text in the image: dark grey lines at each power of ten, light grey at 2 and 5 times it; the frame spans the decades given under each plot. A line joins the means over seeds, the bars span min to max. Colours: {}.\n",
+        "\nPlots: relMSE against seconds, both logarithmic, no text in the image: dark grey lines at each power of ten, light grey at 2 and 5 times it; the frame spans the ranges given under each plot (time: 0.8x the first point to 1.25x the last; relMSE: whole decades). A line joins the means over seeds, the bars span min to max. Colours: {}.\n",
         legend.join(", ")
     );
     let _ = writeln!(
@@ -227,7 +227,7 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
         );
         let _ = writeln!(
             md,
-            "![relMSE against time]({plot_name})\n\nx: {} to {} s; y: relMSE {} to {}.\n",
+            "![relMSE against time]({plot_name})\n\nx: {:.2} to {:.2} s; y: relMSE {} to {}.\n",
             axes.x.0,
             axes.x.1,
             fmt_e(axes.y.0),
@@ -274,7 +274,7 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
     {
         let _ = writeln!(
             md,
-            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds to every relMSE (most visibly to the longest runs' and to bdpt's), so the lowest errors are upper bounds."
+            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds about the same amount to every mode's expected relMSE: where it dominates (look at the reference column of the crop sheets) the differences between modes are compressed, and the lowest errors are upper bounds."
         );
     }
     write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))

@@ -1,0 +1,284 @@
+//! The time-vs-error harness as a user runs it: `mlt render --snapshots` (files, stats,
+//! normalisation in the furnace, whose radiance is known: 1 - 0.5^(D+1)), and `mlt bench`
+//! (results.csv rows and columns, report.md, the plot, bad input).
+
+mod common;
+
+use common::{scenes_dir, temp_dir};
+use mlt::bench::report::CSV_HEADER;
+use mlt::color::Rgb;
+use mlt::image_io::{Image, read_exr, write_exr};
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// The furnace's radiance at its default max depth 5.
+const FURNACE: f64 = 1.0 - 0.015625;
+
+fn mlt(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mlt"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn furnace() -> String {
+    scenes_dir()
+        .join("furnace.toml")
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Mean luminance of an image and its standard error from the pixel spread.
+fn mean_se(img: &Image) -> (f64, f64) {
+    let v: Vec<f64> = img.pixels.iter().map(|p| p.luminance() as f64).collect();
+    common::mean_se(&v)
+}
+
+fn stats(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+/// Each snapshot file exists, its stats entry is in budget order with growing work, and
+/// its mean agrees with the furnace's radiance (pt: within 4.5 standard errors and 1%;
+/// MLT modes, whose error the pixel spread does not measure: within 3%). A snapshot
+/// normalised by the final work, or a veach one without its direct pass, would be off by
+/// a factor of 1.3 or more.
+#[test]
+fn snapshots_are_written_and_normalised() {
+    let d = temp_dir("snapshots");
+    let f = furnace();
+    let cases: [(&str, &[&str]); 3] = [
+        ("pt", &[]),
+        ("pssmlt", &["--bootstrap", "5000", "--chains", "64"]),
+        (
+            "veach",
+            &[
+                "--bootstrap",
+                "5000",
+                "--chains",
+                "64",
+                "--direct",
+                "separate",
+                "--direct-spp",
+                "4",
+            ],
+        ),
+    ];
+    for (mode, extra) in cases {
+        let out = d.join(format!("{mode}.exr"));
+        let mut a = vec![
+            "render",
+            &f,
+            "--quiet",
+            "--mode",
+            mode,
+            "--spp",
+            "1000000",
+            "--snapshots",
+            "0.6,0.3",
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let o = mlt(&a, &d);
+        assert_eq!(o.status.code(), Some(0), "{mode}: {}", stderr(&o));
+        let s = stats(&d.join(format!("{mode}.stats.json")));
+        assert_eq!(s["settings"]["time"].as_f64(), Some(0.6), "--time set");
+        let snaps = s["snapshots"].as_array().expect("snapshots in the stats");
+        assert_eq!(snaps.len(), 2, "{mode}");
+        assert_eq!(snaps[0]["budget"].as_f64(), Some(0.3));
+        assert_eq!(snaps[1]["budget"].as_f64(), Some(0.6));
+        let (n0, n1) = (
+            snaps[0]["samples"].as_u64().unwrap(),
+            snaps[1]["samples"].as_u64().unwrap(),
+        );
+        assert!(0 < n0 && n0 < n1, "{mode}: work grows: {n0} {n1}");
+        assert!(snaps[0]["seconds"].as_f64().unwrap() >= 0.3, "{mode}");
+        assert!(snaps[0]["rays"].as_u64().unwrap() > 0);
+        assert_eq!(snaps[0]["acceptance"].is_null(), mode == "pt", "{mode}");
+        let fin = read_exr(&out).unwrap();
+        let (fm, _) = mean_se(&fin);
+        for b in ["0.3", "0.6"] {
+            let img = read_exr(&d.join(format!("{mode}.snap{b}.exr"))).unwrap();
+            let (m, se) = mean_se(&img);
+            eprintln!("{mode} snapshot {b} s: mean {m:.5} +- {se:.5}, final {fm:.5}");
+            if mode == "pt" {
+                assert!(
+                    (m - FURNACE).abs() < 4.5 * se + 0.01 * FURNACE,
+                    "{mode} {b}: {m}"
+                );
+            } else {
+                assert!((m - FURNACE).abs() < 0.03 * FURNACE, "{mode} {b}: {m}");
+            }
+            assert!(
+                (m - fm).abs() < 0.03 * fm,
+                "{mode} {b}: {m} against final {fm}"
+            );
+        }
+    }
+}
+
+/// A render whose work runs out before a budget gives that snapshot the final image, and
+/// asking for snapshots does not change the final image (fixed work: bit-identical).
+#[test]
+fn snapshots_leave_the_final_image_unchanged() {
+    let d = temp_dir("snapshots-same");
+    let f = furnace();
+    for (mode, extra) in [
+        ("pt", vec![]),
+        ("pssmlt", vec!["--bootstrap", "2000", "--chains", "32"]),
+    ] {
+        let mut images = Vec::new();
+        for snap in [false, true] {
+            let out = d.join(format!("{mode}-{snap}.exr"));
+            let mut a = vec![
+                "render",
+                &f,
+                "--quiet",
+                "--mode",
+                mode,
+                "--spp",
+                "4",
+                "--time",
+                "100",
+                "--width",
+                "16",
+                "--height",
+                "16",
+                "-o",
+                out.to_str().unwrap(),
+            ];
+            a.extend_from_slice(&extra);
+            if snap {
+                a.extend_from_slice(&["--snapshots", "50"]);
+            }
+            let o = mlt(&a, &d);
+            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+            images.push(read_exr(&out).unwrap().pixels);
+        }
+        assert!(
+            images[0] == images[1],
+            "{mode}: snapshots changed the image"
+        );
+        let snap = read_exr(&d.join(format!("{mode}-true.snap50.exr"))).unwrap();
+        assert!(snap.pixels == images[1], "{mode}: unreached budget = final");
+    }
+    let o = mlt(
+        &["render", &f, "--quiet", "--time", "1", "--snapshots", "2"],
+        &d,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--time"), "{}", stderr(&o));
+}
+
+/// A tiny bench: one scene, two modes (one with parameters), budgets 0.4 and 0.8 s, one
+/// seed, 16x16, with a given 32x32 reference (averaged down): the CSV has one row per mode
+/// and budget with every column, the report names the modes and its plot, the pictures exist.
+#[test]
+fn bench_writes_results_report_and_plot() {
+    let d = temp_dir("bench");
+    let reference = d.join("ref.exr");
+    let flat = vec![Rgb::splat(FURNACE as f32); 32 * 32];
+    write_exr(&reference, &Image::new(32, 32, flat), &[]).unwrap();
+    let f = furnace();
+    let r = format!("furnace={}", reference.display());
+    let o = mlt(
+        &[
+            "bench",
+            &f,
+            "--modes",
+            "pt,pssmlt:bootstrap=2000;chains=32",
+            "--times",
+            "0.8,0.4",
+            "--seeds",
+            "1",
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--reference",
+            &r,
+            "--out",
+            "out",
+        ],
+        &d,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = d.join("out");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], CSV_HEADER);
+    let cols = CSV_HEADER.split(',').count();
+    let rows: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4, "2 modes x 2 budgets x 1 seed:\n{csv}");
+    let col = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), cols, "{r:?}");
+        assert_eq!(r[col("scene")], "furnace");
+        let (mode, budget) = (["pt", "pt", "pssmlt", "pssmlt"][i], ["0.4", "0.8"][i % 2]);
+        assert_eq!(r[col("mode")], mode);
+        assert_eq!(r[col("budget")], budget);
+        assert_eq!(r[col("seed")], "0");
+        let relmse: f64 = r[col("relmse")].parse().unwrap();
+        // pt's pixels are nearly exact here; MLT chains are noisier per pixel. A wrong
+        // normalisation (a factor of 1.5 or more) would give 0.25 or more.
+        let bound = if mode == "pt" { 0.01 } else { 0.1 };
+        assert!(relmse < bound, "{r:?}: a flat furnace is near its reference");
+        assert!(r[col("samples")].parse::<u64>().unwrap() > 0);
+        assert_eq!(r[col("acceptance")].is_empty(), mode == "pt", "{r:?}");
+        let mean: f64 = r[col("mean_g")].parse().unwrap();
+        assert!((mean - FURNACE).abs() < 0.03, "{r:?}");
+    }
+    assert_eq!(rows[2][col("parameters")], "bootstrap=2000;chains=32");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "furnace.relmse.png",
+        "furnace.crops.png",
+        "| pt |",
+        "pssmlt:bootstrap",
+    ] {
+        assert!(report.contains(needle), "{needle} in:\n{report}");
+    }
+    let plot = image::open(out.join("furnace.relmse.png")).expect("plot is a PNG");
+    assert_eq!((plot.width(), plot.height()), (640, 440));
+    assert!(image::open(out.join("furnace.crops.png")).is_ok());
+}
+
+/// Bad input to `mlt bench`: one line, exit status 2, no panic.
+#[test]
+fn bench_bad_input_exits_2() {
+    let d = temp_dir("bench-bad");
+    let f = furnace();
+    for (args, needle) in [
+        (vec![f.as_str(), "--modes", "pt,nope"], "nope"),
+        (
+            vec![f.as_str(), "--modes", "pt:large-step=0.1"],
+            "large-step",
+        ),
+        (
+            vec![f.as_str(), "--modes", "pssmlt:large-step=2"],
+            "large-step",
+        ),
+        (vec!["missing.toml", "--modes", "pt"], "missing.toml"),
+        (vec![f.as_str(), "--times", "0,1"], "--times"),
+        (vec![f.as_str(), "--reference", "other=x.exr"], "other"),
+    ] {
+        let mut a = vec!["bench", "--out", "out", "--seeds", "1"];
+        a.extend_from_slice(&args);
+        let o = mlt(&a, &d);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(needle), "{args:?}: '{needle}' in {e}");
+        assert!(!e.contains("panicked"), "{e}");
+        assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+    }
+}
