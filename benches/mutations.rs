@@ -1,0 +1,296 @@
+//! Per-sample and per-mutation costs (see `benches/README.md` for recorded figures), single
+//! thread, on the built-in Cornell box at 128 x 128, max depth 10, unless said:
+//!
+//! - `bdpt_sample`: one `integrator::bdpt::sample` (all strategies, MIS), fresh pixel each time;
+//! - `primary_sample/{pssmlt,mmlt_depth3}`: one primary-sample mutation
+//!   (`PrimarySample::start_iteration`) plus its BDPT evaluation (`mlt::eval::evaluate`) and
+//!   the Metropolis accept or reject, as a chain makes it;
+//! - `veach/{bidir,lens,caustic,lens_subpath}`: one proposal of each Veach mutation from a
+//!   fixed start path (the first bootstrap start path of two or more bounces it applies to),
+//!   without the acceptance test; `veach/multi_chain` from an E S+ D S+ D path of `scenes/glass-mirror.toml` at depth 8
+//!   (as the test `multi_chain_perturbation_keeps_its_form` finds it);
+//! - `film_splat`: `Film::splat` of a tent-filtered sample at a random raster position.
+//!
+//! One element is one sample, mutation, proposal or splat.
+
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
+use glam::Vec2;
+use mlt::color::Rgb;
+use mlt::film::Film;
+use mlt::filter::{Filter, FilterKind};
+use mlt::integrator::Counters;
+use mlt::integrator::bdpt::{self, BdptScratch, Strategies};
+use mlt::mlt::eval::{Contributions, RasterWindow, Target, evaluate};
+use mlt::path::mis::PathPdfs;
+use mlt::sampler::{Independent, PrimarySample, Sampler, SmallStep, Stream};
+use mlt::scene::Scene;
+use mlt::veach::local::{ChainRng, Ctx, Record};
+use mlt::veach::path::{VeachPath, normalized};
+use mlt::veach::seed::{SeedSpec, Seeds};
+use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::hint::black_box;
+use std::path::Path;
+use std::time::Duration;
+
+const MAX_DEPTH: u32 = 10;
+
+fn configure(g: &mut BenchmarkGroup<'_, criterion::measurement::WallTime>) {
+    g.sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .throughput(Throughput::Elements(1));
+}
+
+fn cornell() -> Scene {
+    let mut scene = mlt::cli::load(None).expect("built-in Cornell box");
+    scene.set_resolution(128, 128);
+    scene
+}
+
+fn bdpt_sample(c: &mut Criterion) {
+    let scene = cornell();
+    let margin = Filter::new(FilterKind::Tent).radius;
+    let mut scratch = BdptScratch::new(MAX_DEPTH);
+    let mut counters = Counters::default();
+    let mut splats = Vec::new();
+    let mut i = 0u64;
+    let mut g = c.benchmark_group("bdpt_sample");
+    configure(&mut g);
+    g.bench_function("cornell_depth10", |b| {
+        b.iter(|| {
+            i += 1;
+            let mut s = Independent::new(1, i % (128 * 128), i / (128 * 128));
+            s.start_stream(Stream::Camera);
+            let p = (i % (128 * 128)) as f32;
+            let raster = Vec2::new(p % 128.0 + 0.5, (p / 128.0).floor() + 0.5);
+            splats.clear();
+            black_box(bdpt::sample(
+                &scene,
+                raster,
+                &mut s,
+                MAX_DEPTH,
+                Strategies::All,
+                margin,
+                &mut scratch,
+                &mut counters,
+                &mut splats,
+                false,
+            ))
+        })
+    });
+    g.finish();
+}
+
+fn primary_sample(c: &mut Criterion) {
+    let scene = cornell();
+    let window = RasterWindow::new(&scene, Filter::new(FilterKind::Tent).radius);
+    let mut g = c.benchmark_group("primary_sample");
+    configure(&mut g);
+    for (name, target) in [
+        (
+            "pssmlt",
+            Target::Pssmlt {
+                max_depth: MAX_DEPTH,
+            },
+        ),
+        ("mmlt_depth3", Target::Mmlt { depth: 3 }),
+    ] {
+        let mut scratch = BdptScratch::new(MAX_DEPTH);
+        let mut counters = Counters::default();
+        let mut rng = ChainRng(Xoshiro256PlusPlus::seed_from_u64(3));
+        // A start state that carries light.
+        let (mut smp, mut cur) = (0u64..)
+            .find_map(|seed| {
+                let mut smp = PrimarySample::new(seed, 0.3, SmallStep::KELEMEN);
+                let mut cur = Contributions::default();
+                evaluate(
+                    &scene,
+                    target,
+                    &window,
+                    &mut smp,
+                    &mut scratch,
+                    &mut counters,
+                    &mut cur,
+                );
+                (cur.f > 0.0).then_some((smp, cur))
+            })
+            .expect("a light-carrying state");
+        let mut prop = Contributions::default();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                smp.start_iteration();
+                evaluate(
+                    &scene,
+                    target,
+                    &window,
+                    &mut smp,
+                    &mut scratch,
+                    &mut counters,
+                    &mut prop,
+                );
+                let a = (prop.f / cur.f).min(1.0);
+                if rng.uniform() < a {
+                    smp.accept();
+                    std::mem::swap(&mut cur, &mut prop);
+                } else {
+                    smp.reject();
+                }
+                black_box(a)
+            })
+        });
+    }
+    g.finish();
+}
+
+/// A chain's state: its scene, random numbers and scratch buffers.
+struct Chain {
+    scene: Scene,
+    window: RasterWindow,
+    rng: ChainRng,
+    counters: Counters,
+    pdfs: PathPdfs,
+    eye: Vec<mlt::path::Vertex>,
+    max_depth: u32,
+}
+
+type Propose = fn(&mut Ctx, &VeachPath, &mut VeachPath) -> Outcome;
+
+impl Chain {
+    fn new(scene: Scene, max_depth: u32) -> Self {
+        Self {
+            window: RasterWindow::new(&scene, 0.5),
+            scene,
+            rng: ChainRng(Xoshiro256PlusPlus::seed_from_u64(7)),
+            counters: Counters::default(),
+            pdfs: PathPdfs::default(),
+            eye: Vec::new(),
+            max_depth,
+        }
+    }
+
+    fn ctx(&mut self) -> Ctx<'_> {
+        Ctx {
+            scene: &self.scene,
+            window: self.window,
+            min_edges: 1,
+            max_edges: self.max_depth as usize + 1,
+            rng: &mut self.rng,
+            counters: &mut self.counters,
+            pdfs: &mut self.pdfs,
+            eye: &mut self.eye,
+            record: Record::default(),
+        }
+    }
+
+    /// The first bootstrap start path (at least `min_depth` bounces) that `m` applies to.
+    fn start(&mut self, min_depth: u32, m: Propose) -> VeachPath {
+        let spec = SeedSpec {
+            seed: 2,
+            window: self.window,
+            min_depth,
+            max_depth: self.max_depth,
+        };
+        let seeds = Seeds::run(&self.scene, spec, 200_000, &mut self.counters);
+        let mut scratch = BdptScratch::new(self.max_depth);
+        let mut path = Vec::new();
+        let mut y = VeachPath::default();
+        for i in 0..200_000u64 {
+            let u = |k: u64| ((i * 7919 + k * 104_729) % 100_003) as f32 / 100_003.0;
+            if seeds
+                .start_path(
+                    &self.scene,
+                    u(1),
+                    u(2),
+                    &mut scratch,
+                    &mut self.counters,
+                    &mut path,
+                )
+                .is_none()
+            {
+                continue;
+            }
+            let mut x = VeachPath {
+                x: path.clone(),
+                ..Default::default()
+            };
+            if !x.update(&self.scene, 0.5, &mut self.pdfs) {
+                continue;
+            }
+            let n = x.len();
+            let Some(color) = normalized(x.kept_chroma([0..n, n..n])) else {
+                continue;
+            };
+            x.color = color;
+            let mut ctx = self.ctx();
+            if m(&mut ctx, &x, &mut y) != Outcome::NotApplicable {
+                return x;
+            }
+        }
+        panic!("no start path the mutation applies to");
+    }
+}
+
+fn lens_subpath_propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let u = Vec2::new(ctx.rng.uniform(), ctx.rng.uniform());
+    lens_subpath::propose(ctx, x, y, u)
+}
+
+fn veach_mutations(c: &mut Criterion) {
+    let cases: [(&str, Propose, bool); 5] = [
+        ("bidir", bidir::propose, false),
+        ("lens", perturb::lens, false),
+        ("caustic", perturb::caustic, false),
+        ("lens_subpath", lens_subpath_propose, false),
+        ("multi_chain", perturb::multi_chain, true),
+    ];
+    let mut g = c.benchmark_group("veach");
+    configure(&mut g);
+    for (name, m, on_glass) in cases {
+        let mut chain = if on_glass {
+            let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glass-mirror.toml");
+            let mut s = mlt::cli::load(Some(&file)).expect("glass-mirror scene");
+            s.set_resolution(32, 32);
+            Chain::new(s, 8)
+        } else {
+            Chain::new(cornell(), MAX_DEPTH)
+        };
+        // Cornell box: paths of two or more bounces (E D D L at least), so that bidir and
+        // the lens subpath mutation do not start from the light seen directly.
+        let x = chain.start(if on_glass { 4 } else { 2 }, m);
+        eprintln!("veach/{name}: start path of {} vertices", x.len());
+        let mut y = VeachPath::default();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut ctx = chain.ctx();
+                black_box(m(&mut ctx, &x, &mut y))
+            })
+        });
+    }
+    g.finish();
+}
+
+fn film_splat(c: &mut Criterion) {
+    let mut film = Film::new(128, 128, Filter::new(FilterKind::Tent));
+    let mut s = Independent::new(5, 0, 0);
+    s.start_stream(Stream::Camera);
+    let points: Vec<Vec2> = (0..4096).map(|_| s.next_2d() * 128.0).collect();
+    let mut i = 0usize;
+    let mut g = c.benchmark_group("film_splat");
+    configure(&mut g);
+    g.bench_function("tent_128x128", |b| {
+        b.iter(|| {
+            i = (i + 1) % points.len();
+            film.splat(black_box(points[i]), Rgb::splat(1.0));
+        })
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = bdpt_sample, primary_sample, veach_mutations, film_splat
+}
+criterion_main!(benches);
