@@ -232,7 +232,10 @@ fn bench_writes_results_report_and_plot() {
         // pt's pixels are nearly exact here; MLT chains are noisier per pixel. A wrong
         // normalisation (a factor of 1.5 or more) would give 0.25 or more.
         let bound = if mode == "pt" { 0.01 } else { 0.1 };
-        assert!(relmse < bound, "{r:?}: a flat furnace is near its reference");
+        assert!(
+            relmse < bound,
+            "{r:?}: a flat furnace is near its reference"
+        );
         assert!(r[col("samples")].parse::<u64>().unwrap() > 0);
         assert_eq!(r[col("acceptance")].is_empty(), mode == "pt", "{r:?}");
         let mean: f64 = r[col("mean_g")].parse().unwrap();
