@@ -95,6 +95,7 @@ struct BenchArgs {
     /// Rendered references run bdpt for this many times the largest budget.
     #[arg(long, default_value_t = 16.0)]
     reference_factor: f64,
+    /// Worker threads for every run (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Image width (alone: the height keeps the scene's aspect ratio).
