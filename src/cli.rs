@@ -1,4 +1,4 @@
-//! The command line: `mlt render`, `mlt compare`, `mlt info`.
+//! The command line: `mlt render`, `mlt compare`, `mlt bench`, `mlt info`.
 //!
 //! Exit status: 0 done; 1 a failure while rendering (or `compare --max-relmse` exceeded);
 //! 2 bad input or usage; 130 after Ctrl-C (the image rendered so far is written first).
@@ -49,9 +49,12 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (the built-in Cornell box when SCENE is omitted).
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Compare an image with a reference: mean, RMSE, relMSE, max difference.
     Compare(CompareArgs),
+    /// Time against error: every scene in every mode, once per seed, snapshotted at each
+    /// budget and compared with a reference; writes DIR/results.csv, plots and DIR/report.md.
+    Bench(BenchArgs),
     /// Describe a scene: geometry, lights, materials, camera, defaults (max_depth counts
     /// bounces, path edges - 1; a Mitsuba max_depth counts edges and is converted).
     Info(InfoArgs),
@@ -67,6 +70,43 @@ struct InfoArgs {
 }
 
 #[derive(Args)]
+struct BenchArgs {
+    /// Scene files (.toml or .xml).
+    #[arg(required = true)]
+    scenes: Vec<PathBuf>,
+    /// Modes with optional parameters: mode[:key=value[;key=value]],... (keys: the mode's
+    /// render flags, e.g. large-step, small-step, bootstrap, chains, mutations, direct,
+    /// max-depth).
+    #[arg(long, default_value = "pt,bdpt,pssmlt,mmlt,veach")]
+    modes: String,
+    /// Time budgets in seconds.
+    #[arg(long, value_delimiter = ',', default_value = "5,10,20,40")]
+    times: Vec<f64>,
+    /// Runs per mode and scene (seeds 0..N).
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// SCENE=REF.exr: the scene's reference (SCENE: its label, the file stem or for
+    /// .../NAME/scene.xml the folder name, or its path); otherwise bdpt renders one.
+    #[arg(long, value_parser = parse_define)]
+    reference: Vec<(String, String)>,
+    /// Rendered references run bdpt for this many times the largest budget.
+    #[arg(long, default_value_t = 16.0)]
+    reference_factor: f64,
+    /// Worker threads for every run (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Image width (alone: the height keeps the scene's aspect ratio).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height (alone: the width keeps the scene's aspect ratio).
+    #[arg(long)]
+    height: Option<u32>,
+}
+
+#[derive(Args)]
 struct RenderArgs {
     /// Scene file (.toml); omitted: the built-in Cornell box.
     scene: Option<PathBuf>,
@@ -78,6 +118,10 @@ struct RenderArgs {
     /// Wall-clock budget in seconds (stops at whichever of --time and --spp comes first).
     #[arg(long)]
     time: Option<f64>,
+    /// Budgets in seconds: write the image as it stood at the first pass (pt, bdpt) or round
+    /// (MLT) boundary after each as OUT.snapN.exr (sets --time to the largest if absent).
+    #[arg(long, value_delimiter = ',')]
+    snapshots: Vec<f64>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Worker threads (0: one per core).
@@ -234,6 +278,29 @@ pub fn load_with(
     }
 }
 
+/// `OUT.snapN.exr` for output `OUT.exr` and a snapshot at `budget` seconds.
+pub fn snapshot_path(output: &Path, budget: f64) -> PathBuf {
+    output.with_extension(format!("snap{budget}.exr"))
+}
+
+/// The `--time` of a render with `--snapshots`: the largest budget unless `--time` is given,
+/// which must then be at least that.
+fn snapshot_time(snapshots: &[f64], time: Option<f64>) -> Result<Option<f64>, Failure> {
+    if snapshots.iter().any(|&b| !(b > 0.0) || !b.is_finite()) {
+        return Err(input("--snapshots must be positive numbers of seconds"));
+    }
+    let Some(max) = snapshots.iter().copied().reduce(f64::max) else {
+        return Ok(time);
+    };
+    match time {
+        None => Ok(Some(max)),
+        Some(t) if t >= max => Ok(Some(t)),
+        Some(t) => Err(input(format!(
+            "--time {t} is less than the largest --snapshots budget {max}"
+        ))),
+    }
+}
+
 /// `OUT.stats.json` for output `OUT.exr`.
 pub fn stats_path(output: &Path) -> PathBuf {
     output.with_extension("stats.json")
@@ -263,10 +330,11 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         scene.set_resolution(w, h);
     }
     let load_seconds = wall.elapsed().as_secs_f64();
+    let time = snapshot_time(&a.snapshots, a.time)?;
     let settings = RenderSettings {
         mode: a.mode,
         spp: a.spp.unwrap_or(scene.defaults.spp),
-        time: a.time,
+        time,
         seed: a.seed,
         threads: a.threads,
         max_depth: a.max_depth.unwrap_or(scene.defaults.max_depth),
@@ -309,7 +377,14 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         b
     };
     let out = pool
-        .install(|| integrator::render(&scene, &settings, &|done, _| bar.set_position(done as u64)))
+        .install(|| {
+            integrator::render_with_snapshots(
+                &scene,
+                &settings,
+                &|done, _| bar.set_position(done as u64),
+                &a.snapshots,
+            )
+        })
         .map_err(Failure::Render)?;
     bar.finish_and_clear();
 
@@ -336,6 +411,13 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         .map_err(|e| Failure::Render(format!("{e:#}")))?;
     if let Some(p) = &a.png {
         image_io::write_png(p, &image_io::to_srgb8(&image))
+            .map_err(|e| Failure::Render(format!("{e:#}")))?;
+    }
+    for snap in &out.snapshots {
+        let img = Image::new(out.width as usize, out.height as usize, snap.pixels.clone());
+        let mut attrs = attrs.clone();
+        attrs.push(("mlt.snapshot_seconds".to_string(), snap.seconds.to_string()));
+        image_io::write_exr(&snapshot_path(&a.output, snap.budget), &img, &attrs)
             .map_err(|e| Failure::Render(format!("{e:#}")))?;
     }
     if let Some(dir) = &a.strategy_images {
@@ -424,6 +506,47 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
     Ok(0)
 }
 
+fn bench(a: BenchArgs) -> Result<i32, Failure> {
+    for (v, name) in [(a.width, "--width"), (a.height, "--height")] {
+        if let Some(v) = v
+            && (v == 0 || v > MAX_RESOLUTION)
+        {
+            return Err(input(format!(
+                "{name} must be 1..={MAX_RESOLUTION}, got {v}"
+            )));
+        }
+    }
+    if !(a.reference_factor > 0.0) {
+        return Err(input("--reference-factor must be positive"));
+    }
+    let cfg = crate::bench::BenchConfig {
+        scenes: a.scenes,
+        modes: crate::bench::parse_modes(&a.modes)?,
+        times: a.times,
+        seeds: a.seeds,
+        out: a.out,
+        references: a
+            .reference
+            .into_iter()
+            .map(|(k, v)| (k, PathBuf::from(v)))
+            .collect(),
+        threads: a.threads,
+        width: a.width,
+        height: a.height,
+        reference_factor: a.reference_factor,
+        command_line: std::iter::once("mlt".to_string())
+            .chain(std::env::args().skip(1))
+            .collect::<Vec<_>>()
+            .join(" "),
+    };
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+    match crate::bench::run(&cfg) {
+        Ok(()) => Ok(0),
+        Err(crate::bench::BenchError::Input(m)) => Err(Failure::Input(m)),
+        Err(crate::bench::BenchError::Failed(m)) => Err(Failure::Render(m)),
+    }
+}
+
 fn info(a: InfoArgs) -> Result<i32, Failure> {
     let scene = load_with(a.scene.as_deref(), &a.define, false)?;
     print!("{}", crate::info::summary(&scene));
@@ -484,8 +607,9 @@ pub fn main() -> i32 {
         }
     };
     let res = match cli.command {
-        Command::Render(a) => render(a),
+        Command::Render(a) => render(*a),
         Command::Compare(a) => compare(a),
+        Command::Bench(a) => bench(a),
         Command::Info(a) => info(a),
     };
     match res {
