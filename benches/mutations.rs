@@ -10,6 +10,12 @@
 //!   without the acceptance test; `veach/multi_chain` from an E S+ D S+ D path of `scenes/glass-mirror.toml` at depth 8
 //!   (as the test `multi_chain_perturbation_keeps_its_form` finds it);
 //! - `film_splat`: `Film::splat` of a tent-filtered sample at a random raster position.
+//! - `skip/veach_{switched_off,kept}`: a whole `--mode veach` render of the Cornell box
+//!   (64 x 64, 16 mutations per pixel, 5000 bootstrap samples, 64 chains, 1 thread) with the
+//!   default mixture, multi-chain switched off because the scene has no delta BSDF (what
+//!   the renderer does), or kept in the mixture (`keep_inapplicable`, benches only), where
+//!   its 10% of iterations are rejections that cannot apply. One element is one proposal of
+//!   a mutation that can apply, so the ratio of the two throughputs is the saving.
 //!
 //! One element is one sample, mutation, proposal or splat.
 
@@ -288,9 +294,56 @@ fn film_splat(c: &mut Criterion) {
     g.finish();
 }
 
+fn skip_inapplicable(c: &mut Criterion) {
+    let mut scene = cornell();
+    scene.set_resolution(64, 64);
+    let settings = |keep: bool| mlt::settings::RenderSettings {
+        mode: mlt::settings::Mode::Veach,
+        spp: 16,
+        time: None,
+        seed: 1,
+        threads: 1,
+        max_depth: MAX_DEPTH,
+        filter: FilterKind::Box,
+        strategy: None,
+        strategy_images: false,
+        mlt: mlt::mlt::MltSettings {
+            bootstrap: 5000,
+            chains: 64,
+            check: false,
+            keep_inapplicable: keep,
+            ..Default::default()
+        },
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    let mut g = c.benchmark_group("skip");
+    configure(&mut g);
+    for (name, keep) in [("veach_switched_off", false), ("veach_kept", true)] {
+        let s = settings(keep);
+        let render = || pool.install(|| mlt::integrator::render(&scene, &s, &|_, _| {}));
+        let out = render().expect("renders");
+        let v = out
+            .mlt
+            .as_ref()
+            .and_then(|m| m.veach.as_ref())
+            .expect("veach stats");
+        let useful: u64 = v
+            .mutations
+            .iter()
+            .map(|m| m.proposed - m.not_applicable)
+            .sum();
+        g.throughput(Throughput::Elements(useful));
+        g.bench_function(name, |b| b.iter(|| black_box(render().expect("renders"))));
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = bdpt_sample, primary_sample, veach_mutations, film_splat
+    targets = bdpt_sample, primary_sample, veach_mutations, film_splat, skip_inapplicable
 }
 criterion_main!(benches);

@@ -353,6 +353,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
             direct: a.direct,
             direct_spp: a.direct_spp,
             check: a.check || cfg!(debug_assertions),
+            keep_inapplicable: false,
         },
     };
     settings.validate()?;

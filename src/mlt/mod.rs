@@ -71,6 +71,10 @@ pub struct MltSettings {
     pub direct_spp: u32,
     /// veach: verify every proposal (`--check`; always on in debug builds).
     pub check: bool,
+    /// veach, benches only: keep the mutations that can never apply to the scene in the
+    /// mixture instead of switching them off, to measure what switching them off saves.
+    #[serde(skip)]
+    pub keep_inapplicable: bool,
 }
 
 /// Who renders paths of fewer than two bounces in `veach` mode.
@@ -99,6 +103,7 @@ impl Default for MltSettings {
             direct: DirectKind::Mlt,
             direct_spp: 16,
             check: cfg!(debug_assertions),
+            keep_inapplicable: false,
         }
     }
 }

@@ -178,7 +178,7 @@ pub fn render(
     let mut counters = Counters::default();
     let (mix, off) = ms
         .mutations
-        .restricted(|m| applies(scene, m, max_depth))
+        .restricted(|m| ms.keep_inapplicable || applies(scene, m, max_depth))
         .map_err(|e| format!("--mutations: {e}"))?;
     if !off.is_empty() {
         eprintln!(
