@@ -54,7 +54,7 @@ enum Command {
     Compare(CompareArgs),
     /// Time against error: every scene in every mode, once per seed, snapshotted at each
     /// budget and compared with a reference; writes DIR/results.csv, plots and DIR/report.md.
-    Bench(BenchArgs),
+    Bench(crate::bench::cli::BenchArgs),
     /// Describe a scene: geometry, lights, materials, camera, defaults (max_depth counts
     /// bounces, path edges - 1; a Mitsuba max_depth counts edges and is converted).
     Info(InfoArgs),
@@ -67,43 +67,6 @@ struct InfoArgs {
     /// Mitsuba scenes: override a `<default name=... value=...>`.
     #[arg(short = 'D', value_parser = parse_define)]
     define: Vec<(String, String)>,
-}
-
-#[derive(Args)]
-struct BenchArgs {
-    /// Scene files (.toml or .xml).
-    #[arg(required = true)]
-    scenes: Vec<PathBuf>,
-    /// Modes with optional parameters: mode[:key=value[;key=value]],... (keys: the mode's
-    /// render flags, e.g. large-step, small-step, bootstrap, chains, mutations, direct,
-    /// max-depth).
-    #[arg(long, default_value = "pt,bdpt,pssmlt,mmlt,veach")]
-    modes: String,
-    /// Time budgets in seconds.
-    #[arg(long, value_delimiter = ',', default_value = "5,10,20,40")]
-    times: Vec<f64>,
-    /// Runs per mode and scene (seeds 0..N).
-    #[arg(long, default_value_t = 3)]
-    seeds: u64,
-    /// Output folder.
-    #[arg(long)]
-    out: PathBuf,
-    /// SCENE=REF.exr: the scene's reference (SCENE: its label, the file stem or for
-    /// .../NAME/scene.xml the folder name, or its path); otherwise bdpt renders one.
-    #[arg(long, value_parser = parse_define)]
-    reference: Vec<(String, String)>,
-    /// Rendered references run bdpt for this many times the largest budget.
-    #[arg(long, default_value_t = 16.0)]
-    reference_factor: f64,
-    /// Worker threads for every run (0: one per core).
-    #[arg(long, default_value_t = 0)]
-    threads: usize,
-    /// Image width (alone: the height keeps the scene's aspect ratio).
-    #[arg(long)]
-    width: Option<u32>,
-    /// Image height (alone: the width keeps the scene's aspect ratio).
-    #[arg(long)]
-    height: Option<u32>,
 }
 
 #[derive(Args)]
@@ -200,7 +163,7 @@ fn parse_mutations(v: &str) -> Result<MutationMix, String> {
     MutationMix::parse(v).map_err(|e| e.to_string())
 }
 
-fn parse_define(v: &str) -> Result<(String, String), String> {
+pub(crate) fn parse_define(v: &str) -> Result<(String, String), String> {
     let (k, val) = v.split_once('=').ok_or("expected NAME=VALUE")?;
     Ok((k.trim().to_string(), val.trim().to_string()))
 }
@@ -507,41 +470,9 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
     Ok(0)
 }
 
-fn bench(a: BenchArgs) -> Result<i32, Failure> {
-    for (v, name) in [(a.width, "--width"), (a.height, "--height")] {
-        if let Some(v) = v
-            && (v == 0 || v > MAX_RESOLUTION)
-        {
-            return Err(input(format!(
-                "{name} must be 1..={MAX_RESOLUTION}, got {v}"
-            )));
-        }
-    }
-    if !(a.reference_factor > 0.0) {
-        return Err(input("--reference-factor must be positive"));
-    }
-    let cfg = crate::bench::BenchConfig {
-        scenes: a.scenes,
-        modes: crate::bench::parse_modes(&a.modes)?,
-        times: a.times,
-        seeds: a.seeds,
-        out: a.out,
-        references: a
-            .reference
-            .into_iter()
-            .map(|(k, v)| (k, PathBuf::from(v)))
-            .collect(),
-        threads: a.threads,
-        width: a.width,
-        height: a.height,
-        reference_factor: a.reference_factor,
-        command_line: std::iter::once("mlt".to_string())
-            .chain(std::env::args().skip(1))
-            .collect::<Vec<_>>()
-            .join(" "),
-    };
+fn bench(a: crate::bench::cli::BenchArgs) -> Result<i32, Failure> {
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
-    match crate::bench::run(&cfg) {
+    match crate::bench::cli::run(a) {
         Ok(()) => Ok(0),
         Err(crate::bench::BenchError::Input(m)) => Err(Failure::Input(m)),
         Err(crate::bench::BenchError::Failed(m)) => Err(Failure::Render(m)),

@@ -10,6 +10,7 @@
 //! largest budget and cached in `DIR/cache/` under a hash of the scene file's content, the
 //! resolution, the maximum depth and the reference's time.
 
+pub mod cli;
 pub mod modes;
 pub mod plot;
 pub mod report;
