@@ -483,11 +483,11 @@ fn bdpt_matches_shared_cornell_box() {
 
 /// Known discrepancy, not yet explained (issue 6 stays open for it): with the Mitsuba bitmaps
 /// now the right way up (they were upside down) the image mean is -0.7% at depth 11 (-2% at
-/// 10, +1% at 12), but the painting's block is -13% and the middle teapot's +16%, both just
+/// 10, +1% at 12), but the painting's block is -13% and the glass teapot's (mid-image) +16%, both just
 /// outside their bounds. Ignored so that CI stays meaningful; run it with
 /// `cargo test --release --test shared_scenes -- --ignored`.
 #[test]
-#[ignore = "known discrepancy in two blocks (painting -13%, teapot +16%); see its doc comment"]
+#[ignore = "known discrepancy in two blocks (painting -13%, glass teapot +16%); see its doc comment"]
 fn bdpt_matches_shared_veach_ajar() {
     check(&Case {
         name: "veach-ajar",
