@@ -174,6 +174,32 @@ pub(crate) fn run_rounds<S>(
     (done, false)
 }
 
+/// The scale of a Metropolis film whose chains each made `done` mutations: splats carried
+/// b / chains per unit f, and W H / (mutations per chain) finishes the division by
+/// mutations per pixel (0 before any).
+pub(crate) fn mutation_scale(w: u32, h: u32, done: u64) -> f32 {
+    if done > 0 {
+        (w as f64 * h as f64 / done as f64) as f32
+    } else {
+        0.0
+    }
+}
+
+/// With `keep`, each group's film as a full estimate (`scale` times the number of groups):
+/// the groups hold equal shares of exchangeable chains, so these are the independent
+/// batches of batch means. Empty without.
+pub(crate) fn group_layers<'a>(
+    keep: bool,
+    films: impl ExactSizeIterator<Item = &'a Film>,
+    scale: f32,
+) -> Vec<Vec<Rgb>> {
+    if !keep {
+        return Vec::new();
+    }
+    let n = films.len() as f32;
+    films.map(|f| f.image(scale * n)).collect()
+}
+
 /// Render with `pssmlt` or `mmlt`.
 pub fn render(
     scene: &Scene,
@@ -426,22 +452,9 @@ pub fn render(
             mutations: n as u64 * done,
         })
         .collect();
-    // Splats carried b_k / chains_k per unit f; W H / (mutations per chain) finishes the
-    // division by mutations per pixel.
-    let scale = if done > 0 {
-        (w as f64 * h as f64 / done as f64) as f32
-    } else {
-        0.0
-    };
+    let scale = mutation_scale(w, h, done);
     let pixels: Vec<Rgb> = film.image(scale);
-    let layers = if ms.keep_groups {
-        groups
-            .iter()
-            .map(|g| g.film.image(scale * groups_n as f32))
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let layers = group_layers(ms.keep_groups, groups.iter().map(|g| &g.film), scale);
     // Debug images: per-target films merged in group order; visits per pixel relative to
     // the mean (1 = the chains' time spread uniformly).
     let debug = ms.debug_images.then(|| {
@@ -506,7 +519,7 @@ fn snapshot_state(
         chains += g.chains.len() as u64;
     }
     State {
-        pixels: film.image((w as f64 * h as f64 / done as f64) as f32),
+        pixels: film.image(mutation_scale(w, h, done)),
         samples: done * chains,
         rays: c.rays,
         shadow_rays: c.shadow_rays,

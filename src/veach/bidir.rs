@@ -12,7 +12,7 @@
 
 use super::Outcome;
 use super::local::{Ctx, Record};
-use super::params::{LengthPmf, addition_lengths_for, deletion_lengths};
+use super::params::{LengthPmf, MAX_LENGTH, addition_lengths_for, deletion_lengths};
 use super::path::{VeachPath, as_light_endpoint, lum, normalized};
 use crate::path::VertexKind;
 use crate::path::connect::unoccluded;
@@ -20,9 +20,14 @@ use crate::path::connect::unoccluded;
 /// Weight of the uniform part of pd2.
 const UNIFORM_SHARE: f64 = 0.25;
 
-/// pd2[l | kd] over l = -1 ..= k + 1 - kd (index l + 1).
+/// Most deletion starts a path has (l = -1 ..= k + 1 - kd).
+const MAX_STARTS: usize = MAX_LENGTH + 3;
+
+/// pd2[l | kd] over l = -1 ..= k + 1 - kd (index l + 1), on the stack: it is built twice
+/// per bidirectional proposal (for x, and for y's reverse move).
 struct StartPmf {
-    p: Vec<f64>,
+    p: [f64; MAX_STARTS],
+    n: usize,
 }
 
 impl StartPmf {
@@ -31,12 +36,12 @@ impl StartPmf {
     /// would make the old light or lens vertex a scattering vertex.
     fn new(x: &VeachPath, kd: usize) -> Option<Self> {
         let k = x.len() - 1;
-        if kd > k + 2 {
+        if kd > k + 2 || k + 3 - kd > MAX_STARTS {
             return None;
         }
-        let count = k + 3 - kd;
-        let mut w = vec![0.0f64; count];
-        for (i, wi) in w.iter_mut().enumerate() {
+        let n = k + 3 - kd;
+        let mut p = [0.0f64; MAX_STARTS];
+        for (i, wi) in p[..n].iter_mut().enumerate() {
             let l = i as isize - 1;
             if kd == 1 && (l < 0 || l as usize >= k) {
                 continue;
@@ -52,32 +57,28 @@ impl StartPmf {
                 }
             }
         }
-        let total: f64 = w.iter().sum();
-        let valid = w.iter().filter(|&&v| v > 0.0).count();
+        let total: f64 = p[..n].iter().sum();
+        let valid = p[..n].iter().filter(|&&v| v > 0.0).count();
         if valid == 0 || !(total > 0.0) {
             return None;
         }
-        let p = w
-            .iter()
-            .map(|&v| {
-                if v > 0.0 {
-                    UNIFORM_SHARE / valid as f64 + (1.0 - UNIFORM_SHARE) * v / total
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        Some(Self { p })
+        for v in p[..n].iter_mut().filter(|v| **v > 0.0) {
+            *v = UNIFORM_SHARE / valid as f64 + (1.0 - UNIFORM_SHARE) * *v / total;
+        }
+        Some(Self { p, n })
     }
 
     fn prob(&self, l: isize) -> f64 {
-        self.p.get((l + 1) as usize).copied().unwrap_or(0.0)
+        self.p[..self.n]
+            .get((l + 1) as usize)
+            .copied()
+            .unwrap_or(0.0)
     }
 
     fn sample(&self, u: f64) -> isize {
         let mut acc = 0.0;
         let mut last = 0;
-        for (i, &p) in self.p.iter().enumerate() {
+        for (i, &p) in self.p[..self.n].iter().enumerate() {
             if p > 0.0 {
                 last = i;
                 acc += p;

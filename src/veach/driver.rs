@@ -24,7 +24,9 @@ use crate::integrator::bdpt::BdptScratch;
 use crate::integrator::snapshot::{SnapshotPlan, State};
 use crate::integrator::{Counters, RenderOutput};
 use crate::mlt::eval::RasterWindow;
-use crate::mlt::{DebugImages, DirectKind, GROUPS, MltStats, run_rounds};
+use crate::mlt::{
+    DebugImages, DirectKind, GROUPS, MltStats, group_layers, mutation_scale, run_rounds,
+};
 use crate::path::mis::PathPdfs;
 use crate::sampler::hash_u64;
 use crate::scene::Scene;
@@ -337,27 +339,9 @@ pub fn render(
     let accepted: u64 = vstats.mutations.iter().map(|m| m.accepted).sum();
     stats.acceptance_small = accepted as f64 / stats.mutations.max(1) as f64;
     stats.veach = Some(vstats);
-    let scale = if done > 0 {
-        (w as f64 * h as f64 / done as f64) as f32
-    } else {
-        0.0
-    };
-    let mut pixels = film.image(scale);
-    if let Some(d) = &direct {
-        for (p, q) in pixels.iter_mut().zip(&d.pixels) {
-            *p += *q;
-        }
-    }
-    // Each group holds an equal share of exchangeable chains: its image times the number of
-    // groups is an independent estimate of the whole (the batches of batch means).
-    let layers = if ms.keep_groups {
-        groups
-            .iter()
-            .map(|g| g.film.image(scale * groups_n as f32))
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let scale = mutation_scale(w, h, done);
+    let pixels = with_direct(film.image(scale), direct.as_ref());
+    let layers = group_layers(ms.keep_groups, groups.iter().map(|g| &g.film), scale);
     let debug = ms.debug_images.then(|| {
         let group_visits: Vec<Vec<f32>> = groups.iter().filter_map(|g| g.visits.clone()).collect();
         let mean = (stats.mutations as f64 / (w as f64 * h as f64)).max(1e-30) as f32;
@@ -389,6 +373,16 @@ pub fn render(
     ))
 }
 
+/// The chains' image plus the `--direct separate` pass, if any.
+fn with_direct(mut pixels: Vec<Rgb>, direct: Option<&RenderOutput>) -> Vec<Rgb> {
+    if let Some(d) = direct {
+        for (p, q) in pixels.iter_mut().zip(&d.pixels) {
+            *p += *q;
+        }
+    }
+    pixels
+}
+
 /// The image and figures after `done` mutations per chain (a `--snapshots` budget passed):
 /// the groups' films merged in order, normalised as at the end, plus the direct pass.
 fn snapshot_state(
@@ -408,14 +402,8 @@ fn snapshot_state(
         accepted += g.stats.mutations.iter().map(|m| m.accepted).sum::<u64>();
         chains += g.chains.len() as u64;
     }
-    let mut pixels = film.image((w as f64 * h as f64 / done as f64) as f32);
-    if let Some(d) = direct {
-        for (p, q) in pixels.iter_mut().zip(&d.pixels) {
-            *p += *q;
-        }
-    }
     State {
-        pixels,
+        pixels: with_direct(film.image(mutation_scale(w, h, done)), direct),
         samples: done * chains,
         rays: c.rays,
         shadow_rays: c.shadow_rays,
