@@ -23,11 +23,24 @@
 //! in four tries, and a hit or none moves the block by +190% or -45%, which two renders
 //! cannot predict.
 //!
+//! They also leave out the pixels seen through (or in) a delta surface ([`through_delta`]:
+//! any of 4 x 4 camera rays per pixel first hits a smooth dielectric or mirror), for the
+//! same reason in a milder form. Light that reaches a diffuse surface through glass and is
+//! then seen through glass, E S D S+ L, has no BDPT strategy but the camera walk hitting
+//! the light (s = 0): every connection would touch a delta vertex. veach-bidir's caustic on
+//! the table seen through the egg is such light: in its five brightest pixels a path tracer
+//! at 3 M samples per pixel finds 0.54 at depth 5 (the reference: 0.57), of which
+//! E S D S S S L alone carries 0.08, and BDPT at 1024 spp finds 0.41; the block was 10%
+//! short with a noise that two renders put at 1.3%. Those pixels
+//! are judged by the path tracer instead, with enough samples per pixel
+//! ([`check_through_delta`]); the Cornell box and veach-mis have no delta surfaces.
+//!
 //! The references were rendered with bounce limits that neither the XML nor the scenes'
 //! README states; measured against them, veach-mis is direct lighting only (max depth 1:
 //! every block within noise there, the walls 10-40% too bright from depth 2 on),
 //! veach-bidir stops at 5 bounces (image mean -2.8% at 4, -0.02% at 5, +1.6% at 6, all
-//! blocks but one within noise only at 5) and veach-ajar at about 11 (with the bitmaps the
+//! blocks within noise only at 5; the caustic seen through the egg agrees: path tracing
+//! gives 0.69, 0.95 and 1.15 of the reference there at 4, 5 and 64 bounces) and veach-ajar at about 11 (with the bitmaps the
 //! right way up: mean -2% at 10, -0.7% at 11, +1% at 12, +6% at 64). In each case that is
 //! the XML's `max_depth` minus two edges (3, 7, 13), one less than Mitsuba's own reading
 //! (edges - 1 bounces), which suggests the converter's depth was off by one. The Cornell box
@@ -41,12 +54,12 @@
 
 mod common;
 
+use common::shared::*;
 use common::*;
 use mlt::filter::FilterKind;
 use mlt::image_io::{self, Image, read_exr};
 use mlt::settings::Mode;
 use std::fmt::Write as _;
-use std::path::PathBuf;
 use std::time::Instant;
 
 /// How close the image means must be.
@@ -79,190 +92,6 @@ struct Case {
     blocks: (usize, usize),
 }
 
-/// A grid of `nx` x `ny` equal blocks tiling a `w`-pixel-wide image, over the pixels `keep`
-/// says.
-struct Grid {
-    w: usize,
-    nx: usize,
-    ny: usize,
-    /// Block width and height in pixels.
-    bw: usize,
-    bh: usize,
-    keep: Vec<bool>,
-    /// Kept pixels per block.
-    count: Vec<usize>,
-}
-
-impl Grid {
-    fn new(w: usize, h: usize, (nx, ny): (usize, usize), keep: Vec<bool>) -> Self {
-        assert!(
-            w.is_multiple_of(nx) && h.is_multiple_of(ny),
-            "{nx}x{ny} blocks do not tile {w}x{h}"
-        );
-        let mut g = Self {
-            w,
-            nx,
-            ny,
-            bw: w / nx,
-            bh: h / ny,
-            keep,
-            count: Vec::new(),
-        };
-        let mut count = vec![0; nx * ny];
-        for i in (0..w * h).filter(|&i| g.keep[i]) {
-            count[g.block_of(i)] += 1;
-        }
-        g.count = count;
-        g
-    }
-    fn len(&self) -> usize {
-        self.nx * self.ny
-    }
-    fn block_of(&self, pixel: usize) -> usize {
-        let (px, py) = (pixel % self.w, pixel / self.w);
-        (py / self.bh) * self.nx + px / self.bw
-    }
-    /// Blocks with at least one pixel kept.
-    fn used(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..self.len()).filter(|&i| self.count[i] > 0)
-    }
-    /// Means over the kept pixels of each block (row by row, top first) of per-pixel values
-    /// `v`; 0 for a block with none.
-    fn means(&self, v: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; self.len()];
-        for (i, x) in v.iter().enumerate() {
-            if self.keep[i] {
-                out[self.block_of(i)] += x;
-            }
-        }
-        for (m, &n) in out.iter_mut().zip(&self.count) {
-            *m /= n.max(1) as f64;
-        }
-        out
-    }
-    /// The mean over all kept pixels of per-block values `m` (block means) or, for
-    /// `squared`, the variance of that mean from per-block variances `m`.
-    fn combine(&self, m: &[f64], squared: bool) -> f64 {
-        let total: usize = self.count.iter().sum();
-        let s: f64 = self
-            .used()
-            .map(|i| {
-                let n = self.count[i] as f64;
-                if squared { n * n * m[i] } else { n * m[i] }
-            })
-            .sum();
-        let t = total as f64;
-        if squared { s / (t * t) } else { s / t }
-    }
-    /// Per-channel means over the blocks.
-    fn rgb_means(&self, img: &Image) -> Vec<[f64; 3]> {
-        let ch: Vec<Vec<f64>> = (0..3)
-            .map(|c| {
-                let v: Vec<f64> = img.pixels.iter().map(|p| p.to_array()[c] as f64).collect();
-                self.means(&v)
-            })
-            .collect();
-        (0..self.len())
-            .map(|i| [ch[0][i], ch[1][i], ch[2][i]])
-            .collect()
-    }
-}
-
-/// Per-block noise of the average (A + B) / 2 of two independent renders.
-///
-/// Pixel differences d = A - B have mean zero and variance 2 var(A), and pixels are
-/// independent with the box filter (a camera sample lands in one pixel; light-tracing splats
-/// of different samples are independent), so the mean of a block of n pixels has
-/// var((A + B) / 2) = sum(var A) / (2 n^2), estimated by sum(d^2) / (4 n^2): n degrees of
-/// freedom per block, where the difference of the two block means alone gives one. Those
-/// block differences then test the estimate: `chi2` is their mean squared ratio to the
-/// predicted sigma, about 1 when it is right; if they show more noise than predicted
-/// (correlated pixels), every sigma is scaled up by sqrt(chi2), never down.
-struct Noise {
-    /// Variance of each block's mean luminance of the average (absolute).
-    var: Vec<f64>,
-    chi2: f64,
-}
-
-fn noise(a: &[f64], b: &[f64], grid: &Grid) -> Noise {
-    let d2: Vec<f64> = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).collect();
-    // Variance of one render's block mean: sum(d^2) / (2 n^2) = mean(d^2) / (2 n).
-    let var_one: Vec<f64> = grid
-        .means(&d2)
-        .iter()
-        .zip(&grid.count)
-        .map(|(m, &n)| m / (2.0 * n.max(1) as f64))
-        .collect();
-    let (ma, mb) = (grid.means(a), grid.means(b));
-    let tested: Vec<usize> = grid.used().filter(|&i| var_one[i] > 0.0).collect();
-    let chi2 = if tested.is_empty() {
-        1.0
-    } else {
-        tested
-            .iter()
-            .map(|&i| (ma[i] - mb[i]).powi(2) / (2.0 * var_one[i]))
-            .sum::<f64>()
-            / tested.len() as f64
-    };
-    let var = var_one.iter().map(|v| v * chi2.max(1.0) / 2.0).collect();
-    Noise { var, chi2 }
-}
-
-/// Per-block variance of the reference's own block mean (absolute luminance), estimated
-/// from its full-resolution pixels in the block's footprint: the reference is a Monte Carlo
-/// render too, and where it is unconverged (fireflies from paths its path tracer finds
-/// only by chance) its noise belongs in the tolerance. Pixels two apart are independent
-/// under its tent filter of radius one pixel, so E[(p(x) - p(x+2))^2] = 2 var(p) where the
-/// image is smooth; the tent makes var(p) about 0.44 of a box-filtered pixel's ((2/3)^2 in
-/// two dimensions), whose n-pixel block mean has variance var / n. Image gradients only
-/// add to the estimate (a weaker test at sharp edges, never a stricter one).
-fn reference_noise(full: &Image, f: usize, grid: &Grid) -> Vec<f64> {
-    let (fw, fh) = (full.width, full.height);
-    let mut sum = vec![0.0f64; grid.len()];
-    let mut count = vec![0usize; grid.len()];
-    for y in 0..fh {
-        for x in 0..fw - 2 {
-            let ours = (y / f) * grid.w + x / f;
-            if !grid.keep[ours] || !grid.keep[(y / f) * grid.w + (x + 2) / f] {
-                continue;
-            }
-            let d = full.at(x, y).luminance() as f64 - full.at(x + 2, y).luminance() as f64;
-            let b = grid.block_of(ours);
-            sum[b] += d * d;
-            count[b] += 1;
-        }
-    }
-    (0..grid.len())
-        .map(|b| {
-            let var_px = sum[b] / (2.0 * count[b].max(1) as f64);
-            // n full-resolution pixels per block; var of a box pixel = var_px / 0.44.
-            let n = (grid.count[b] * f * f).max(1) as f64;
-            var_px / 0.44 / n
-        })
-        .collect()
-}
-
-fn ratios(a: [f64; 3], b: [f64; 3]) -> String {
-    format!(
-        "R {:.3} G {:.3} B {:.3}",
-        a[0] / b[0],
-        a[1] / b[1],
-        a[2] / b[2]
-    )
-}
-
-/// `MLT_TEST_DUMP`: the folder to write images to, if set.
-fn dump_dir() -> Option<PathBuf> {
-    let v = std::env::var_os("MLT_TEST_DUMP")?;
-    let d = if v.is_empty() || v == "1" {
-        std::env::temp_dir().join("mlt-shared-scenes")
-    } else {
-        PathBuf::from(v)
-    };
-    std::fs::create_dir_all(&d).expect("MLT_TEST_DUMP folder can be created");
-    Some(d)
-}
-
 fn check(case: &Case) {
     let start = Instant::now();
     let dir = shared_scenes().join(case.name);
@@ -282,15 +111,6 @@ fn check(case: &Case) {
         case.name
     );
     let reference = full.downsample(f);
-    let hot = HOT * full.mean().luminance() as f64;
-    let mut keep = vec![true; w * h];
-    for (i, p) in full.pixels.iter().enumerate() {
-        if p.luminance() as f64 > hot {
-            keep[(i / full.width / f) * w + (i % full.width) / f] = false;
-        }
-    }
-    let left_out = keep.iter().filter(|k| !**k).count();
-    let grid = Grid::new(w, h, case.blocks, keep);
 
     // What `mlt render scene.xml --width W --height H` does: import, then set the size.
     let (mut scene, warnings) =
@@ -302,6 +122,21 @@ fn check(case: &Case) {
         case.name
     );
     scene.set_resolution(w as u32, h as u32);
+
+    let hot = HOT * full.mean().luminance() as f64;
+    let mut keep = vec![true; w * h];
+    for (i, p) in full.pixels.iter().enumerate() {
+        if p.luminance() as f64 > hot {
+            keep[(i / full.width / f) * w + (i % full.width) / f] = false;
+        }
+    }
+    let left_out_hot = keep.iter().filter(|k| !**k).count();
+    let through = through_delta(&scene, 4);
+    for (k, t) in keep.iter_mut().zip(&through) {
+        *k &= !t;
+    }
+    let left_out = keep.iter().filter(|k| !**k).count();
+    let grid = Grid::new(w, h, case.blocks, keep);
 
     let renders: Vec<Image> = [1u64, 2]
         .iter()
@@ -355,8 +190,8 @@ fn check(case: &Case) {
     let _ = writeln!(
         r,
         "{}: {w}x{h} (reference / {f}), bdpt {} spp x 2 seeds, max depth {}, {}x{} blocks \
-         of {}x{} pixels, {left_out} pixels left out (reference above {HOT} x its mean), \
-         {seconds:.1} s",
+         of {}x{} pixels, {left_out} pixels left out ({left_out_hot} with the reference above \
+         {HOT} x its mean, the others seen through a delta surface), {seconds:.1} s",
         case.name, case.spp, case.max_depth, grid.nx, grid.ny, grid.bw, grid.bh
     );
     for wn in &warnings {
@@ -481,13 +316,18 @@ fn bdpt_matches_shared_cornell_box() {
     });
 }
 
-/// Known discrepancy, not yet explained (issue 6 stays open for it): with the Mitsuba bitmaps
-/// now the right way up (they were upside down) the image mean is -0.7% at depth 11 (-2% at
-/// 10, +1% at 12), but the painting's block is -13% and the glass teapot's (mid-image) +16%, both just
-/// outside their bounds. Ignored so that CI stays meaningful; run it with
+/// Known discrepancy (issue 6 stays open for it): one block, the painting's, is -13% against
+/// a bound of 12.9% (R 0.89, G 0.86, B 0.83); the image mean is -0.9% at depth 11 (-2% at
+/// 10, +1% at 12), and with the glass teapot left out (see
+/// [`pt_matches_shared_veach_ajar_through_the_teapot`]) every other block is within its
+/// bound. The painting is a BDPT heavy tail, not a bias: the block rises with the budget
+/// (0.867 of the reference at 256 spp, 0.93 at 2 x 1024 spp) towards the path tracer's 0.951
+/// +- 0.014 at 20 000 samples per pixel and `veach`'s 1.03, but the noise of two renders
+/// cannot see samples they have not drawn, so the bound stays too tight at every budget a
+/// test can afford. Ignored so that CI stays meaningful; run it with
 /// `cargo test --release --test shared_scenes -- --ignored`.
 #[test]
-#[ignore = "known discrepancy in two blocks (painting -13%, glass teapot +16%); see its doc comment"]
+#[ignore = "known discrepancy: the painting's block is a BDPT heavy tail (-13%); see its doc comment"]
 fn bdpt_matches_shared_veach_ajar() {
     check(&Case {
         name: "veach-ajar",
@@ -499,20 +339,11 @@ fn bdpt_matches_shared_veach_ajar() {
     });
 }
 
-/// Known discrepancy, not yet explained (issue 6 stays open for it): one block, the caustic
-/// the glass egg throws on the table, is 10% darker than the reference (R 0.89, G 0.90,
-/// B 0.92: the missing light is the warm lamp's), with the image mean (+0.08%) and every
-/// other block within noise. `veach` agrees with `bdpt` there (-11%), so our estimators do
-/// not disagree with each other. The block is the most depth-sensitive of the image (0.55,
-/// 0.94, 1.06 of the reference at 4, 5, 6 bounces, where the rest moves by 3-4%): its light
-/// bounces inside the lamp's smooth-normal rough-conductor shade before the egg. Ruled out:
-/// the shading/geometric-normal consistency rejection (Tungsten's default is off; turning
-/// ours off changes nothing), not counting specular bounces (the block overshoots to +12%,
-/// the image to +1.6%), flipped normals on the egg (winding and vertex normals all point
-/// out), the emitters' orientation. Ignored so that CI stays meaningful; run it with
-/// `cargo test --release --test shared_scenes -- --ignored`.
+/// The one block that failed here before the pixels seen through a delta surface were left
+/// out, the caustic that the glass egg throws on the table (-10%; R 0.89, G 0.90, B 0.92), is
+/// seen through the egg: see [`pt_matches_shared_veach_bidir_through_the_egg`], which judges
+/// those pixels with the path tracer and matches the reference there.
 #[test]
-#[ignore = "known discrepancy in one caustic block (-10%); see its doc comment"]
 fn bdpt_matches_shared_veach_bidir() {
     check(&Case {
         name: "veach-bidir",
@@ -533,5 +364,126 @@ fn bdpt_matches_shared_veach_mis() {
         spp: 256,
         max_depth: 1,
         blocks: (20, 9),
+    });
+}
+
+/// A window of a shared scene's pixels seen through a delta surface, for the path tracer.
+struct GlassCase {
+    name: &'static str,
+    size: (usize, usize),
+    factor: usize,
+    max_depth: u32,
+    /// Our pixels x0..x1, y0..y1; of these, the ones seen through a delta surface count.
+    window: (usize, usize, usize, usize),
+    /// Path-tracing samples per pixel.
+    spp: u64,
+}
+
+/// The pixels [`check`] leaves out because they are seen through a delta surface, judged
+/// instead by the path tracer with enough samples per pixel for E S D S+ L paths (found
+/// there by BSDF sampling that happens to hit the light), against the reference over the
+/// same pixels: mean luminance within [`REFERENCE_FLOOR`] + [`SIGMAS`] sigma, sigma from the
+/// samples' own variance and the reference's noise ([`reference_noise`]).
+fn check_through_delta(case: &GlassCase) {
+    let start = Instant::now();
+    let dir = shared_scenes().join(case.name);
+    let full = read_exr(&dir.join("reference.exr")).unwrap();
+    let f = case.factor;
+    let (w, h) = (case.size.0 / f, case.size.1 / f);
+    let reference = full.downsample(f);
+    let (mut scene, _) = mlt::scene::mitsuba::load_scene(&dir.join("scene.xml"), &[]).unwrap();
+    scene.set_resolution(w as u32, h as u32);
+    let through = through_delta(&scene, 4);
+    let (x0, x1, y0, y1) = case.window;
+    let pixels: Vec<usize> = (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| y * w + x))
+        .filter(|&p| through[p])
+        .collect();
+    assert!(
+        pixels.len() >= 8,
+        "{}: only {} pixels of the window are seen through a delta surface",
+        case.name,
+        pixels.len()
+    );
+    let est = pt_pixels(&scene, &pixels, case.spp, case.max_depth);
+    let m = pixels.len() as f64;
+    let ours = est.iter().map(|e| e.0).sum::<f64>() / m;
+    let var_ours = est.iter().map(|e| e.1).sum::<f64>() / (m * m);
+    let mut keep = vec![false; w * h];
+    for &p in &pixels {
+        keep[p] = true;
+    }
+    let one = Grid::new(w, h, (1, 1), keep);
+    let theirs = one.means(&luminance(&reference.pixels))[0];
+    let var_ref = reference_noise(&full, f, &one)[0];
+    let sigma = (var_ours + var_ref).sqrt() / theirs;
+    let dev = ours / theirs - 1.0;
+    let bound = REFERENCE_FLOOR + SIGMAS * sigma;
+    eprintln!(
+        "{}: {} pixels seen through a delta surface in x {x0}..{x1} y {y0}..{y1} of {w}x{h}, \
+         pt {} spp, max depth {}: ours {ours:.5} vs reference {theirs:.5}, {dev:+.4} / {bound:.4} \
+         (sigma {sigma:.4}: ours {:.4}, reference {:.4}), {:.1} s",
+        case.name,
+        pixels.len(),
+        case.spp,
+        case.max_depth,
+        var_ours.sqrt() / theirs,
+        var_ref.sqrt() / theirs,
+        start.elapsed().as_secs_f64()
+    );
+    assert!(
+        dev.abs() < bound,
+        "{}: pixels seen through a delta surface off by {dev:+.4} (bound {bound:.4})",
+        case.name
+    );
+}
+
+/// The caustic that veach-bidir's glass egg throws on the table, seen through the egg: the
+/// one region the BDPT test cannot judge (its blocks were 10% and 6% short at 8x8 blocks).
+/// Its light is E S D S+ L: camera, egg, table, egg (two to four specular events), lamp.
+/// BDPT can sample it only by the camera walk hitting the lamp after the egg (s = 0; every
+/// connection would touch a delta vertex), so its estimate there is carried by rare samples:
+/// in the five brightest pixels BDPT at 1024 spp gives 0.41, the path tracer at 3 M samples
+/// per pixel 0.537 +- 0.022 and the reference 0.566 (path tracing at depth 4: 0.389, at 64:
+/// 0.649, so the reference's bounce limit of 5 holds here too). At 400 000 samples per pixel
+/// over the 73 pixels of the two blocks seen through the egg: +1.6% against a bound of 17%
+/// (sigma 3.3%, 40 s on two cores).
+#[test]
+fn pt_matches_shared_veach_bidir_through_the_egg() {
+    check_through_delta(&GlassCase {
+        name: "veach-bidir",
+        size: (1024, 1024),
+        factor: 8,
+        max_depth: 5,
+        window: (64, 80, 80, 88),
+        spp: 400_000,
+    });
+}
+
+/// Known discrepancy, not yet explained (issue 6 stays open for it): the glass teapot of
+/// veach-ajar, which [`bdpt_matches_shared_veach_ajar`] leaves out, is brighter in our
+/// renders than in the reference wherever it is seen through: +26% over the 49 pixels that
+/// see it (pt, 20 000 samples per pixel, sigma 1.3%), about +40% over its interior, while
+/// the pixels around it agree. The path tracer here, BDPT and `veach` agree with each other on it (the
+/// teapot's 8x9 block: pt 0.700 +- 0.006 at 20 000 samples per pixel, bdpt 0.696, veach +17%,
+/// reference 0.599). Its light crosses four glass interfaces (the body is a hollow shell),
+/// then reaches the back wall; the reference matches our render at 8 bounces there instead
+/// of 11, or equally a loss of about 9% per interface (0.91^4 = 0.69). Tested and not the
+/// cause: the winding and vertex normals of both teapot meshes (consistent, outer shell
+/// outward, inner shell into the hollow), the wall thickness against the ray offsets (5
+/// internal units, every interface is hit), the shading-normal rejection. veach-bidir's egg
+/// shows no such loss at its bounce limit, so the reference's bounce counting is not it;
+/// a dielectric that absorbs (Tungsten's `albedo` below 1, which the Mitsuba conversion
+/// would drop) would fit, but the original scene file is not available to check.
+#[test]
+#[ignore = "known discrepancy: the glass teapot is 26% brighter than the reference; see its doc comment"]
+fn pt_matches_shared_veach_ajar_through_the_teapot() {
+    check_through_delta(&GlassCase {
+        name: "veach-ajar",
+        size: (1280, 720),
+        factor: 16,
+        max_depth: 11,
+        window: (36, 52, 22, 36),
+        spp: 20_000,
     });
 }

@@ -11,6 +11,7 @@ use mlt::settings::{Mode, RenderSettings};
 use std::path::{Path, PathBuf};
 
 pub mod chains;
+pub mod shared;
 
 /// The crate's `scenes/` folder.
 pub fn scenes_dir() -> PathBuf {
