@@ -320,14 +320,16 @@ fn bdpt_matches_shared_cornell_box() {
 /// a bound of 12.9% (R 0.89, G 0.86, B 0.83); the image mean is -0.9% at depth 11 (-2% at
 /// 10, +1% at 12), and with the glass teapot left out (see
 /// [`pt_matches_shared_veach_ajar_through_the_teapot`]) every other block is within its
-/// bound. The painting is a BDPT heavy tail, not a bias: the block rises with the budget
-/// (0.867 of the reference at 256 spp, 0.93 at 2 x 1024 spp) towards the path tracer's 0.951
-/// +- 0.014 at 20 000 samples per pixel and `veach`'s 1.03, but the noise of two renders
-/// cannot see samples they have not drawn, so the bound stays too tight at every budget a
-/// test can afford. Ignored so that CI stays meaningful; run it with
+/// bound. Two things add up there. BDPT has a heavy tail on that block: 0.867 of the
+/// reference at 256 spp, 0.93 at 2 x 1024 spp, which two renders' noise cannot show. And
+/// converged, we are still darker around the painting: the path tracer at 100 000 samples
+/// per pixel gives 0.935 +- 0.006 (R 0.948, G 0.935, B 0.933), about -10% on the painting
+/// itself at 160x90. Not the cause: the texture's decoding (its mean under Tungsten's own
+/// 8-bit gamma table equals our sRGB decoding to 0.3%), the floor checkerboard's phase
+/// (swapping its colours: 0.928). Ignored so that CI stays meaningful; run it with
 /// `cargo test --release --test shared_scenes -- --ignored`.
 #[test]
-#[ignore = "known discrepancy: the painting's block is a BDPT heavy tail (-13%); see its doc comment"]
+#[ignore = "known discrepancy: the painting's block, -13% (BDPT heavy tail) of which about -6% remains converged; see its doc comment"]
 fn bdpt_matches_shared_veach_ajar() {
     check(&Case {
         name: "veach-ajar",
