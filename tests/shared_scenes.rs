@@ -35,6 +35,18 @@
 //! are judged by the path tracer instead, with enough samples per pixel
 //! ([`check_through_delta`]); the Cornell box and veach-mis have no delta surfaces.
 //!
+//! The references were rendered by Tungsten from the author's original scene files, and
+//! the Mitsuba 3 XML beside them is a conversion that need not say the same everywhere.
+//! Mitsuba 3 itself (3.9.1, `pip install mitsuba`) rendering veach-ajar's XML agrees with us
+//! and not with the reference in two places: the glass teapot (Mitsuba 3 +27% over the
+//! pixels that see it, ours +26%) and the wall around the painting (-8%, ours -7%), while
+//! over the whole image our path tracer (20 000 spp) and Mitsuba 3 (2 x 32768 spp) agree
+//! block by block: median deviation 0.7%, largest 3.0%, image mean ratio 0.9986. So veach-ajar's tests carry two Mitsuba 3 renders of the XML at the test
+//! size (`tests/data/veach-ajar-mitsuba3-s*.exr`, made by `tests/data/mitsuba3_render.py`)
+//! and judge against them the blocks (and the through-glass pixels) where they and the
+//! reference disagree beyond both their noise; every other block is judged against the
+//! reference, and the report names the blocks that were not.
+//!
 //! The references were rendered with bounce limits that neither the XML nor the scenes'
 //! README states; measured against them, veach-mis is direct lighting only (max depth 1:
 //! every block within noise there, the walls 10-40% too bright from depth 2 on),
@@ -90,6 +102,9 @@ struct Case {
     max_depth: u32,
     /// Blocks across and down; they tile our image exactly.
     blocks: (usize, usize),
+    /// Two renders of the scene's own XML by Mitsuba 3 at our size ([`Mitsuba3`]), for the
+    /// scenes whose reference was not rendered from that XML.
+    mitsuba3: Option<Mitsuba3>,
 }
 
 fn check(case: &Case) {
@@ -168,13 +183,39 @@ fn check(case: &Case) {
     // The image mean's relative standard error, outliers included ...
     let sigma_mean = grid.combine(&nz.var, true).sqrt() / mean_o;
     let used: Vec<usize> = grid.used().collect();
-    let denom: Vec<f64> = br.iter().map(|r| r.max(DARK * mean_r)).collect();
-    let dev: Vec<f64> = (0..grid.len())
-        .map(|i| (bo[i] - br[i]) / denom[i])
-        .collect();
     let ref_var = reference_noise(&full, f, &grid);
+    // Where Mitsuba 3 rendering the scene's XML disagrees with the reference beyond both
+    // their noise, the reference is not a render of that XML there: judge those blocks
+    // against Mitsuba 3 instead, with its noise.
+    let (target, target_var, swapped) = match &case.mitsuba3 {
+        None => (br.clone(), ref_var.clone(), vec![false; grid.len()]),
+        Some(m3) => {
+            let [a, b] = m3.load(w, h);
+            let (l1, l2) = (luminance(&a.pixels), luminance(&b.pixels));
+            let avg: Vec<f64> = l1.iter().zip(&l2).map(|(x, y)| (x + y) * 0.5).collect();
+            let bm = grid.means(&avg);
+            let vm = noise(&l1, &l2, &grid).var;
+            let swapped: Vec<bool> = (0..grid.len())
+                .map(|i| {
+                    (bm[i] - br[i]).abs()
+                        > REFERENCE_FLOOR * br[i].max(DARK * mean_r)
+                            + SIGMAS * (vm[i] + ref_var[i]).sqrt()
+                })
+                .collect();
+            let pick = |x: &[f64], y: &[f64]| -> Vec<f64> {
+                (0..grid.len())
+                    .map(|i| if swapped[i] { x[i] } else { y[i] })
+                    .collect()
+            };
+            (pick(&bm, &br), pick(&vm, &ref_var), swapped)
+        }
+    };
+    let denom: Vec<f64> = target.iter().map(|r| r.max(DARK * mean_r)).collect();
+    let dev: Vec<f64> = (0..grid.len())
+        .map(|i| (bo[i] - target[i]) / denom[i])
+        .collect();
     let sigma: Vec<f64> = (0..grid.len())
-        .map(|i| (nz.var[i] + ref_var[i]).sqrt() / denom[i])
+        .map(|i| (nz.var[i] + target_var[i]).sqrt() / denom[i])
         .collect();
     let bound: Vec<f64> = sigma.iter().map(|s| REFERENCE_FLOOR + SIGMAS * s).collect();
     let mut sorted: Vec<f64> = used.iter().map(|&i| sigma[i]).collect();
@@ -246,24 +287,37 @@ fn check(case: &Case) {
         let (x1, y1) = (x0 + grid.bw, y0 + grid.bh);
         let _ = writeln!(
             r,
-            "    ({bx},{by}) x {x0}..{x1} y {y0}..{y1} | x {}..{} y {}..{}: {:.5} vs {:.5}, \
+            "    ({bx},{by}) x {x0}..{x1} y {y0}..{y1} | x {}..{} y {}..{}: {:.5} vs {:.5}{}, \
              {:+.4} / {:.4} ({:.4}); {}",
             x0 * f,
             x1 * f,
             y0 * f,
             y1 * f,
             bo[i],
-            br[i],
+            target[i],
+            if swapped[i] { " (Mitsuba 3)" } else { "" },
             dev[i],
             bound[i],
             sigma[i],
             ratios(ro[i], rr[i])
         );
     }
+    for i in (0..grid.len()).filter(|&i| swapped[i]) {
+        let _ = writeln!(
+            r,
+            "  block ({},{}): the reference ({:.5}) is not a render of the XML here: Mitsuba 3 \
+             rendering it gives {:.5} ({:+.4}); judged against Mitsuba 3",
+            i % nx,
+            i / nx,
+            br[i],
+            target[i],
+            target[i] / br[i] - 1.0
+        );
+    }
     let _ = writeln!(
         r,
-        "  block deviations in percent (ours / reference - 1), top row first; * = outside \
-         the bound, - = every pixel left out:"
+        "  block deviations in percent (ours / reference - 1, or / Mitsuba 3 where marked m), \
+         top row first; * = outside the bound, - = every pixel left out:"
     );
     for y in 0..ny {
         let row: String = (0..nx)
@@ -272,7 +326,13 @@ fn check(case: &Case) {
                 if grid.count[i] == 0 {
                     return format!("{:>5} ", "-");
                 }
-                let mark = if dev[i].abs() >= bound[i] { '*' } else { ' ' };
+                let mark = if dev[i].abs() >= bound[i] {
+                    '*'
+                } else if swapped[i] {
+                    'm'
+                } else {
+                    ' '
+                };
                 format!("{:>5.0}{mark}", 100.0 * dev[i])
             })
             .collect();
@@ -313,23 +373,22 @@ fn bdpt_matches_shared_cornell_box() {
         spp: 32,
         max_depth: 64,
         blocks: (16, 16),
+        mitsuba3: None,
     });
 }
 
-/// Known discrepancy (issue 6 stays open for it): one block, the painting's, is -13% against
-/// a bound of 12.9% (R 0.89, G 0.86, B 0.83); the image mean is -0.9% at depth 11 (-2% at
-/// 10, +1% at 12), and with the glass teapot left out (see
-/// [`pt_matches_shared_veach_ajar_through_the_teapot`]) every other block is within its
-/// bound. Two things add up there. BDPT has a heavy tail on that block: 0.867 of the
-/// reference at 256 spp, 0.93 at 2 x 1024 spp, which two renders' noise cannot show. And
-/// converged, we are still darker around the painting: the path tracer at 100 000 samples
-/// per pixel gives 0.935 +- 0.006 (R 0.948, G 0.935, B 0.933), about -10% on the painting
-/// itself at 160x90. Not the cause: the texture's decoding (its mean under Tungsten's own
-/// 8-bit gamma table equals our sRGB decoding to 0.3%), the floor checkerboard's phase
-/// (swapping its colours: 0.928). Ignored so that CI stays meaningful; run it with
-/// `cargo test --release --test shared_scenes -- --ignored`.
+/// veach-ajar's reference is not a render of its XML everywhere (see the module comment),
+/// so this test carries Mitsuba 3's own renders of the XML ([`VEACH_AJAR_MITSUBA3`]) and
+/// judges against them the blocks where they and the reference disagree beyond both their
+/// noise: 6 of 50, three on the wall around the painting (Mitsuba 3 -5% to -8% from the
+/// reference; on the painting's block our path tracer at 100 000 samples per pixel gives
+/// 0.935 +- 0.006 of the reference, Mitsuba 3 0.92), two on the left of the room (-5%, +6%)
+/// and one beside the teapot (-6%), whose pixels seen through the glass
+/// [`pt_matches_shared_veach_ajar_through_the_teapot`] judges. Against the reference alone
+/// the painting's block was -13% and failed (BDPT at 256 spp also has a heavy tail there:
+/// 0.867 of the reference, 0.93 at 2 x 1024 spp). The image mean: -0.9% at depth 11 (-2% at
+/// 10, +1% at 12).
 #[test]
-#[ignore = "known discrepancy: the painting's block, -13% (BDPT heavy tail) of which about -6% remains converged; see its doc comment"]
 fn bdpt_matches_shared_veach_ajar() {
     check(&Case {
         name: "veach-ajar",
@@ -338,6 +397,7 @@ fn bdpt_matches_shared_veach_ajar() {
         spp: 256,
         max_depth: 11,
         blocks: (10, 5),
+        mitsuba3: Some(VEACH_AJAR_MITSUBA3),
     });
 }
 
@@ -354,6 +414,7 @@ fn bdpt_matches_shared_veach_bidir() {
         spp: 128,
         max_depth: 5,
         blocks: (16, 16),
+        mitsuba3: None,
     });
 }
 
@@ -366,6 +427,7 @@ fn bdpt_matches_shared_veach_mis() {
         spp: 256,
         max_depth: 1,
         blocks: (20, 9),
+        mitsuba3: None,
     });
 }
 
@@ -379,6 +441,8 @@ struct GlassCase {
     window: (usize, usize, usize, usize),
     /// Path-tracing samples per pixel.
     spp: u64,
+    /// As [`Case::mitsuba3`].
+    mitsuba3: Option<Mitsuba3>,
 }
 
 /// The pixels [`check`] leaves out because they are seen through a delta surface, judged
@@ -416,21 +480,49 @@ fn check_through_delta(case: &GlassCase) {
         keep[p] = true;
     }
     let one = Grid::new(w, h, (1, 1), keep);
-    let theirs = one.means(&luminance(&reference.pixels))[0];
-    let var_ref = reference_noise(&full, f, &one)[0];
-    let sigma = (var_ours + var_ref).sqrt() / theirs;
+    let reference_mean = one.means(&luminance(&reference.pixels))[0];
+    let reference_var = reference_noise(&full, f, &one)[0];
+    // As in [`check`]: where Mitsuba 3 rendering the XML disagrees with the reference
+    // beyond both their noise, the XML's own render is the target.
+    let mut against = "reference";
+    let (mut theirs, mut var_theirs) = (reference_mean, reference_var);
+    if let Some(m3) = &case.mitsuba3 {
+        let [a, b] = m3.load(w, h);
+        let (l1, l2) = (luminance(&a.pixels), luminance(&b.pixels));
+        let mean = pixels.iter().map(|&p| (l1[p] + l2[p]) * 0.5).sum::<f64>() / m;
+        // Var of the mean of (a + b) / 2 over m independent pixels: sum (a - b)^2 / (4 m^2).
+        let var = pixels.iter().map(|&p| (l1[p] - l2[p]).powi(2)).sum::<f64>() / (4.0 * m * m);
+        let apart = (mean - reference_mean).abs()
+            > REFERENCE_FLOOR * reference_mean + SIGMAS * (var + reference_var).sqrt();
+        eprintln!(
+            "{}: Mitsuba 3 ({} spp x 2) gives {mean:.5} over these pixels, the reference \
+             {reference_mean:.5} ({:+.4}){}",
+            case.name,
+            m3.spp,
+            mean / reference_mean - 1.0,
+            if apart {
+                ": not a render of the XML here, judged against Mitsuba 3"
+            } else {
+                ""
+            }
+        );
+        if apart {
+            (theirs, var_theirs, against) = (mean, var, "Mitsuba 3");
+        }
+    }
+    let sigma = (var_ours + var_theirs).sqrt() / theirs;
     let dev = ours / theirs - 1.0;
     let bound = REFERENCE_FLOOR + SIGMAS * sigma;
     eprintln!(
         "{}: {} pixels seen through a delta surface in x {x0}..{x1} y {y0}..{y1} of {w}x{h}, \
-         pt {} spp, max depth {}: ours {ours:.5} vs reference {theirs:.5}, {dev:+.4} / {bound:.4} \
-         (sigma {sigma:.4}: ours {:.4}, reference {:.4}), {:.1} s",
+         pt {} spp, max depth {}: ours {ours:.5} vs {against} {theirs:.5}, {dev:+.4} / \
+         {bound:.4} (sigma {sigma:.4}: ours {:.4}, {against} {:.4}), {:.1} s",
         case.name,
         pixels.len(),
         case.spp,
         case.max_depth,
         var_ours.sqrt() / theirs,
-        var_ref.sqrt() / theirs,
+        var_theirs.sqrt() / theirs,
         start.elapsed().as_secs_f64()
     );
     assert!(
@@ -459,26 +551,21 @@ fn pt_matches_shared_veach_bidir_through_the_egg() {
         max_depth: 5,
         window: (64, 80, 80, 88),
         spp: 400_000,
+        mitsuba3: None,
     });
 }
 
-/// Known discrepancy, not yet explained (issue 6 stays open for it): the glass teapot of
-/// veach-ajar, which [`bdpt_matches_shared_veach_ajar`] leaves out, is brighter in our
-/// renders than in the reference wherever it is seen through: +26% over the 49 pixels that
-/// see it (pt, 20 000 samples per pixel, sigma 1.3%), about +40% over its interior, while
-/// the pixels around it agree. The path tracer here, BDPT and `veach` agree with each other on it (the
-/// teapot's 8x9 block: pt 0.700 +- 0.006 at 20 000 samples per pixel, bdpt 0.696, veach +17%,
-/// reference 0.599). Its light crosses four glass interfaces (the body is a hollow shell),
-/// then reaches the back wall; the reference matches our render at 8 bounces there instead
-/// of 11, or equally a loss of about 9% per interface (0.91^4 = 0.69). Tested and not the
-/// cause: the winding and vertex normals of both teapot meshes (consistent, outer shell
-/// outward, inner shell into the hollow), the wall thickness against the ray offsets (5
-/// internal units, every interface is hit), the shading-normal rejection. veach-bidir's egg
-/// shows no such loss at its bounce limit, so the reference's bounce counting is not it;
-/// a dielectric that absorbs (Tungsten's `albedo` below 1, which the Mitsuba conversion
-/// would drop) would fit, but the original scene file is not available to check.
+/// The glass teapot of veach-ajar, which [`bdpt_matches_shared_veach_ajar`] leaves out: the
+/// reference is 21% darker than Mitsuba 3 rendering the XML over the 49 pixels that see it
+/// (Mitsuba 3 +27%, our path tracer +26%), so it is judged against Mitsuba 3. Against the reference
+/// our path tracer, BDPT and `veach` all disagreed the same way (the teapot's 8x9 block: pt
+/// 0.700 +- 0.006, bdpt 0.696, veach +17%, reference 0.599); its light crosses four glass
+/// interfaces (the body is a hollow shell) and the reference fits an XML render with glass
+/// that absorbs about 7% per interface, or with three bounces fewer there. What was ruled
+/// out on our side before Mitsuba 3 settled it: the winding and vertex normals of both
+/// teapot meshes, the wall thickness against the ray offsets (every interface is hit), the
+/// shading-normal rejection.
 #[test]
-#[ignore = "known discrepancy: the glass teapot is 26% brighter than the reference; see its doc comment"]
 fn pt_matches_shared_veach_ajar_through_the_teapot() {
     check_through_delta(&GlassCase {
         name: "veach-ajar",
@@ -487,5 +574,6 @@ fn pt_matches_shared_veach_ajar_through_the_teapot() {
         max_depth: 11,
         window: (36, 52, 22, 36),
         spp: 20_000,
+        mitsuba3: Some(VEACH_AJAR_MITSUBA3),
     });
 }

@@ -248,3 +248,44 @@ pub fn pt_pixels(scene: &Scene, pixels: &[usize], n: u64, max_depth: u32) -> Vec
         })
         .collect()
 }
+
+/// Two renders (different seeds) of a shared scene's own `scene.xml` by Mitsuba 3's path
+/// tracer, made by `tests/data/mitsuba3_render.py` at one test size with the box filter:
+/// a second reference where the scene's `reference.exr` (rendered by Tungsten from the
+/// author's original scene files) is not a render of the XML. Two seeds give its noise the
+/// way two of our renders give ours ([`noise`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Mitsuba3 {
+    /// File names in `tests/data`.
+    pub files: [&'static str; 2],
+    pub spp: u32,
+    /// Mitsuba's `max_depth`: path edges, our bounces + 1.
+    pub max_depth: u32,
+}
+
+impl Mitsuba3 {
+    /// The two renders, checked to be `w` x `h`.
+    pub fn load(&self, w: usize, h: usize) -> [Image; 2] {
+        self.files.map(|name| {
+            let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/data")
+                .join(name);
+            let img = mlt::image_io::read_exr(&p).unwrap_or_else(|e| panic!("{e:#}"));
+            assert_eq!(
+                (img.width, img.height),
+                (w, h),
+                "{}: rendered for another size",
+                p.display()
+            );
+            img
+        })
+    }
+}
+
+/// veach-ajar by Mitsuba 3.9.1 (`scalar_rgb`, `path`) at 80 x 45: its glass teapot and the
+/// wall around its painting differ from the reference, and agree with us.
+pub const VEACH_AJAR_MITSUBA3: Mitsuba3 = Mitsuba3 {
+    files: ["veach-ajar-mitsuba3-s1.exr", "veach-ajar-mitsuba3-s2.exr"],
+    spp: 32768,
+    max_depth: 12,
+};
