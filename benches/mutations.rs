@@ -27,18 +27,23 @@ use mlt::filter::{Filter, FilterKind};
 use mlt::integrator::Counters;
 use mlt::integrator::bdpt::{self, BdptScratch, Strategies};
 use mlt::mlt::eval::{Contributions, RasterWindow, Target, evaluate};
-use mlt::path::mis::PathPdfs;
+
 use mlt::sampler::{Independent, PrimarySample, Sampler, SmallStep, Stream};
 use mlt::scene::Scene;
-use mlt::veach::local::{ChainRng, Ctx, Record};
-use mlt::veach::path::{VeachPath, normalized};
-use mlt::veach::seed::{SeedSpec, Seeds};
+use mlt::veach::local::{ChainRng, Ctx};
+use mlt::veach::path::VeachPath;
+
 use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
+
+// Shared with the mutation tests.
+#[path = "../tests/common/veach_chain.rs"]
+mod veach_chain;
+use veach_chain::{Chain, Propose};
 
 const MAX_DEPTH: u32 = 10;
 
@@ -150,94 +155,6 @@ fn primary_sample(c: &mut Criterion) {
     g.finish();
 }
 
-/// A chain's state: its scene, random numbers and scratch buffers.
-struct Chain {
-    scene: Scene,
-    window: RasterWindow,
-    rng: ChainRng,
-    counters: Counters,
-    pdfs: PathPdfs,
-    eye: Vec<mlt::path::Vertex>,
-    max_depth: u32,
-}
-
-type Propose = fn(&mut Ctx, &VeachPath, &mut VeachPath) -> Outcome;
-
-impl Chain {
-    fn new(scene: Scene, max_depth: u32) -> Self {
-        Self {
-            window: RasterWindow::new(&scene, 0.5),
-            scene,
-            rng: ChainRng(Xoshiro256PlusPlus::seed_from_u64(7)),
-            counters: Counters::default(),
-            pdfs: PathPdfs::default(),
-            eye: Vec::new(),
-            max_depth,
-        }
-    }
-
-    fn ctx(&mut self) -> Ctx<'_> {
-        Ctx {
-            scene: &self.scene,
-            window: self.window,
-            min_edges: 1,
-            max_edges: self.max_depth as usize + 1,
-            rng: &mut self.rng,
-            counters: &mut self.counters,
-            pdfs: &mut self.pdfs,
-            eye: &mut self.eye,
-            record: Record::default(),
-        }
-    }
-
-    /// The first bootstrap start path (at least `min_depth` bounces) that `m` applies to.
-    fn start(&mut self, min_depth: u32, m: Propose) -> VeachPath {
-        let spec = SeedSpec {
-            seed: 2,
-            window: self.window,
-            min_depth,
-            max_depth: self.max_depth,
-        };
-        let seeds = Seeds::run(&self.scene, spec, 200_000, &mut self.counters);
-        let mut scratch = BdptScratch::new(self.max_depth);
-        let mut path = Vec::new();
-        let mut y = VeachPath::default();
-        for i in 0..200_000u64 {
-            let u = |k: u64| ((i * 7919 + k * 104_729) % 100_003) as f32 / 100_003.0;
-            if seeds
-                .start_path(
-                    &self.scene,
-                    u(1),
-                    u(2),
-                    &mut scratch,
-                    &mut self.counters,
-                    &mut path,
-                )
-                .is_none()
-            {
-                continue;
-            }
-            let mut x = VeachPath {
-                x: path.clone(),
-                ..Default::default()
-            };
-            if !x.update(&self.scene, 0.5, &mut self.pdfs) {
-                continue;
-            }
-            let n = x.len();
-            let Some(color) = normalized(x.kept_chroma([0..n, n..n])) else {
-                continue;
-            };
-            x.color = color;
-            let mut ctx = self.ctx();
-            if m(&mut ctx, &x, &mut y) != Outcome::NotApplicable {
-                return x;
-            }
-        }
-        panic!("no start path the mutation applies to");
-    }
-}
-
 fn lens_subpath_propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let u = Vec2::new(ctx.rng.uniform(), ctx.rng.uniform());
     lens_subpath::propose(ctx, x, y, u)
@@ -264,7 +181,9 @@ fn veach_mutations(c: &mut Criterion) {
         };
         // Cornell box: paths of two or more bounces (E D D L at least), so that bidir and
         // the lens subpath mutation do not start from the light seen directly.
-        let x = chain.start(if on_glass { 4 } else { 2 }, m);
+        let x = chain
+            .first_start(if on_glass { 4 } else { 2 }, m)
+            .expect("a start path the mutation applies to");
         eprintln!("veach/{name}: start path of {} vertices", x.len());
         let mut y = VeachPath::default();
         g.bench_function(name, |b| {

@@ -4,27 +4,14 @@
 
 mod common;
 
-use common::{scenes_dir, temp_dir};
+use common::{mlt, scenes_dir, stderr, temp_dir};
 use mlt::bench::report::CSV_HEADER;
 use mlt::color::Rgb;
 use mlt::image_io::{Image, read_exr, write_exr};
 use std::path::Path;
-use std::process::{Command, Output};
 
 /// The furnace's radiance at its default max depth 5.
 const FURNACE: f64 = 1.0 - 0.015625;
-
-fn mlt(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mlt"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn furnace() -> String {
     scenes_dir()

@@ -3,22 +3,10 @@
 
 mod common;
 
-use common::{scenes_dir, temp_dir};
+use common::{mlt, scenes_dir, stderr, temp_dir};
 use mlt::image_io::read_exr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn mlt(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mlt"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Command;
 
 /// Run a render expected to fail on bad input: exit 2, one line naming `needle`, no panic,
 /// and no output file left behind.

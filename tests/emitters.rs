@@ -107,37 +107,11 @@ fn run(scene: &Scene, mode: Mode, spp: u32, max_depth: u32, seed: u64) -> Vec<f6
     luminance(&out.pixels)
 }
 
-// --- A point light above a diffuse plane -------------------------------------------------
+// --- A point light above a diffuse plane ([`POINT_LIGHT_PLANE`]) ----------------------------
 
 const ALBEDO: f64 = 0.5;
 const INTENSITY: f64 = 4.0;
 const LIGHT: DVec3 = DVec3::new(0.3, 1.0, -0.2);
-
-/// A 20 x 20 diffuse plane at y = 0 (its largest coordinate 10 makes the internal scale
-/// 2^8, so the intensity is stored times 2^16), seen from 3 above, lit by a point light.
-const PLANE: &str = r#"
-[camera]
-eye = [0.0, 3.0, 0.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, -1.0]
-fov = 50
-width = 32
-height = 32
-
-[materials.grey]
-type = "diffuse"
-reflectance = [0.5, 0.5, 0.5]
-
-[[shape]]
-obj = "../tests/data/rectangle.obj"
-material = "grey"
-transform = { scale = 10.0, rotate = [1, 0, 0, -90] }
-
-[[light]]
-type = "point"
-position = [0.3, 1.0, -0.2]
-intensity = [4.0, 4.0, 4.0]
-"#;
 
 /// L = a / pi * I cos(theta) / r^2 at the point of the plane the ray hits.
 fn plane_radiance(o: DVec3, d: DVec3) -> f64 {
@@ -153,7 +127,7 @@ fn plane_radiance(o: DVec3, d: DVec3) -> f64 {
 /// bounce rays escape into nothing.
 #[test]
 fn point_light_over_a_diffuse_plane() {
-    let scene = scene_from_text("plane-point.toml", PLANE);
+    let scene = scene_from_text("plane-point.toml", POINT_LIGHT_PLANE);
     assert_eq!(scene.scale, 256.0);
     let Light::Point(p) = scene.lights.lights[0] else {
         panic!("a point light")
@@ -177,7 +151,7 @@ fn point_light_over_a_diffuse_plane() {
 /// and the light sample alone (s = 1, t = 2): the delta light vertex in both directions.
 #[test]
 fn point_light_strategies_alone() {
-    let scene = scene_from_text("plane-point.toml", PLANE);
+    let scene = scene_from_text("plane-point.toml", POINT_LIGHT_PLANE);
     let expected: Vec<Option<f64>> = pixel_averages(&scene, 16, plane_radiance)
         .into_iter()
         .map(Some)
@@ -393,7 +367,7 @@ fn toml_err(text: &str) -> String {
 /// still an error.
 #[test]
 fn native_light_entries() {
-    let base = PLANE.split("[[light]]").next().unwrap();
+    let base = POINT_LIGHT_PLANE.split("[[light]]").next().unwrap();
     let env = format!("{base}[[light]]\ntype = \"environment\"\nradiance = [0.5, 0.5, 0.5]\n");
     let s = scene_from_text("env-only.toml", &env);
     assert!(matches!(s.lights.lights[..], [Light::Constant(_)]));

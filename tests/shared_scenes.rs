@@ -197,9 +197,11 @@ fn check(case: &Case) {
             let vm = noise(&l1, &l2, &grid).var;
             let swapped: Vec<bool> = (0..grid.len())
                 .map(|i| {
-                    (bm[i] - br[i]).abs()
-                        > REFERENCE_FLOOR * br[i].max(DARK * mean_r)
-                            + SIGMAS * (vm[i] + ref_var[i]).sqrt()
+                    apart(
+                        (bm[i], vm[i]),
+                        (br[i], ref_var[i]),
+                        br[i].max(DARK * mean_r),
+                    )
                 })
                 .collect();
             let pick = |x: &[f64], y: &[f64]| -> Vec<f64> {
@@ -431,6 +433,13 @@ fn bdpt_matches_shared_veach_mis() {
     });
 }
 
+/// Do two estimates (mean, variance of the mean) of one quantity disagree beyond
+/// [`REFERENCE_FLOOR`] of `scale` + [`SIGMAS`] sigma of both? Used to tell where a
+/// reference is not a render of its scene's XML ([`Case::mitsuba3`]).
+fn apart(a: (f64, f64), b: (f64, f64), scale: f64) -> bool {
+    (a.0 - b.0).abs() > REFERENCE_FLOOR * scale + SIGMAS * (a.1 + b.1).sqrt()
+}
+
 /// A window of a shared scene's pixels seen through a delta surface, for the path tracer.
 struct GlassCase {
     name: &'static str,
@@ -492,8 +501,7 @@ fn check_through_delta(case: &GlassCase) {
         let mean = pixels.iter().map(|&p| (l1[p] + l2[p]) * 0.5).sum::<f64>() / m;
         // Var of the mean of (a + b) / 2 over m independent pixels: sum (a - b)^2 / (4 m^2).
         let var = pixels.iter().map(|&p| (l1[p] - l2[p]).powi(2)).sum::<f64>() / (4.0 * m * m);
-        let apart = (mean - reference_mean).abs()
-            > REFERENCE_FLOOR * reference_mean + SIGMAS * (var + reference_var).sqrt();
+        let apart = apart((mean, var), (reference_mean, reference_var), reference_mean);
         eprintln!(
             "{}: Mitsuba 3 ({} spp x 2) gives {mean:.5} over these pixels, the reference \
              {reference_mean:.5} ({:+.4}){}",

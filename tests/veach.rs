@@ -5,52 +5,19 @@
 mod common;
 
 use common::chains::*;
+use common::veach_chain::Chain;
 use common::*;
 use mlt::filter::FilterKind;
+use mlt::integrator::RenderOutput;
 use mlt::integrator::bdpt::BdptScratch;
-use mlt::integrator::{Counters, RenderOutput};
 use mlt::mlt::DirectKind;
-use mlt::mlt::eval::RasterWindow;
 use mlt::path::contribution::path_pdfs;
 use mlt::path::mis::PathPdfs;
-use mlt::scene::Scene;
 use mlt::settings::{Mode, RenderSettings};
-use mlt::veach::local::{ChainRng, Ctx, Record};
 use mlt::veach::params::{CAUSTIC_ANGLES, MutationMix, lens_radii};
 use mlt::veach::path::{VeachPath, d3, normalized};
 use mlt::veach::seed::{SeedSpec, Seeds};
 use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
-use rand::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
-
-/// A grey floor under a point light, seen from above: every path is E D L, and every
-/// perturbation of it that stays in the image is a valid path (nothing can block it).
-const PLANE: &str = r#"
-[camera]
-eye = [0.0, 3.0, 0.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, -1.0]
-fov = 50
-width = 32
-height = 32
-
-[render]
-max_depth = 1
-
-[materials.grey]
-type = "diffuse"
-reflectance = [0.5, 0.5, 0.5]
-
-[[shape]]
-obj = "../tests/data/rectangle.obj"
-material = "grey"
-transform = { scale = 10.0, rotate = [1, 0, 0, -90] }
-
-[[light]]
-type = "point"
-position = [0.3, 1.0, -0.2]
-intensity = [4.0, 4.0, 4.0]
-"#;
 
 /// A mirror turned 45 degrees towards an area light outside the field of view, above a
 /// grey floor: the light is seen only through the mirror (paths E S L, which neither
@@ -126,45 +93,7 @@ fn assert_checked(out: &RenderOutput, name: &str) {
     );
 }
 
-/// A chain's context and a start path of `n` vertices from the BDPT bootstrap.
-struct Bench {
-    scene: Scene,
-    window: RasterWindow,
-    rng: ChainRng,
-    counters: Counters,
-    pdfs: PathPdfs,
-    eye: Vec<mlt::path::Vertex>,
-    max_depth: u32,
-}
-
-impl Bench {
-    fn new(scene: Scene, max_depth: u32) -> Self {
-        let window = RasterWindow::new(&scene, 0.5);
-        Self {
-            scene,
-            window,
-            rng: ChainRng(Xoshiro256PlusPlus::seed_from_u64(7)),
-            counters: Counters::default(),
-            pdfs: PathPdfs::default(),
-            eye: Vec::new(),
-            max_depth,
-        }
-    }
-
-    fn ctx(&mut self) -> Ctx<'_> {
-        Ctx {
-            scene: &self.scene,
-            window: self.window,
-            min_edges: 1,
-            max_edges: self.max_depth as usize + 1,
-            rng: &mut self.rng,
-            counters: &mut self.counters,
-            pdfs: &mut self.pdfs,
-            eye: &mut self.eye,
-            record: Record::default(),
-        }
-    }
-
+impl Chain {
     /// A start path of `n` vertices whose raster lies near `near` (pixels).
     fn start(&mut self, n: usize, near: glam::Vec2) -> VeachPath {
         let spec = SeedSpec {
@@ -230,7 +159,7 @@ fn chi2_bound(dof: usize) -> f64 {
 /// the densities recomputed by the path-space core, not the mutation's factored form.
 #[test]
 fn bidirectional_proposals_follow_their_transition_density() {
-    let mut b = Bench::new(scene_from_text("plane.toml", PLANE), 1);
+    let mut b = Chain::new(scene_from_text("plane.toml", POINT_LIGHT_PLANE), 1);
     let x = b.start(3, glam::Vec2::new(16.0, 16.0));
     // The grid: the floor square [-1.2, 1.2]^2 (the view covers about +-1.4), in the
     // scene's internal units.
@@ -302,7 +231,7 @@ fn bidirectional_proposals_follow_their_transition_density() {
 /// the acceptance relies on; and the factored acceptance equals the direct one (`--check`).
 #[test]
 fn lens_and_caustic_perturbations_follow_their_densities() {
-    let mut b = Bench::new(scene_from_text("plane.toml", PLANE), 1);
+    let mut b = Chain::new(scene_from_text("plane.toml", POINT_LIGHT_PLANE), 1);
     let x = b.start(3, glam::Vec2::new(16.0, 16.0));
     let radii = lens_radii(32, 32);
     let bins = 10;
@@ -353,7 +282,7 @@ fn lens_and_caustic_perturbations_follow_their_densities() {
 /// block of a 32x32 image gets its share within a few samples, far tighter than random).
 #[test]
 fn lens_subpath_mutation_stratifies_the_image() {
-    let mut b = Bench::new(scene_from_text("plane.toml", PLANE), 1);
+    let mut b = Chain::new(scene_from_text("plane.toml", POINT_LIGHT_PLANE), 1);
     let x = b.start(3, glam::Vec2::new(16.0, 16.0));
     let mut counts = vec![0.0f64; 16];
     let mut y = VeachPath::default();
@@ -536,49 +465,11 @@ fn veach_is_deterministic_across_threads() {
 fn multi_chain_perturbation_keeps_its_form() {
     let mut scene = load("glass-mirror.toml");
     scene.set_resolution(32, 32);
-    let mut b = Bench::new(scene, 8);
-    let spec = SeedSpec {
-        seed: 2,
-        window: b.window,
-        min_depth: 4,
-        max_depth: 8,
-    };
-    let seeds = Seeds::run(&b.scene, spec, 200_000, &mut b.counters);
-    let mut scratch = BdptScratch::new(8);
-    let mut path = Vec::new();
+    let mut b = Chain::new(scene, 8);
+    let x = b
+        .first_start(4, perturb::multi_chain)
+        .expect("a path of the multi-chain form in the bootstrap");
     let mut y = VeachPath::default();
-    let mut found = None;
-    for i in 0..200_000u64 {
-        let u = |k: u64| ((i * 7919 + k * 104_729) % 100_003) as f32 / 100_003.0;
-        if seeds
-            .start_path(
-                &b.scene,
-                u(1),
-                u(2),
-                &mut scratch,
-                &mut b.counters,
-                &mut path,
-            )
-            .is_none()
-        {
-            continue;
-        }
-        let mut x = VeachPath {
-            x: path.clone(),
-            ..Default::default()
-        };
-        if !x.update(&b.scene, 0.5, &mut b.pdfs) {
-            continue;
-        }
-        let n = x.len();
-        x.color = normalized(x.kept_chroma([0..n, n..n])).unwrap();
-        let mut ctx = b.ctx();
-        if perturb::multi_chain(&mut ctx, &x, &mut y) != Outcome::NotApplicable {
-            found = Some(x);
-            break;
-        }
-    }
-    let x = found.expect("a path of the multi-chain form in the bootstrap");
     let radii = lens_radii(32, 32);
     let (mut proposed, mut bins) = (0, vec![0.0; 5]);
     for _ in 0..20_000 {

@@ -16,22 +16,38 @@ pub fn sample_seed(seed: u64, target_id: u64, index: u64) -> u64 {
     hash_u64(&[seed, 0xB007, target_id, index])
 }
 
-/// Join the bootstrap's chunks in order: every sample's f, their mean b (the estimate of the
-/// integral of f) and its standard error; the chunks' counters are added to `c`.
-pub fn gather(
-    chunks: Vec<(Vec<f32>, Counters)>,
+/// The bootstrap's samples 0..n: `f(i, scratch, counters)` is sample i's value of the
+/// target f, computed in parallel in fixed chunks (each with its own `scratch()` and
+/// counters), so the result does not depend on the thread count. Returns every f, their
+/// mean b (the estimate of the integral of f) and its standard error; the counters are
+/// added to `c`.
+pub fn sample_all<S>(
     n: usize,
     c: &mut Counters,
+    scratch: impl Fn() -> S + Sync,
+    f: impl Fn(usize, &mut S, &mut Counters) -> f32 + Sync,
 ) -> (Vec<f32>, f64, f64) {
-    let mut f = Vec::with_capacity(n);
+    const CHUNK: usize = 256;
+    let chunks: Vec<(Vec<f32>, Counters)> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|k| {
+            let mut s = scratch();
+            let mut cc = Counters::default();
+            let v = (k * CHUNK..((k + 1) * CHUNK).min(n))
+                .map(|i| f(i, &mut s, &mut cc))
+                .collect();
+            (v, cc)
+        })
+        .collect();
+    let mut all = Vec::with_capacity(n);
     for (v, cc) in chunks {
-        f.extend(v);
+        all.extend(v);
         c.add(&cc);
     }
-    let nn = f.len().max(1) as f64;
-    let b = f.iter().map(|&v| v as f64).sum::<f64>() / nn;
-    let var = f.iter().map(|&v| (v as f64 - b).powi(2)).sum::<f64>() / (nn - 1.0).max(1.0);
-    (f, b, (var / nn).sqrt())
+    let nn = all.len().max(1) as f64;
+    let b = all.iter().map(|&v| v as f64).sum::<f64>() / nn;
+    let var = all.iter().map(|&v| (v as f64 - b).powi(2)).sum::<f64>() / (nn - 1.0).max(1.0);
+    (all, b, (var / nn).sqrt())
 }
 
 /// Bootstrap results for one target (all of PSSMLT, or one depth of MMLT).
@@ -58,36 +74,20 @@ impl Bootstrap {
         max_depth: u32,
         c: &mut Counters,
     ) -> Self {
-        const CHUNK: usize = 256;
-        let chunks: Vec<(Vec<f32>, Counters)> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|k| {
-                let mut scratch = BdptScratch::new(max_depth);
-                let mut out = Contributions::default();
-                let mut c = Counters::default();
-                let f = (k * CHUNK..((k + 1) * CHUNK).min(n))
-                    .map(|i| {
-                        let mut smp = PrimarySample::new(
-                            sample_seed(seed, target_id, i as u64),
-                            0.0,
-                            SmallStep::KELEMEN,
-                        );
-                        evaluate(
-                            scene,
-                            target,
-                            window,
-                            &mut smp,
-                            &mut scratch,
-                            &mut c,
-                            &mut out,
-                        );
-                        out.f
-                    })
-                    .collect();
-                (f, c)
-            })
-            .collect();
-        let (f, b, b_se) = gather(chunks, n, c);
+        let (f, b, b_se) = sample_all(
+            n,
+            c,
+            || (BdptScratch::new(max_depth), Contributions::default()),
+            |i, (scratch, out), c| {
+                let mut smp = PrimarySample::new(
+                    sample_seed(seed, target_id, i as u64),
+                    0.0,
+                    SmallStep::KELEMEN,
+                );
+                evaluate(scene, target, window, &mut smp, scratch, c, out);
+                out.f
+            },
+        );
         let distribution = Distribution1D::new(&f);
         Self {
             target,

@@ -13,7 +13,7 @@ use super::check;
 use super::lens_subpath::{self, stratified};
 use super::local::{ChainRng, Ctx};
 use super::params::{Mutation, MutationMix};
-use super::path::{VeachPath, normalized};
+use super::path::VeachPath;
 use super::seed::{SeedSpec, Seeds};
 use super::stats::VeachStats;
 use super::{Outcome, bidir, perturb};
@@ -243,7 +243,6 @@ pub fn render(
         .collect();
     let mut scratch = BdptScratch::new(max_depth);
     let mut pdfs = PathPdfs::default();
-    let mut path = Vec::new();
     let mut failed_starts = 0u64;
     for id in 0..n_chains {
         let mut rng = ChainRng(Xoshiro256PlusPlus::seed_from_u64(hash_u64(&[
@@ -254,30 +253,20 @@ pub fn render(
         let mut current = VeachPath::default();
         let mut found = false;
         for _ in 0..64 {
-            let (u1, u2) = (rng.uniform(), rng.uniform());
-            if seeds
-                .start_path(scene, u1, u2, &mut scratch, &mut counters, &mut path)
-                .is_none()
-            {
-                failed_starts += 1;
-                continue;
+            let u = [rng.uniform(), rng.uniform()];
+            if seeds.start_state(
+                scene,
+                u,
+                window.margin,
+                &mut scratch,
+                &mut counters,
+                &mut pdfs,
+                &mut current,
+            ) {
+                found = true;
+                break;
             }
-            current.x.clone_from(&path);
-            if !current.update(scene, window.margin, &mut pdfs) {
-                failed_starts += 1;
-                continue;
-            }
-            // The colour of f from the path's own factors in f64 (the BDPT estimate's f32
-            // can overflow where f's factors do not).
-            let n = current.len();
-            match normalized(current.kept_chroma([0..n, n..n])) {
-                Some(color) => {
-                    current.color = color;
-                    found = true;
-                    break;
-                }
-                _ => failed_starts += 1,
-            }
+            failed_starts += 1;
         }
         if !found {
             return Err("veach: no bootstrap path could start a chain".into());

@@ -4,18 +4,18 @@
 //! paths in proportion to its MIS-weighted contribution w_{s,t} C*_{s,t}, which together
 //! distribute the start path in proportion to f as the bootstrap grows.
 
-use super::path::as_light_endpoint;
+use super::path::{VeachPath, as_light_endpoint, normalized};
 use crate::color::Rgb;
 use crate::distribution::Distribution1D;
 use crate::integrator::Counters;
 use crate::integrator::bdpt::BdptScratch;
-use crate::mlt::bootstrap::gather;
+use crate::mlt::bootstrap::sample_all;
 use crate::mlt::eval::RasterWindow;
+use crate::path::mis::PathPdfs;
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
 use crate::sampler::{Independent, Sampler, Stream};
 use crate::scene::Scene;
-use rayon::prelude::*;
 
 /// What the bootstrap samples: paths of `min_depth..=max_depth` bounces.
 #[derive(Clone, Copy, Debug)]
@@ -123,40 +123,22 @@ pub struct Seeds {
 
 impl Seeds {
     pub fn run(scene: &Scene, spec: SeedSpec, n: usize, c: &mut Counters) -> Self {
-        const CHUNK: usize = 256;
-        let chunks: Vec<(Vec<f32>, Counters)> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|k| {
-                let mut scratch = BdptScratch::new(spec.max_depth);
-                let mut cands = Vec::new();
-                let mut path = Vec::new();
-                let mut c = Counters::default();
-                let f = (k * CHUNK..((k + 1) * CHUNK).min(n))
-                    .map(|i| {
-                        bdpt_sample(
-                            scene,
-                            &spec,
-                            i as u64,
-                            &mut scratch,
-                            &mut c,
-                            &mut cands,
-                            None,
-                            &mut path,
-                        );
-                        // A sum that overflows is discarded and counted, as in pssmlt.
-                        let f = cands.iter().sum::<f32>();
-                        if f.is_finite() {
-                            f
-                        } else {
-                            c.nonfinite += 1;
-                            0.0
-                        }
-                    })
-                    .collect();
-                (f, c)
-            })
-            .collect();
-        let (f, b, b_se) = gather(chunks, n, c);
+        let (f, b, b_se) = sample_all(
+            n,
+            c,
+            || (BdptScratch::new(spec.max_depth), Vec::new(), Vec::new()),
+            |i, (scratch, cands, path), c| {
+                bdpt_sample(scene, &spec, i as u64, scratch, c, cands, None, path);
+                // A sum that overflows is discarded and counted, as in pssmlt.
+                let f = cands.iter().sum::<f32>();
+                if f.is_finite() {
+                    f
+                } else {
+                    c.nonfinite += 1;
+                    0.0
+                }
+            },
+        );
         let distribution = Distribution1D::new(&f);
         Self {
             spec,
@@ -203,5 +185,38 @@ impl Seeds {
             Some(j),
             path,
         )
+    }
+
+    /// A chain's start state from the start path that `u` chooses ([`Seeds::start_path`]):
+    /// the path in `out` with its cached factors ([`VeachPath::update`], raster margin
+    /// `margin`) and the colour of its f from the path's own factors in f64 (the BDPT
+    /// estimate's f32 can overflow where f's factors do not). False when the path is lost
+    /// (no start path, a degenerate vertex, a black or non-finite f); `out` is then garbage.
+    #[allow(clippy::too_many_arguments)]
+    pub fn start_state(
+        &self,
+        scene: &Scene,
+        u: [f32; 2],
+        margin: f32,
+        scratch: &mut BdptScratch,
+        c: &mut Counters,
+        pdfs: &mut PathPdfs,
+        out: &mut VeachPath,
+    ) -> bool {
+        if self
+            .start_path(scene, u[0], u[1], scratch, c, &mut out.x)
+            .is_none()
+            || !out.update(scene, margin, pdfs)
+        {
+            return false;
+        }
+        let n = out.len();
+        match normalized(out.kept_chroma([0..n, n..n])) {
+            Some(color) => {
+                out.color = color;
+                true
+            }
+            None => false,
+        }
     }
 }

@@ -12,6 +12,48 @@ use std::path::{Path, PathBuf};
 
 pub mod chains;
 pub mod shared;
+pub mod veach_chain;
+
+/// A 20 x 20 diffuse plane at y = 0 (albedo 0.5; its largest coordinate 10 makes the
+/// internal scale 2^8, so the intensity is stored times 2^16), seen from 3 above, lit by a
+/// point light of intensity 4 at (0.3, 1, -0.2): every path is E D L, and nothing can block
+/// one.
+pub const POINT_LIGHT_PLANE: &str = r#"
+[camera]
+eye = [0.0, 3.0, 0.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov = 50
+width = 32
+height = 32
+
+[materials.grey]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "grey"
+transform = { scale = 10.0, rotate = [1, 0, 0, -90] }
+
+[[light]]
+type = "point"
+position = [0.3, 1.0, -0.2]
+intensity = [4.0, 4.0, 4.0]
+"#;
+
+/// Run the `mlt` binary with `args` in `dir`.
+pub fn mlt(args: &[&str], dir: &Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_mlt"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("runs")
+}
+
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
 
 /// The crate's `scenes/` folder.
 pub fn scenes_dir() -> PathBuf {
