@@ -90,6 +90,12 @@ impl Camera {
         }
     }
 
+    /// The angle one pixel subtends at the image centre (radians; pixels are square): what
+    /// turns a raster distance into the angle Veach's caustic perturbation moves by.
+    pub fn radians_per_pixel(&self) -> f32 {
+        2.0 * self.tan_half_y.atan() / self.height as f32
+    }
+
     pub fn is_pinhole(&self) -> bool {
         self.lens_radius <= 0.0
     }

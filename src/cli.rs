@@ -13,7 +13,9 @@ use crate::scene::source::Source;
 use crate::scene::toml::{MAX_RESOLUTION, load_scene, parse_scene};
 use crate::settings::{Mode, RenderSettings};
 use crate::stats::RenderStats;
+use crate::veach::lens_subpath::LensPoints;
 use crate::veach::params::MutationMix;
+use crate::veach::select::MutationSelect;
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -139,6 +141,17 @@ struct RenderArgs {
     /// veach: the fixed mutation mixture, NAME=WEIGHT,... (normalised; unnamed ones get 0).
     #[arg(long, value_parser = parse_mutations, default_value = "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1")]
     mutations: MutationMix,
+    /// veach: how an iteration picks its mutation: `fixed` (the mixture whatever the path; an
+    /// inapplicable choice is a rejection) or `applicable` (among the mutations that apply to
+    /// the current path, in proportion to the mixture, with that choice in the acceptance
+    /// ratio, as Mitsuba's suitability).
+    #[arg(long, value_enum, default_value_t = MutationSelect::Fixed)]
+    mutation_select: MutationSelect,
+    /// veach: raster points of the lens subpath mutation: `stratified` (a lattice across the
+    /// chains with a fresh random shift per proposal: uniform and independent per chain) or
+    /// `uniform` (independent uniform points).
+    #[arg(long, value_enum, default_value_t = LensPoints::Stratified)]
+    lens_subpath_points: LensPoints,
     /// veach: `separate` renders direct illumination (paths of up to one bounce) with light
     /// and BSDF sampling and MIS and leaves the chain the rest; `mlt` (default) the chain
     /// renders everything.
@@ -313,6 +326,8 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
             keep_groups: false,
             debug_images: a.debug_images.is_some(),
             mutations: a.mutations,
+            mutation_select: a.mutation_select,
+            lens_points: a.lens_subpath_points,
             direct: a.direct,
             direct_spp: a.direct_spp,
             check: a.check || cfg!(debug_assertions),

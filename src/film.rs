@@ -15,7 +15,7 @@
 
 use crate::color::Rgb;
 use crate::filter::Filter;
-use glam::Vec2;
+use glam::{DVec3, Vec2};
 
 /// A rectangle of pixels [x0, x1) x [y0, y1).
 #[derive(Clone, Copy, Debug)]
@@ -51,13 +51,19 @@ pub fn tiles(w: u32, h: u32, size: u32) -> Vec<Tile> {
     out
 }
 
-/// Accumulated estimates of a whole image.
+/// Accumulated estimates of a whole image. The sums are f64: a Metropolis film adds
+/// millions of near-equal splats to a pixel, and an f32 sum stops registering them after
+/// about 2^24 (each then falls below half an ulp of the total).
 #[derive(Clone, Debug)]
 pub struct Film {
     pub width: u32,
     pub height: u32,
     pub filter: Filter,
-    sum: Vec<Rgb>,
+    sum: Vec<DVec3>,
+}
+
+fn d3(v: Rgb) -> DVec3 {
+    DVec3::new(v.r as f64, v.g as f64, v.b as f64)
 }
 
 impl Film {
@@ -66,7 +72,7 @@ impl Film {
             width,
             height,
             filter,
-            sum: vec![Rgb::ZERO; (width * height) as usize],
+            sum: vec![DVec3::ZERO; (width * height) as usize],
         }
     }
 
@@ -76,13 +82,13 @@ impl Film {
         for (i, v) in pixels.iter().enumerate() {
             let x = tile.x0 as usize + i % w;
             let y = tile.y0 as usize + i / w;
-            self.sum[y * self.width as usize + x] += *v;
+            self.sum[y * self.width as usize + x] += d3(*v);
         }
     }
 
     /// Add a camera-sample value to pixel `index` (row-major).
     pub fn add_pixel(&mut self, index: u32, value: Rgb) {
-        self.sum[index as usize] += value;
+        self.sum[index as usize] += d3(value);
     }
 
     /// Add `value * h_j(raster)` to every pixel j whose filter support covers `raster`.
@@ -97,7 +103,7 @@ impl Film {
                 let d = raster - Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
                 let h = self.filter.eval(d);
                 if h != 0.0 {
-                    self.sum[y as usize * self.width as usize + x as usize] += value * h;
+                    self.sum[y as usize * self.width as usize + x as usize] += d3(value * h);
                 }
             }
         }
@@ -110,8 +116,26 @@ impl Film {
         }
     }
 
+    /// Merge another film's sums times `k`.
+    pub fn add_film_scaled(&mut self, other: &Film, k: f64) {
+        for (a, b) in self.sum.iter_mut().zip(&other.sum) {
+            *a += *b * k;
+        }
+    }
+
     /// The image: the sums times `scale` (1 / samples per pixel).
     pub fn image(&self, scale: f32) -> Vec<Rgb> {
-        self.sum.iter().map(|v| *v * scale).collect()
+        self.image_f64(scale as f64)
+    }
+
+    /// The image: the sums times `scale`, rounded to f32 once at the end.
+    pub fn image_f64(&self, scale: f64) -> Vec<Rgb> {
+        self.sum
+            .iter()
+            .map(|v| {
+                let c = *v * scale;
+                Rgb::new(c.x as f32, c.y as f32, c.z as f32)
+            })
+            .collect()
     }
 }

@@ -93,6 +93,8 @@ const HOT: f64 = 100.0;
 /// One scene's test parameters.
 struct Case {
     name: &'static str,
+    /// The mode under test: bdpt, or a Metropolis mode (then `spp` is mutations per pixel).
+    mode: Mode,
     /// The reference's size, as the scene's film states it.
     size: (usize, usize),
     /// Our resolution is the reference's divided by this.
@@ -156,7 +158,9 @@ fn check(case: &Case) {
     let renders: Vec<Image> = [1u64, 2]
         .iter()
         .map(|&seed| {
-            let s = settings(Mode::Bdpt, case.spp, case.max_depth, FilterKind::Box, seed);
+            let mut s = settings(case.mode, case.spp, case.max_depth, FilterKind::Box, seed);
+            s.mlt.bootstrap = 50_000;
+            s.mlt.chains = 256;
             let o = render(&scene, &s);
             assert_eq!(o.counters.nonfinite, 0, "{}: non-finite samples", case.name);
             Image::new(w, h, o.pixels)
@@ -232,10 +236,17 @@ fn check(case: &Case) {
     let mut r = String::new();
     let _ = writeln!(
         r,
-        "{}: {w}x{h} (reference / {f}), bdpt {} spp x 2 seeds, max depth {}, {}x{} blocks \
+        "{}: {w}x{h} (reference / {f}), {} {} spp x 2 seeds, max depth {}, {}x{} blocks \
          of {}x{} pixels, {left_out} pixels left out ({left_out_hot} with the reference above \
          {HOT} x its mean, the others seen through a delta surface), {seconds:.1} s",
-        case.name, case.spp, case.max_depth, grid.nx, grid.ny, grid.bw, grid.bh
+        case.name,
+        case.mode.name(),
+        case.spp,
+        case.max_depth,
+        grid.nx,
+        grid.ny,
+        grid.bw,
+        grid.bh
     );
     for wn in &warnings {
         let _ = writeln!(r, "  importer: {wn}");
@@ -370,6 +381,7 @@ fn check(case: &Case) {
 fn bdpt_matches_shared_cornell_box() {
     check(&Case {
         name: "cornell-box",
+        mode: Mode::Bdpt,
         size: (1024, 1024),
         factor: 8,
         spp: 32,
@@ -377,6 +389,45 @@ fn bdpt_matches_shared_cornell_box() {
         blocks: (16, 16),
         mitsuba3: None,
     });
+}
+
+/// The Metropolis modes on the Cornell box, judged like BDPT: where the energy lands, block
+/// by block against the reference (each mode's image mean is its b, so only the blocks test
+/// the chains).
+#[test]
+fn mlt_modes_match_shared_cornell_box() {
+    for mode in [Mode::Pssmlt, Mode::Mmlt, Mode::Veach] {
+        check(&Case {
+            name: "cornell-box",
+            mode,
+            size: (1024, 1024),
+            factor: 8,
+            spp: 64,
+            // Converged by 16 bounces (to 0.02%, see the module comment); mmlt's 65 depths
+            // would leave each a bootstrap of a few hundred samples.
+            max_depth: 16,
+            blocks: (16, 16),
+            mitsuba3: None,
+        });
+    }
+}
+
+/// veach (glass egg: every mutation applies) and mmlt on veach-bidir at its reference's
+/// depth, with BDPT's blocks and bounds.
+#[test]
+fn mlt_modes_match_shared_veach_bidir() {
+    for mode in [Mode::Veach, Mode::Mmlt] {
+        check(&Case {
+            name: "veach-bidir",
+            mode,
+            size: (1024, 1024),
+            factor: 8,
+            spp: 128,
+            max_depth: 5,
+            blocks: (16, 16),
+            mitsuba3: None,
+        });
+    }
 }
 
 /// veach-ajar's reference is not a render of its XML everywhere (see the module comment),
@@ -394,6 +445,7 @@ fn bdpt_matches_shared_cornell_box() {
 fn bdpt_matches_shared_veach_ajar() {
     check(&Case {
         name: "veach-ajar",
+        mode: Mode::Bdpt,
         size: (1280, 720),
         factor: 16,
         spp: 256,
@@ -411,6 +463,7 @@ fn bdpt_matches_shared_veach_ajar() {
 fn bdpt_matches_shared_veach_bidir() {
     check(&Case {
         name: "veach-bidir",
+        mode: Mode::Bdpt,
         size: (1024, 1024),
         factor: 8,
         spp: 128,
@@ -424,6 +477,7 @@ fn bdpt_matches_shared_veach_bidir() {
 fn bdpt_matches_shared_veach_mis() {
     check(&Case {
         name: "veach-mis",
+        mode: Mode::Bdpt,
         size: (1280, 720),
         factor: 8,
         spp: 256,

@@ -723,7 +723,8 @@ fn mirror_lamp_scene() -> Scene {
 
 /// pssmlt whose bootstrap holds exactly one light-carrying sample (the size chosen from
 /// the bootstrap's own samples, which do not depend on its size): b is that sample's f over
-/// the bootstrap size, every chain starts from it, and the render is finite and not black.
+/// the bootstrap size (before the large steps refine it), every chain starts from it, and
+/// the render is finite and not black.
 /// mmlt on the same scene copes with depths that carry no light (depth 0 sees the lamp edge
 /// on), and with a bootstrap of one sample per depth in the furnace.
 #[test]
@@ -755,7 +756,16 @@ fn mlt_bootstrap_with_a_single_light_carrying_sample() {
     let out = run(&sc, &s, "single light path pssmlt");
     let m = out.mlt.as_ref().unwrap();
     let b1 = probe.f[hits[0]] as f64 / n as f64;
-    assert!((m.b - b1).abs() <= 1e-6 * b1, "b {} vs {b1}", m.b);
+    assert!(
+        (m.b_bootstrap - b1).abs() <= 1e-6 * b1,
+        "bootstrap b {} vs {b1}",
+        m.b_bootstrap
+    );
+    // The large steps refine it: many more samples, still finite and positive.
+    assert!(
+        m.b_samples > n as u64 && m.b > 0.0 && m.b.is_finite(),
+        "{m:?}"
+    );
     assert!(
         out.pixels.iter().any(|p| p.luminance() > 0.0),
         "black image"
@@ -777,9 +787,15 @@ fn mlt_bootstrap_with_a_single_light_carrying_sample() {
     s.mlt.bootstrap = 1;
     let out = run(&sc, &s, "one-sample bootstrap mmlt");
     let m = out.mlt.as_ref().unwrap();
-    // One sample per depth, four more where that one carried no light.
-    assert!(m.bootstrap_samples <= 3 * 5, "{m:?}");
-    assert!(m.targets.iter().all(|t| t.b > 0.0), "{m:?}");
+    // One sample per depth and no second try where it carried no light (re-sampling only
+    // then would bias b_k up): such a depth is reported and gets no chain.
+    assert_eq!(m.bootstrap_samples, 3, "{m:?}");
+    for t in &m.targets {
+        let dark = t.b_bootstrap == 0.0;
+        assert_eq!(dark, t.chains == 0, "{m:?}");
+        assert_eq!(dark, m.depths_without_light.contains(&t.depth), "{m:?}");
+    }
+    assert!(out.pixels.iter().all(|p| p.is_valid()));
 }
 
 /// Every mode reports its discarded non-finite samples in the stats file

@@ -14,7 +14,7 @@ use mlt::mlt::DirectKind;
 use mlt::path::contribution::path_pdfs;
 use mlt::path::mis::PathPdfs;
 use mlt::settings::{Mode, RenderSettings};
-use mlt::veach::params::{CAUSTIC_ANGLES, MutationMix, lens_radii};
+use mlt::veach::params::{MutationMix, lens_radii};
 use mlt::veach::path::{VeachPath, d3, normalized};
 use mlt::veach::seed::{SeedSpec, Seeds};
 use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
@@ -183,7 +183,7 @@ fn bidirectional_proposals_follow_their_transition_density() {
             continue;
         }
         attempts += 1;
-        if let Outcome::Proposed { a } = out {
+        if let Outcome::Proposed { ratio: a } = out {
             assert!(a > 0.0, "reverse move without density");
             if let Some(c) = cell(y.x[1].p) {
                 obs[c] += 1.0;
@@ -239,9 +239,12 @@ fn lens_and_caustic_perturbations_follow_their_densities() {
     let (mut a_obs, mut n) = (vec![0.0; bins], 0.0);
     let mut y = VeachPath::default();
     let w_old = (x.x[1].p.as_dvec3() - x.x[0].p.as_dvec3()).normalize();
+    // Veach's range: the lens perturbation's raster distances as angles from the camera,
+    // times the eye distance over the light-side length.
+    let range = perturb::caustic_range(&b.scene.camera, &x, 0);
     for _ in 0..40_000 {
         let mut ctx = b.ctx();
-        let Outcome::Proposed { a } = perturb::lens(&mut ctx, &x, &mut y) else {
+        let Outcome::Proposed { ratio: a } = perturb::lens(&mut ctx, &x, &mut y) else {
             panic!("every lens perturbation of the plane's centre path is valid");
         };
         assert!(a > 0.0);
@@ -255,54 +258,98 @@ fn lens_and_caustic_perturbations_follow_their_densities() {
             // In f64 and by atan2: acos of an f32 dot product cannot resolve 1e-4 rad.
             let w = (y.x[1].p.as_dvec3() - y.x[0].p.as_dvec3()).normalize();
             let theta = w.cross(w_old).length().atan2(w.dot(w_old)) as f32;
-            let u = (theta / CAUSTIC_ANGLES.lo).ln() / (CAUSTIC_ANGLES.hi / CAUSTIC_ANGLES.lo).ln();
+            assert!(
+                theta >= range.lo * 0.999 && theta <= range.hi * 1.001,
+                "angle {theta} outside {range:?}"
+            );
+            let u = (theta / range.lo).ln() / (range.hi / range.lo).ln();
             a_obs[((u * bins as f32) as usize).min(bins - 1)] += 1.0;
             n += 1.0;
         }
     }
-    let flat = |total: f64| vec![total / bins as f64; bins];
-    for (name, obs, total) in [
-        ("radius", &r_obs, 40_000.0),
-        ("angle", &phi_obs, 40_000.0),
-        ("caustic angle", &a_obs, n),
+    let flat = |total: f64, k: usize| vec![total / bins as f64; k];
+    // The largest caustic angles are also rejected where they fall outside the reverse
+    // move's range (y's eye / light distance ratio is a few percent off x's); the lower 80%
+    // of the log range is far from it and must be flat.
+    let low: f64 = a_obs[..8].iter().sum();
+    for (name, obs, expect) in [
+        ("radius", &r_obs[..], flat(40_000.0, bins)),
+        ("angle", &phi_obs[..], flat(40_000.0, bins)),
+        ("caustic angle", &a_obs[..8], flat(low * 10.0 / 8.0, 8)),
     ] {
-        let (s, dof) = chi2(obs, &flat(total));
+        let (s, dof) = chi2(obs, &expect);
         eprintln!("{name}: chi2 {s:.1} on {dof} dof");
         assert!(
             s < chi2_bound(dof),
             "{name}: chi2 {s} on {dof} dof: {obs:?}"
         );
     }
+    let top = a_obs[9] / (low / 8.0);
+    assert!(
+        top > 0.6 && top < 1.05,
+        "top caustic angle bin at {top} of the flat share"
+    );
     // Caustic proposals whose image point leaves the window are lost; the angles of the
-    // smallest perturbations (1e-4 rad at the light) never do.
+    // smallest perturbations never do.
     assert!(n > 30_000.0, "{n} caustic proposals");
 }
 
-/// Lens subpath mutation: raster positions are stratified over the window (every 8x8
-/// block of a 32x32 image gets its share within a few samples, far tighter than random).
+/// Lens subpath mutation: the i-th raster points of all chains form one shifted lattice
+/// (every 8x8 block of a 32x32 image gets its share within a few samples, far tighter than
+/// random), while one chain's points over i are independent and uniform (a chi-square over
+/// the blocks; consecutive points uncorrelated), which is what T assumes.
 #[test]
-fn lens_subpath_mutation_stratifies_the_image() {
+fn lens_subpath_points_are_stratified_across_chains_and_uniform_per_chain() {
     let mut b = Chain::new(scene_from_text("plane.toml", POINT_LIGHT_PLANE), 1);
     let x = b.start(3, glam::Vec2::new(16.0, 16.0));
-    let mut counts = vec![0.0f64; 16];
     let mut y = VeachPath::default();
-    let n = 16_000;
-    for i in 0..n {
-        let u = lens_subpath::stratified(glam::Vec2::new(0.3, 0.7), i);
-        let mut ctx = b.ctx();
-        if let Outcome::Proposed { a } = lens_subpath::propose(&mut ctx, &x, &mut y, u) {
-            assert!(a > 0.0);
-            let r = y.raster;
-            if r.x >= 0.0 && r.y >= 0.0 && r.x < 32.0 && r.y < 32.0 {
-                counts[(r.y as usize / 8) * 4 + r.x as usize / 8] += 1.0;
+    let n = 16_000u64;
+    let mut blocks = |pts: &mut dyn FnMut(u64) -> glam::Vec2| {
+        let mut counts = vec![0.0f64; 16];
+        for i in 0..n {
+            let mut ctx = b.ctx();
+            if let Outcome::Proposed { ratio: a } =
+                lens_subpath::propose(&mut ctx, &x, &mut y, pts(i))
+            {
+                assert!(a > 0.0);
+                let r = y.raster;
+                if r.x >= 0.0 && r.y >= 0.0 && r.x < 32.0 && r.y < 32.0 {
+                    counts[(r.y as usize / 8) * 4 + r.x as usize / 8] += 1.0;
+                }
             }
         }
+        counts
+    };
+    // Across chains at one proposal index.
+    let across = blocks(&mut |j| lens_subpath::lattice_point(1, j, 5));
+    let mean = across.iter().sum::<f64>() / 16.0;
+    for c in &across {
+        // Poisson noise would be ~sqrt(900) = 30; the lattice keeps it near 1.
+        assert!((c - mean).abs() < 8.0, "block counts {across:?}");
     }
-    let mean = counts.iter().sum::<f64>() / 16.0;
-    for c in &counts {
-        // Poisson noise would be ~sqrt(900) = 30; stratification keeps it near 1.
-        assert!((c - mean).abs() < 8.0, "block counts {counts:?}");
+    // One chain over its proposals: uniform, no tighter than chance (chi-square in range).
+    let along = blocks(&mut |i| lens_subpath::lattice_point(1, 3, i));
+    let mean = along.iter().sum::<f64>() / 16.0;
+    let (s, dof) = chi2(&along, &[mean; 16]);
+    assert!(
+        s < chi2_bound(dof) && s > 2.0,
+        "chi2 {s} on {dof}: {along:?}"
+    );
+    // Consecutive points of one chain are uncorrelated (a lattice sequence would be 1).
+    let k = 20_000u64;
+    let (mut sxy, mut sx, mut sxx) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..k {
+        let (p, q) = (
+            lens_subpath::lattice_point(1, 3, i).x as f64,
+            lens_subpath::lattice_point(1, 3, i + 1).x as f64,
+        );
+        sxy += p * q;
+        sx += p;
+        sxx += p * p;
     }
+    let m = sx / k as f64;
+    let r = (sxy / k as f64 - m * m) / (sxx / k as f64 - m * m);
+    assert!(r.abs() < 4.0 / (k as f64).sqrt(), "lag-1 correlation {r}");
 }
 
 /// Furnace (Kd = 0.5, Le = 0.5, radiance 1 - 0.5^(D+1) at depth D): mean within 2%, every
@@ -474,9 +521,9 @@ fn multi_chain_perturbation_keeps_its_form() {
     let (mut proposed, mut bins) = (0, vec![0.0; 5]);
     for _ in 0..20_000 {
         let mut ctx = b.ctx();
-        if let Outcome::Proposed { a } = perturb::multi_chain(&mut ctx, &x, &mut y) {
+        if let Outcome::Proposed { ratio: a } = perturb::multi_chain(&mut ctx, &x, &mut y) {
             let r = ctx.record;
-            assert!(a > 0.0 && a <= 1.0);
+            assert!(a > 0.0 && a.is_finite());
             assert_eq!(y.len(), x.len(), "form kept");
             assert!(y.delta == x.delta, "same S/D sequence");
             assert!(

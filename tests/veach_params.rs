@@ -61,7 +61,11 @@ fn addition_lengths_centre_on_the_deletion() {
 
 #[test]
 fn log_uniform_densities_integrate_to_one() {
-    for d in [lens_radii(640, 480), CAUSTIC_ANGLES] {
+    for d in [
+        lens_radii(640, 480),
+        MULTI_CHAIN_ANGLES,
+        caustic_angles(640, 480, 1e-3, 2.0, 5.0),
+    ] {
         assert!(d.lo < d.hi);
         assert_eq!(d.sample(0.0), d.lo);
         assert!((d.sample(1.0) - d.hi).abs() <= 1e-5 * d.hi);

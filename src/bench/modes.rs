@@ -86,13 +86,21 @@ impl ModeSpec {
                     needs(self.mode == Mode::Veach, "veach")?;
                     s.mlt.direct = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
                 }
+                "mutation-select" => {
+                    needs(self.mode == Mode::Veach, "veach")?;
+                    s.mlt.mutation_select = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
+                }
+                "lens-subpath-points" => {
+                    needs(self.mode == Mode::Veach, "veach")?;
+                    s.mlt.lens_points = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
+                }
                 "direct-spp" => {
                     needs(self.mode == Mode::Veach, "veach")?;
                     s.mlt.direct_spp = v.parse().map_err(|_| num())?;
                 }
                 _ => {
                     return Err(bad(
-                        "unknown key (max-depth, filter, large-step, small-step, bootstrap, chains, kelemen-weights, mutations, direct, direct-spp)",
+                        "unknown key (max-depth, filter, large-step, small-step, bootstrap, chains, kelemen-weights, mutations, mutation-select, lens-subpath-points, direct, direct-spp)",
                     ));
                 }
             }

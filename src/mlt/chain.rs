@@ -13,8 +13,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// One Markov chain.
 pub struct Chain {
-    pub target: usize,
-    /// b_k of the chain's target and 1 / (chains of that target).
+    /// The bootstrap's b_k of the chain's target (Kelemen's weights need it) and
+    /// 1 / (chains of that target).
     pub b: f32,
     pub inv_chains: f32,
     pub sampler: PrimarySample,
@@ -23,10 +23,17 @@ pub struct Chain {
     pub proposal: Contributions,
 }
 
-/// Per-group accumulators.
+/// Per-group accumulators. A group's chains share one target (an mmlt depth), so that its
+/// film, kept in units of b_k (expected-value splats of 1 / f per chain), can be scaled by
+/// that target's b_k as refined by the large steps when the render ends.
 pub struct Group {
+    pub target: usize,
     pub chains: Vec<Chain>,
     pub film: Film,
+    /// Large steps' f: each is an independent sample of the target (a fresh uniform primary
+    /// sample), so their mean estimates b_k as the bootstrap's does. Sum, sum of squares,
+    /// count.
+    pub large_f: (f64, f64, u64),
     pub counters: Counters,
     pub small: (u64, u64),
     pub large: (u64, u64),
@@ -36,8 +43,8 @@ pub struct Group {
     /// This mutation's (region, luminance) sums: only the regions it splatted into (a few),
     /// so the bookkeeping costs nothing where nothing lands.
     pub scratch_region: Vec<(usize, f64)>,
-    /// `--debug-images`: one film per target (path depth) and the chains' visit counts.
-    pub debug: Option<(Vec<Film>, Vec<f32>)>,
+    /// `--debug-images`: the chains' visit counts.
+    pub visits: Option<Vec<f32>>,
 }
 
 fn region_of(r: glam::Vec2, w: f32, h: f32) -> usize {
@@ -47,15 +54,22 @@ fn region_of(r: glam::Vec2, w: f32, h: f32) -> usize {
 }
 
 impl Group {
-    /// Splat `c` with weight `w` (per unit of f) and add it to this mutation's region sums.
-    fn splat(&mut self, c: &Contributions, w: f32, wh: (f32, f32), target: usize) {
+    /// Splat `c` with weight `w` (per unit of f) and add it to this mutation's region sums;
+    /// a weight or value that is not finite (f so small that 1 / f overflows) is counted and
+    /// dropped, never splatted.
+    fn splat(&mut self, c: &Contributions, w: f64, wh: (f32, f32)) {
+        if !w.is_finite() || w > f32::MAX as f64 {
+            self.counters.nonfinite += 1;
+            return;
+        }
         for r in &c.records {
             let p = r.raster.expect("MLT contributions are splats");
-            let v = r.value * w;
-            self.film.splat(p, v);
-            if let Some((films, _)) = &mut self.debug {
-                films[target].splat(p, v);
+            let v = r.value * w as f32;
+            if !v.is_valid() {
+                self.counters.nonfinite += 1;
+                continue;
             }
+            self.film.splat(p, v);
             let k = region_of(p, wh.0, wh.1);
             let y = v.luminance() as f64;
             match self.scratch_region.iter_mut().find(|e| e.0 == k) {
@@ -83,7 +97,7 @@ impl Group {
                 let large = ch.sampler.is_large_step();
                 evaluate(
                     scene,
-                    targets[ch.target],
+                    targets[self.target],
                     window,
                     &mut ch.sampler,
                     &mut scratch,
@@ -91,25 +105,42 @@ impl Group {
                     &mut ch.proposal,
                 );
                 let (fx, fy) = (ch.current.f, ch.proposal.f);
+                if large {
+                    let f = fy as f64;
+                    self.large_f.0 += f;
+                    self.large_f.1 += f * f;
+                    self.large_f.2 += 1;
+                }
                 let a = if fx > 0.0 { (fy / fx).min(1.0) } else { 1.0 };
-                // Expected-value splatting (or Kelemen's large-step weighting, in units of b).
+                // Expected-value splatting in units of b_k (the film is scaled by b_k at the
+                // end), or Kelemen's large-step weighting with the bootstrap's b_k.
                 let (wy, wx) = if ms.kelemen_weights {
-                    let p = ms.large_step;
-                    let guard = |num: f32, den: f32| if den > 0.0 { num / den } else { 0.0 };
-                    let wy = guard(a + if large { 1.0 } else { 0.0 }, fy / ch.b + p);
-                    let wx = guard(1.0 - a, fx / ch.b + p);
-                    (wy * ch.inv_chains, wx * ch.inv_chains)
+                    let p = ms.large_step as f64;
+                    let (a, b) = (a as f64, ch.b as f64);
+                    let guard = |num: f64, den: f64| if den > 0.0 { num / den } else { 0.0 };
+                    let wy = guard(a + if large { 1.0 } else { 0.0 }, fy as f64 / b + p);
+                    let wx = guard(1.0 - a, fx as f64 / b + p);
+                    let s = ch.inv_chains as f64;
+                    (wy * s, wx * s)
                 } else {
-                    let s = ch.b * ch.inv_chains;
-                    let wy = if fy > 0.0 { a / fy * s } else { 0.0 };
-                    let wx = if fx > 0.0 { (1.0 - a) / fx * s } else { 0.0 };
+                    let s = ch.inv_chains as f64;
+                    let wy = if fy > 0.0 {
+                        a as f64 / fy as f64 * s
+                    } else {
+                        0.0
+                    };
+                    let wx = if fx > 0.0 {
+                        (1.0 - a as f64) / fx as f64 * s
+                    } else {
+                        0.0
+                    };
                     (wy, wx)
                 };
                 if wy > 0.0 {
-                    self.splat(&ch.proposal, wy, wh, ch.target);
+                    self.splat(&ch.proposal, wy, wh);
                 }
                 if wx > 0.0 {
-                    self.splat(&ch.current, wx, wh, ch.target);
+                    self.splat(&ch.current, wx, wh);
                 }
                 for &(k, v) in &self.scratch_region {
                     self.region_sum[k] += v;
@@ -130,7 +161,7 @@ impl Group {
                 } else {
                     ch.sampler.reject();
                 }
-                if let Some((_, visits)) = &mut self.debug {
+                if let Some(visits) = &mut self.visits {
                     let r = ch.current.raster;
                     if r.x >= 0.0 && r.y >= 0.0 && r.x < wh.0 && r.y < wh.1 {
                         visits[r.y as usize * wh.0 as usize + r.x as usize] += 1.0;

@@ -65,6 +65,10 @@ pub struct MltSettings {
     pub debug_images: bool,
     /// veach: the fixed mutation mixture (`--mutations`).
     pub mutations: crate::veach::params::MutationMix,
+    /// veach: how each iteration picks its mutation (`--mutation-select`).
+    pub mutation_select: crate::veach::select::MutationSelect,
+    /// veach: the lens subpath mutation's raster points (`--lens-subpath-points`).
+    pub lens_points: crate::veach::lens_subpath::LensPoints,
     /// veach: who renders direct illumination (`--direct`).
     pub direct: DirectKind,
     /// veach `--direct separate`: samples per pixel of the direct-lighting pass.
@@ -100,6 +104,8 @@ impl Default for MltSettings {
             keep_groups: false,
             debug_images: false,
             mutations: crate::veach::params::MutationMix::default(),
+            mutation_select: Default::default(),
+            lens_points: Default::default(),
             direct: DirectKind::Mlt,
             direct_spp: 16,
             check: cfg!(debug_assertions),
@@ -229,7 +235,7 @@ pub fn render(
         _ => return Err("mlt::render needs --mode pssmlt or mmlt".into()),
     };
     let per_target = (ms.bootstrap / targets.len()).max(1);
-    let mut boots: Vec<Bootstrap> = targets
+    let boots: Vec<Bootstrap> = targets
         .iter()
         .enumerate()
         .map(|(i, &t)| {
@@ -245,22 +251,6 @@ pub fn render(
             )
         })
         .collect();
-    // A depth whose share of the bootstrap found no light would get no chain and be missing
-    // from the image: give it one more try with four times the samples (fresh seeds).
-    for (i, bt) in boots.iter_mut().enumerate() {
-        if bt.b == 0.0 && targets.len() > 1 {
-            *bt = Bootstrap::run(
-                scene,
-                targets[i],
-                (targets.len() + i) as u64,
-                4 * per_target,
-                settings.seed,
-                &window,
-                max_depth,
-                &mut counters,
-            );
-        }
-    }
     stats.bootstrap_samples = boots.iter().map(|b| b.f.len()).sum();
     stats.depths_without_light = boots
         .iter()
@@ -317,31 +307,29 @@ pub fn render(
 
     let total_mutations = settings.spp as u64 * w as u64 * h as u64;
     let per_chain = (total_mutations / total_chains as u64).max(1);
-    let groups_n = GROUPS.min(total_chains);
-    let mut groups: Vec<Group> = (0..groups_n)
-        .map(|_| Group {
+    let layout = group_layout(&alloc, ms.keep_groups);
+    let mut groups: Vec<Group> = layout
+        .iter()
+        .map(|&(target, _)| Group {
+            target,
             chains: Vec::new(),
             film: Film::new(w, h, filter.clone()),
             counters: Counters::default(),
+            large_f: (0.0, 0.0, 0),
             small: (0, 0),
             large: (0, 0),
             region_sum: vec![0.0; REGIONS * REGIONS],
             region_sq: vec![0.0; REGIONS * REGIONS],
             scratch_region: Vec::new(),
-            debug: ms.debug_images.then(|| {
-                (
-                    (0..targets.len())
-                        .map(|_| Film::new(w, h, filter.clone()))
-                        .collect(),
-                    vec![0.0; (w * h) as usize],
-                )
-            }),
+            visits: ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
         })
         .collect();
     let mut chain_id = 0usize;
     let mut scratch = BdptScratch::new(max_depth);
+    let mut first_group = 0;
     for (ti, &n) in alloc.iter().enumerate() {
         let boot = &boots[ti];
+        let gn = layout.iter().filter(|g| g.0 == ti).count();
         for j in 0..n {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(hash_u64(&[
                 settings.seed,
@@ -371,9 +359,8 @@ pub fn render(
             if (current.f - expect).abs() > 1e-4 * expect.abs().max(1e-20) {
                 stats.replay_mismatches += 1;
             }
-            // Deal each target's chains evenly over the groups.
-            groups[j % groups_n].chains.push(Chain {
-                target: ti,
+            // Deal each target's chains evenly over its groups.
+            groups[first_group + j % gn.max(1)].chains.push(Chain {
                 b: boot.b as f32,
                 inv_chains: 1.0 / n as f32,
                 sampler,
@@ -383,6 +370,7 @@ pub fn render(
             });
             chain_id += 1;
         }
+        first_group += gn;
     }
     if !stats.depths_without_light.is_empty() && b > 0.0 {
         eprintln!(
@@ -410,63 +398,94 @@ pub fn render(
         },
         |groups, done| {
             plan.at_boundary(start.elapsed().as_secs_f64(), || {
-                snapshot_state(groups, &counters, &filter, (w, h), done)
+                let units = Refined::new(&boots, groups, ms.kelemen_weights).units;
+                snapshot_state(groups, &units, &counters, &filter, (w, h), done)
             })
         },
     );
 
-    // Merge in group order.
-    let mut film = Film::new(w, h, filter.clone());
+    // Merge in group order, each group's film times its target's b_k (refined).
+    let refined = Refined::new(&boots, &groups, ms.kelemen_weights);
+    let scale = mutation_scale(w, h, done) as f64;
+    let film = merged(&groups, &refined.units, &filter, (w, h), None);
     let mut rs = vec![0.0f64; REGIONS * REGIONS];
     let mut rq = vec![0.0f64; REGIONS * REGIONS];
     let mut region_groups: Vec<(Vec<f64>, u64)> = Vec::new();
+    // The batch-means ESS over the groups of the target with the most chains (exchangeable
+    // batches; for pssmlt, every group).
+    let ess_target = (0..alloc.len()).max_by_key(|&i| (alloc[i], usize::MAX - i));
     for g in &groups {
-        film.add_film(&g.film);
         counters.add(&g.counters);
         stats.small_steps += g.small.0;
         stats.small_accepted += g.small.1;
         stats.large_steps += g.large.0;
         stats.large_accepted += g.large.1;
-        for k in 0..rs.len() {
-            rs[k] += g.region_sum[k];
-            rq[k] += g.region_sq[k];
+        if Some(g.target) == ess_target {
+            for k in 0..rs.len() {
+                rs[k] += g.region_sum[k];
+                rq[k] += g.region_sq[k];
+            }
+            region_groups.push((g.region_sum.clone(), g.chains.len() as u64 * done));
         }
-        region_groups.push((g.region_sum.clone(), g.chains.len() as u64 * done));
     }
+    let ess_mutations = ess_target.map_or(0, |t| alloc[t] as u64 * done);
     stats.mutations = done * total_chains as u64;
     stats.mutations_per_chain = done;
     stats.acceptance_small = stats.small_accepted as f64 / stats.small_steps.max(1) as f64;
     stats.acceptance_large = stats.large_accepted as f64 / stats.large_steps.max(1) as f64;
-    stats.effective_sample_size = effective_sample_size(&rs, &rq, &region_groups, stats.mutations);
+    stats.effective_sample_size = effective_sample_size(&rs, &rq, &region_groups, ess_mutations);
+    stats.b_bootstrap = stats.b;
+    stats.b_se_bootstrap = stats.b_se;
+    stats.b = refined.b.iter().sum();
+    stats.b_se = refined.b_se.iter().map(|s| s * s).sum::<f64>().sqrt();
+    stats.b_samples = refined.samples.iter().sum();
     stats.targets = boots
         .iter()
         .zip(&alloc)
-        .map(|(bt, &n)| TargetStats {
+        .enumerate()
+        .map(|(i, (bt, &n))| TargetStats {
             depth: match bt.target {
                 Target::Pssmlt { max_depth } => max_depth,
                 Target::Mmlt { depth } => depth,
             },
-            b: bt.b,
-            b_se: bt.b_se,
+            b: refined.b[i],
+            b_se: refined.b_se[i],
+            b_bootstrap: bt.b,
+            b_se_bootstrap: bt.b_se,
+            b_samples: refined.samples[i],
             chains: n,
             mutations: n as u64 * done,
         })
         .collect();
-    let scale = mutation_scale(w, h, done);
-    let pixels: Vec<Rgb> = film.image(scale);
-    let layers = group_layers(ms.keep_groups, groups.iter().map(|g| &g.film), scale);
+    let pixels: Vec<Rgb> = film.image_f64(scale);
+    let layers = if ms.keep_groups {
+        // Batch j: the j-th group of every target (each has GROUPS), a full estimate.
+        (0..GROUPS)
+            .map(|j| {
+                merged(&groups, &refined.units, &filter, (w, h), Some(j))
+                    .image_f64(scale * GROUPS as f64)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     // Debug images: per-target films merged in group order; visits per pixel relative to
     // the mean (1 = the chains' time spread uniformly).
     let debug = ms.debug_images.then(|| {
-        let mut per_target: Vec<Film> = (0..targets.len())
-            .map(|_| Film::new(w, h, filter.clone()))
+        let per_target = (0..targets.len())
+            .map(|t| {
+                let units: Vec<f64> = refined
+                    .units
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &u)| if i == t { u } else { 0.0 })
+                    .collect();
+                merged(&groups, &units, &filter, (w, h), None).image_f64(scale)
+            })
             .collect();
         let mut visits = vec![0.0f32; (w * h) as usize];
         for g in &groups {
-            if let Some((films, v)) = &g.debug {
-                for (a, b) in per_target.iter_mut().zip(films) {
-                    a.add_film(b);
-                }
+            if let Some(v) = &g.visits {
                 for (a, b) in visits.iter_mut().zip(v) {
                     *a += b;
                 }
@@ -474,7 +493,7 @@ pub fn render(
         }
         let mean_visits = (stats.mutations as f64 / (w as f64 * h as f64)).max(1e-30) as f32;
         DebugImages {
-            per_target: per_target.iter().map(|f| f.image(scale)).collect(),
+            per_target,
             visits: visits.iter().map(|v| Rgb::splat(v / mean_visits)).collect(),
             group_visits: Vec::new(),
         }
@@ -500,29 +519,127 @@ pub fn render(
 }
 
 /// The image and figures after `done` mutations per chain (a `--snapshots` budget passed):
-/// the groups' films merged in order and normalised as at the end.
+/// the groups' films merged in order and normalised as at the end (with b_k as refined so
+/// far).
 fn snapshot_state(
     groups: &[Group],
+    units: &[f64],
     counters: &Counters,
     filter: &Filter,
     (w, h): (u32, u32),
     done: u64,
 ) -> State {
-    let mut film = Film::new(w, h, filter.clone());
+    let film = merged(groups, units, filter, (w, h), None);
     let mut c = *counters;
     let (mut steps, mut accepted, mut chains) = (0u64, 0u64, 0u64);
     for g in groups {
-        film.add_film(&g.film);
         c.add(&g.counters);
         steps += g.small.0 + g.large.0;
         accepted += g.small.1 + g.large.1;
         chains += g.chains.len() as u64;
     }
     State {
-        pixels: film.image(mutation_scale(w, h, done)),
+        pixels: film.image_f64(mutation_scale(w, h, done) as f64),
         samples: done * chains,
         rays: c.rays,
         shadow_rays: c.shadow_rays,
         acceptance: Some(accepted as f64 / steps.max(1) as f64),
+    }
+}
+
+/// The groups' films added in group order, each times `units[its target]`; with `batch`,
+/// only the groups that are that batch's (the j-th group of each target).
+fn merged(
+    groups: &[Group],
+    units: &[f64],
+    filter: &Filter,
+    (w, h): (u32, u32),
+    batch: Option<usize>,
+) -> Film {
+    let mut film = Film::new(w, h, filter.clone());
+    let mut index = vec![0usize; units.len()];
+    for g in groups {
+        let j = index[g.target];
+        index[g.target] += 1;
+        if batch.is_none_or(|b| b == j) && units[g.target] != 0.0 {
+            film.add_film_scaled(&g.film, units[g.target]);
+        }
+    }
+    film
+}
+
+/// The chain groups as (target, chains): each target's chains in groups of their own, about
+/// [`GROUPS`] in all, in proportion to its chains (at least one, at most one per chain);
+/// with `keep_groups` exactly [`GROUPS`] per target (its chains are a multiple of it), so
+/// that the j-th groups of all targets together are the j-th of [`GROUPS`] exchangeable
+/// batches.
+fn group_layout(alloc: &[usize], keep_groups: bool) -> Vec<(usize, usize)> {
+    let total: usize = alloc.iter().sum();
+    let mut out = Vec::new();
+    for (t, &n) in alloc.iter().enumerate() {
+        if n == 0 {
+            continue;
+        }
+        let g = if keep_groups {
+            GROUPS.min(n)
+        } else {
+            ((GROUPS * n) as f64 / total as f64)
+                .round()
+                .clamp(1.0, n as f64) as usize
+        };
+        for j in 0..g {
+            out.push((t, n / g + usize::from(j < n % g)));
+        }
+    }
+    out
+}
+
+/// b_k refined by the large steps (Kelemen 2002 sec. 4; Tungsten's MMLT): the bootstrap's
+/// samples and every large step's f are independent samples of target k, so their pooled
+/// mean estimates b_k with the standard error of the pooled samples.
+struct Refined {
+    b: Vec<f64>,
+    b_se: Vec<f64>,
+    samples: Vec<u64>,
+    /// What each target's group films are multiplied by: b_k (expected-value splats are in
+    /// units of b_k), or 1 with Kelemen's weights (those splats carry the bootstrap's b_k
+    /// already, and their large-step part needs none).
+    units: Vec<f64>,
+}
+
+impl Refined {
+    fn new(boots: &[Bootstrap], groups: &[Group], kelemen: bool) -> Self {
+        let mut sums: Vec<(f64, f64, u64)> = boots
+            .iter()
+            .map(|bt| {
+                let s: f64 = bt.f.iter().map(|&f| f as f64).sum();
+                let q: f64 = bt.f.iter().map(|&f| (f as f64).powi(2)).sum();
+                (s, q, bt.f.len() as u64)
+            })
+            .collect();
+        if !kelemen {
+            for g in groups {
+                let t = &mut sums[g.target];
+                t.0 += g.large_f.0;
+                t.1 += g.large_f.1;
+                t.2 += g.large_f.2;
+            }
+        }
+        let mut r = Refined {
+            b: Vec::new(),
+            b_se: Vec::new(),
+            samples: Vec::new(),
+            units: Vec::new(),
+        };
+        for (s, q, n) in sums {
+            let nn = n.max(1) as f64;
+            let b = s / nn;
+            let var = ((q - nn * b * b) / (nn - 1.0).max(1.0)).max(0.0);
+            r.b.push(b);
+            r.b_se.push((var / nn).sqrt());
+            r.samples.push(n);
+            r.units.push(if kelemen { 1.0 } else { b });
+        }
+        r
     }
 }

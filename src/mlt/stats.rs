@@ -17,8 +17,13 @@ pub struct DebugImages {
 #[derive(Clone, Debug, Serialize)]
 pub struct TargetStats {
     pub depth: u32,
+    /// b_k and its standard error from the bootstrap and every large step (what the image
+    /// is normalised by), and from the bootstrap alone; the samples pooled.
     pub b: f64,
     pub b_se: f64,
+    pub b_bootstrap: f64,
+    pub b_se_bootstrap: f64,
+    pub b_samples: u64,
     pub chains: usize,
     pub mutations: u64,
 }
@@ -33,8 +38,14 @@ pub struct MltStats {
     pub depths_without_light: Vec<u32>,
     pub mutations: u64,
     pub mutations_per_chain: u64,
+    /// b = sum of b_k with its standard error: pssmlt and mmlt refine it with every large
+    /// step (an independent sample); veach's is the bootstrap's.
     pub b: f64,
     pub b_se: f64,
+    /// b and its standard error from the bootstrap alone, and the samples b pools.
+    pub b_bootstrap: f64,
+    pub b_se_bootstrap: f64,
+    pub b_samples: u64,
     pub targets: Vec<TargetStats>,
     pub small_steps: u64,
     pub small_accepted: u64,

@@ -199,11 +199,11 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     };
     let num = lum(kept * qy);
     let a = match x.q_sampled((l + 1) as usize, m - 1, rev) {
-        Some(qx) if lum(kept * qx) > 0.0 => (num / lum(kept * qx)).min(1.0),
+        Some(qx) if lum(kept * qx) > 0.0 => num / lum(kept * qx),
         _ => 0.0,
     };
     y.color = color;
-    Outcome::Proposed { a }
+    Outcome::Proposed { ratio: a }
 }
 
 /// Join the new light-side vertices (already in `y.x`) to the new eye-side ones
@@ -258,5 +258,5 @@ fn assemble(
     } else if !y.connectible(0) {
         return Outcome::Rejected;
     }
-    Outcome::Proposed { a: 0.0 }
+    Outcome::Proposed { ratio: 0.0 }
 }

@@ -10,11 +10,12 @@
 //! and the two images are added (Veach 11.5).
 
 use super::check;
-use super::lens_subpath::{self, stratified};
+use super::lens_subpath::{self, LensPoints, lattice_point};
 use super::local::{ChainRng, Ctx};
 use super::params::{Mutation, MutationMix};
 use super::path::VeachPath;
 use super::seed::{SeedSpec, Seeds};
+use super::select::MutationSelect;
 use super::stats::VeachStats;
 use super::{Outcome, bidir, perturb};
 use crate::color::Rgb;
@@ -49,10 +50,12 @@ pub fn applies(scene: &Scene, m: Mutation, max_depth: u32) -> bool {
 }
 
 struct PathChain {
+    /// The chain's number in the run: its place in the lens subpath lattice.
+    id: u64,
     rng: ChainRng,
     current: VeachPath,
     proposal: VeachPath,
-    lens_shift: Vec2,
+    /// Lens subpath proposals made so far (the lattice's shift index).
     lens_index: u64,
 }
 
@@ -71,6 +74,9 @@ struct Run<'a> {
     scene: &'a Scene,
     window: RasterWindow,
     mix: MutationMix,
+    select: MutationSelect,
+    lens_points: LensPoints,
+    seed: u64,
     min_edges: usize,
     max_edges: usize,
     /// b / chains: each splat's weight per unit acceptance.
@@ -82,61 +88,16 @@ impl Group {
     fn run(&mut self, run: &Run, iterations: u64) {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
-        for ch in self.chains.iter_mut() {
+        let mut chains = std::mem::take(&mut self.chains);
+        for ch in chains.iter_mut() {
             for _ in 0..iterations {
-                let m = run.mix.sample(ch.rng.uniform());
-                let mi = Mutation::ALL.iter().position(|&x| x == m).expect("listed");
-                let mut ctx = Ctx {
-                    scene: run.scene,
-                    window: run.window,
-                    min_edges: run.min_edges,
-                    max_edges: run.max_edges,
-                    rng: &mut ch.rng,
-                    counters: &mut self.counters,
-                    pdfs: &mut pdfs,
-                    eye: &mut eye,
-                    record: Default::default(),
-                };
-                let (x, y) = (&ch.current, &mut ch.proposal);
-                let outcome = match m {
-                    Mutation::Bidirectional => bidir::propose(&mut ctx, x, y),
-                    Mutation::Lens => perturb::lens(&mut ctx, x, y),
-                    Mutation::Caustic => perturb::caustic(&mut ctx, x, y),
-                    Mutation::MultiChain => perturb::multi_chain(&mut ctx, x, y),
-                    Mutation::LensSubpath => {
-                        let u = stratified(ch.lens_shift, ch.lens_index);
-                        ch.lens_index += 1;
-                        lens_subpath::propose(&mut ctx, x, y, u)
+                let u = ch.rng.uniform();
+                match run.select.choose(&run.mix, &ch.current, u) {
+                    Some(m) => self.step(run, ch, m, &mut pdfs, &mut eye),
+                    None => {
+                        self.stats.none_applicable += 1;
+                        splat(&mut self.film, &ch.current, run.splat);
                     }
-                };
-                let st = &mut self.stats.mutations[mi];
-                st.proposed += 1;
-                let a = match outcome {
-                    Outcome::NotApplicable => {
-                        st.not_applicable += 1;
-                        0.0
-                    }
-                    Outcome::Rejected => {
-                        st.rejected_early += 1;
-                        0.0
-                    }
-                    Outcome::Proposed { a } => {
-                        st.a_sum += a;
-                        if run.check {
-                            check::verify(&mut ctx, m, x, y, a, &mut self.stats);
-                        }
-                        a
-                    }
-                };
-                if a > 0.0 {
-                    splat(&mut self.film, y, a * run.splat);
-                }
-                if a < 1.0 {
-                    splat(&mut self.film, &ch.current, (1.0 - a) * run.splat);
-                }
-                if a > 0.0 && ch.rng.uniform_f64() < a {
-                    self.stats.mutations[mi].accepted += 1;
-                    std::mem::swap(&mut ch.current, &mut ch.proposal);
                 }
                 if let Some(v) = &mut self.visits {
                     let r = ch.current.raster;
@@ -151,6 +112,84 @@ impl Group {
                 }
                 self.stats.depth_counts[d] += 1;
             }
+        }
+        self.chains = chains;
+    }
+
+    /// One proposal of mutation `m` from the chain's current path x: splat the proposal y
+    /// with its acceptance probability a and x with 1 - a (expected values, Veach 11.3.2),
+    /// then move to y with probability a.
+    fn step(
+        &mut self,
+        run: &Run,
+        ch: &mut PathChain,
+        m: Mutation,
+        pdfs: &mut PathPdfs,
+        eye: &mut Vec<crate::path::Vertex>,
+    ) {
+        let mi = Mutation::ALL.iter().position(|&x| x == m).expect("listed");
+        let u_lens = match (m, run.lens_points) {
+            (Mutation::LensSubpath, LensPoints::Stratified) => {
+                let u = lattice_point(run.seed, ch.id, ch.lens_index);
+                ch.lens_index += 1;
+                Some(u)
+            }
+            (Mutation::LensSubpath, LensPoints::Uniform) => {
+                Some(Vec2::new(ch.rng.uniform(), ch.rng.uniform()))
+            }
+            _ => None,
+        };
+        let mut ctx = Ctx {
+            scene: run.scene,
+            window: run.window,
+            min_edges: run.min_edges,
+            max_edges: run.max_edges,
+            rng: &mut ch.rng,
+            counters: &mut self.counters,
+            pdfs,
+            eye,
+            record: Default::default(),
+        };
+        let (x, y) = (&ch.current, &mut ch.proposal);
+        let outcome = match m {
+            Mutation::Bidirectional => bidir::propose(&mut ctx, x, y),
+            Mutation::Lens => perturb::lens(&mut ctx, x, y),
+            Mutation::Caustic => perturb::caustic(&mut ctx, x, y),
+            Mutation::MultiChain => perturb::multi_chain(&mut ctx, x, y),
+            Mutation::LensSubpath => {
+                lens_subpath::propose(&mut ctx, x, y, u_lens.expect("drawn above"))
+            }
+        };
+        let st = &mut self.stats.mutations[mi];
+        st.proposed += 1;
+        let a = match outcome {
+            Outcome::NotApplicable => {
+                st.not_applicable += 1;
+                0.0
+            }
+            Outcome::Rejected => {
+                st.rejected_early += 1;
+                0.0
+            }
+            Outcome::Proposed { ratio } => {
+                let a = (ratio * run.select.ratio(&run.mix, m, x, y)).min(1.0);
+                let a = if a.is_finite() { a } else { 0.0 };
+                self.stats.mutations[mi].a_sum += a;
+                if run.check {
+                    check::verify(&mut ctx, m, x, y, ratio.min(1.0), &mut self.stats);
+                }
+                a
+            }
+        };
+        if a > 0.0 {
+            splat(&mut self.film, y, a * run.splat);
+        }
+        if a < 1.0 {
+            splat(&mut self.film, x, (1.0 - a) * run.splat);
+        }
+        if a > 0.0 && ch.rng.uniform_f64() < a {
+            self.stats.mutations[mi].accepted += 1;
+            std::mem::swap(&mut ch.current, &mut ch.proposal);
         }
     }
 }
@@ -218,6 +257,9 @@ pub fn render(
         bootstrap_samples: seeds.f.len(),
         b: seeds.b,
         b_se: seeds.b_se,
+        b_bootstrap: seeds.b,
+        b_se_bootstrap: seeds.b_se,
+        b_samples: seeds.f.len() as u64,
         bootstrap_seconds: start.elapsed().as_secs_f64(),
         ..Default::default()
     };
@@ -271,12 +313,11 @@ pub fn render(
         if !found {
             return Err("veach: no bootstrap path could start a chain".into());
         }
-        let shift = Vec2::new(rng.uniform(), rng.uniform());
         groups[id % groups_n].chains.push(PathChain {
+            id: id as u64,
             rng,
             proposal: VeachPath::default(),
             current,
-            lens_shift: shift,
             lens_index: 0,
         });
     }
@@ -291,6 +332,9 @@ pub fn render(
         scene,
         window,
         mix,
+        select: ms.mutation_select,
+        lens_points: ms.lens_points,
+        seed: settings.seed,
         min_edges: min_depth as usize + 1,
         max_edges: max_depth as usize + 1,
         splat: seeds.b / n_chains.max(1) as f64,

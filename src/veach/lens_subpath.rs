@@ -1,9 +1,18 @@
 //! The lens subpath mutation (Veach thesis 11.4.4): replace the lens subpath of the form
 //! (D|L) S* E, from the lens down to its first non-delta vertex, with a new one cast through
 //! a fresh raster position, following specular bounces (lobes chosen by sampling) to the
-//! first non-delta vertex, and join it to the kept vertex before. Raster positions come from
-//! a per-chain stratified sequence so that every pixel receives its share of samples (Veach
-//! treats them as uniform in T, as here: the window's density is a constant that cancels).
+//! first non-delta vertex, and join it to the kept vertex before.
+//!
+//! T treats the raster position as uniform over the window (its constant density cancels).
+//! That holds only if each proposal's point is uniform *and independent of the chain's
+//! past*: a per-chain low-discrepancy sequence is not (consecutive proposals are a fixed
+//! translation apart, the kernel is not reversible, and the floor under a square light came
+//! out 24% bright). [`lattice_point`] keeps stratification in a form that leaves f
+//! invariant: chain j's i-th point is a rank-1 lattice point j g shifted by s_i, a fresh
+//! uniform shift per proposal index shared by all chains. For one chain the points are
+//! independent and uniform (s_i is new each time), so every step is Metropolis-Hastings
+//! with the T it uses; across the chains, the i-th points of all chains form one shifted
+//! lattice, which spreads them over the image (papers/veach-mlt.md, "Lens subpath points").
 
 use super::Outcome;
 use super::local::{Ctx, Record};
@@ -11,34 +20,59 @@ use super::path::{Regen, VeachPath, as_light_endpoint, lum, normalized};
 use crate::bsdf::TransportMode;
 use crate::path::VertexKind;
 use crate::path::connect::unoccluded;
-use crate::sampler::Sampler;
+use crate::sampler::{Sampler, hash_u64};
 use glam::Vec2;
 
 /// The R2 sequence's increments (Roberts 2018: powers of the plastic number's inverse) in
-/// 0.64 fixed point: a rank-1 lattice that stays well stratified for any prefix length,
-/// computed exactly (an f32 product would lose the fraction after a few million points).
+/// 0.64 fixed point: the generator g of a rank-1 lattice over the chains that stays well
+/// spread for any number of chains, computed exactly in integers.
 const R2: [u64; 2] = [
     (0.754_877_666_246_692_7 * 18_446_744_073_709_551_616.0) as u64,
     (0.569_840_290_998_053_3 * 18_446_744_073_709_551_616.0) as u64,
 ];
 
-/// Point `index` of a chain's stratified raster sequence with random `shift` in [0, 1)^2.
-pub fn stratified(shift: Vec2, index: u64) -> Vec2 {
-    let unit = |s: f32, a: u64| {
-        let fixed = ((s as f64) * 18_446_744_073_709_551_616.0) as u64;
-        let v = fixed.wrapping_add(index.wrapping_mul(a));
-        ((v >> 40) as f32) * (1.0 / (1u64 << 24) as f32)
-    };
-    Vec2::new(unit(shift.x, R2[0]), unit(shift.y, R2[1]))
+/// How the lens subpath mutation draws its raster points (`--lens-subpath-points`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum LensPoints {
+    /// Chain j's i-th point is frac(s_i + j g): uniform and independent per chain,
+    /// stratified across the chains ([`lattice_point`]).
+    #[default]
+    Stratified,
+    /// A fresh uniform point from the chain's own random numbers.
+    Uniform,
 }
 
-/// Lens subpath mutation; `u` is the chain's next stratified point in [0, 1)^2.
-pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outcome {
+/// Point `index` of chain `chain` under run seed `seed`: frac(s_index + chain g), with
+/// s_index uniform in [0, 1)^2 from a hash of (seed, index) alone. Its density is 1 on the
+/// unit square and it is independent of every earlier point of the same chain.
+pub fn lattice_point(seed: u64, chain: u64, index: u64) -> Vec2 {
+    let s = [
+        hash_u64(&[seed, 0x1E25, index, 0]),
+        hash_u64(&[seed, 0x1E25, index, 1]),
+    ];
+    let unit = |s: u64, a: u64| {
+        let v = s.wrapping_add(chain.wrapping_mul(a));
+        ((v >> 40) as f32) * (1.0 / (1u64 << 24) as f32)
+    };
+    Vec2::new(unit(s[0], R2[0]), unit(s[1], R2[1]))
+}
+
+/// The form the mutation needs, (D|L) S* E with the vertex before (D|L) not delta (the new
+/// subpath is joined to it): the index e of the (D|L) vertex.
+pub fn form(x: &VeachPath) -> Option<usize> {
     let n = x.len();
     let e = n - 2 - x.specular_run_down(n - 2);
-    if e >= 1 && x.delta[e - 1] {
+    (e == 0 || !x.delta[e - 1]).then_some(e)
+}
+
+/// Lens subpath mutation; `u` is the chain's next raster point in [0, 1)^2 (uniform and
+/// independent of the chain's past: [`LensPoints`]).
+pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outcome {
+    let n = x.len();
+    let Some(e) = form(x) else {
         return Outcome::NotApplicable;
-    }
+    };
     let cam = &ctx.scene.camera;
     let lens = crate::path::Vertex::camera(cam.sample_lens(ctx.rng.next_2d()), cam.frame.n);
     let mut ray = cam.ray_from_lens(lens.p, ctx.window.raster(u));
@@ -107,7 +141,7 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outc
         return Outcome::Rejected;
     };
     let a = match x.run_contribution(e, n as isize - 1, c, Regen::Sampled, &[]) {
-        Some(q) if lum(kept * q) > 0.0 => (lum(qy) / lum(kept * q)).min(1.0),
+        Some(q) if lum(kept * q) > 0.0 => lum(qy) / lum(kept * q),
         _ => 0.0,
     };
     y.color = color;
@@ -118,5 +152,5 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outc
         kd: 0,
         ka: 0,
     };
-    Outcome::Proposed { a }
+    Outcome::Proposed { ratio: a }
 }

@@ -4,7 +4,8 @@
 //!
 //! - [`path`]: the state and the per-vertex factors every acceptance ratio is built from;
 //! - [`bidir`], [`perturb`], [`lens_subpath`]: the mutations; [`local`]: local sampling;
-//! - [`params`]: their parameter distributions and the fixed mixture;
+//! - [`params`]: their parameter distributions and the fixed mixture; [`select`]: which
+//!   mutation an iteration tries;
 //! - [`seed`]: the BDPT bootstrap; [`driver`]: the chains; [`check`]: `--check`.
 
 pub mod bidir;
@@ -16,6 +17,7 @@ pub mod params;
 pub mod path;
 pub mod perturb;
 pub mod seed;
+pub mod select;
 pub mod stats;
 
 /// What a mutation made of the current path.
@@ -26,6 +28,7 @@ pub enum Outcome {
     /// A proposal was lost before it could be evaluated: a sample absorbed, a ray escaping,
     /// a change of form, a blocked connection, zero contribution.
     Rejected,
-    /// A proposal with acceptance probability `a`.
-    Proposed { a: f64 },
+    /// A proposal with acceptance ratio f(y) T(y->x) / (f(x) T(x->y)) = `ratio`, not yet
+    /// capped at one (the driver multiplies in the mutation choice's own ratio first).
+    Proposed { ratio: f64 },
 }

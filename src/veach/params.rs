@@ -157,8 +157,40 @@ pub fn lens_radii(width: u32, height: u32) -> LogUniform {
     }
 }
 
-/// Caustic perturbation angles in radians (thesis 11.4.3.2).
-pub const CAUSTIC_ANGLES: LogUniform = LogUniform { lo: 1e-4, hi: 0.1 };
+/// Caustic perturbation angles in radians (thesis 11.4.3.2, as Mitsuba 0.6's
+/// `CausticPerturbation`): the lens perturbation's range of raster distances turned into
+/// angles seen from the camera (`rad_per_pixel`), times `d_eye / d_light`, the ratio of the
+/// distance from the D vertex to the lens to the length of the light-side chain from x_e
+/// through its specular vertices to that D vertex, so that the image point moves about as
+/// far as under a lens perturbation. The ratio lo / hi, and so the log-uniform density's
+/// normalisation, does not depend on the path.
+pub fn caustic_angles(
+    width: u32,
+    height: u32,
+    rad_per_pixel: f32,
+    d_eye: f64,
+    d_light: f64,
+) -> LogUniform {
+    let r = lens_radii(width, height);
+    let k = (rad_per_pixel as f64 * d_eye / d_light) as f32;
+    LogUniform {
+        lo: r.lo * k,
+        hi: r.hi * k,
+    }
+}
+
+/// Multi-chain perturbation turn angles: 1e-4 to 0.1 degrees (Mitsuba 0.6's
+/// `MultiChainPerturbation`), in radians, not scaled by the path.
+pub const MULTI_CHAIN_ANGLES: LogUniform = LogUniform {
+    lo: 1e-4 * std::f32::consts::PI / 180.0,
+    hi: 0.1 * std::f32::consts::PI / 180.0,
+};
+
+/// The angle between two unit vectors, in f64 by atan2 (acos of an f32 dot product cannot
+/// resolve 1e-6 rad).
+pub fn angle_between(a: glam::DVec3, b: glam::DVec3) -> f64 {
+    a.cross(b).length().atan2(a.dot(b))
+}
 
 /// The five mutations.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

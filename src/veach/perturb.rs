@@ -15,13 +15,14 @@
 
 use super::Outcome;
 use super::local::{Ctx, Record};
-use super::params::{CAUSTIC_ANGLES, lens_radii};
+use super::params::{LogUniform, MULTI_CHAIN_ANGLES, angle_between, caustic_angles, lens_radii};
 use super::path::{Regen, VeachPath, lum, normalized};
 use crate::bsdf::TransportMode;
+use crate::camera::Camera;
 use crate::geometry::{Frame, Ray};
 use crate::path::connect::unoccluded;
 use crate::path::{Vertex, VertexKind, direction};
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use std::f32::consts::PI;
 
 /// Follow `ray` through new specular vertices that take, one by one, the lobes x takes at
@@ -57,15 +58,29 @@ fn retrace(
     }
 }
 
-/// `w` turned by a log-uniform angle (Veach's caustic perturbation range) about itself in a
-/// uniformly random direction.
-fn turn(ctx: &mut Ctx, w: Vec3) -> Vec3 {
-    let theta = CAUSTIC_ANGLES.sample(ctx.rng.uniform());
+/// `w` turned by an angle drawn from `range` (log-uniform) about itself, in a uniformly
+/// random direction.
+fn turn(ctx: &mut Ctx, w: Vec3, range: LogUniform) -> Vec3 {
+    let theta = range.sample(ctx.rng.uniform());
     let phi = 2.0 * PI * ctx.rng.uniform();
     let (s, c) = theta.sin_cos();
     Frame::from_z(w)
         .to_world(Vec3::new(s * phi.cos(), s * phi.sin(), c))
         .normalize()
+}
+
+/// Unit direction from `a` to `b` in f64, from positions.
+fn dir64(a: &Vertex, b: &Vertex) -> DVec3 {
+    (b.p.as_dvec3() - a.p.as_dvec3()).normalize()
+}
+
+/// Is the angle between the old and new directions, measured from the vertex positions
+/// (not from the offset ray origin the turn was drawn at), inside `range`? The turn's
+/// density is then the same function of that angle both ways, so T(y->x) / T(x->y) leaves
+/// only the area conversions; outside it, T(y->x) = 0 and the proposal is rejected.
+fn angle_in(range: LogUniform, old: DVec3, new: DVec3) -> bool {
+    let t = angle_between(old, new);
+    t >= range.lo as f64 && t <= range.hi as f64
 }
 
 /// The acceptance of a perturbation that regenerated a..=b of x into y (the eye side when
@@ -96,7 +111,7 @@ fn accept(
         return Outcome::Rejected;
     };
     let accept = match x.run_contribution(a, b, c, Regen::Retraced, perturbed) {
-        Some(q) if lum(kept * q) > 0.0 => (lum(qy) / lum(kept * q)).min(1.0),
+        Some(q) if lum(kept * q) > 0.0 => lum(qy) / lum(kept * q),
         _ => 0.0,
     };
     y.color = color;
@@ -107,7 +122,7 @@ fn accept(
         kd: 0,
         ka: 0,
     };
-    Outcome::Proposed { a: accept }
+    Outcome::Proposed { ratio: accept }
 }
 
 /// The first non-delta vertex below x_{n-1}, if the eye subpath is E S* D with D a surface.
@@ -129,15 +144,17 @@ fn perturbed_ray(ctx: &mut Ctx, x: &VeachPath) -> Option<Ray> {
     Some(cam.ray_from_lens(x.x[x.len() - 1].p, raster))
 }
 
+/// The form a lens perturbation needs, E S* D (D|L): the index of the D vertex.
+pub fn lens_form(x: &VeachPath) -> Option<usize> {
+    first_diffuse(x).filter(|&d| !x.delta[d - 1])
+}
+
 /// Lens perturbation of E S* D (D|L).
 pub fn lens(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
-    let Some(d) = first_diffuse(x) else {
+    let Some(d) = lens_form(x) else {
         return Outcome::NotApplicable;
     };
-    if x.delta[d - 1] {
-        return Outcome::NotApplicable;
-    }
     let Some(ray) = perturbed_ray(ctx, x) else {
         return Outcome::Rejected;
     };
@@ -164,11 +181,12 @@ pub fn lens(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     accept(ctx, x, y, d, d as isize - 1, &[])
 }
 
-/// Caustic perturbation of E D S* (D|L).
-pub fn caustic(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+/// The form a caustic perturbation needs, E D S* (D|L): the index e of the (D|L) vertex
+/// the turned direction leaves (the specular vertices are e+1..n-3, D is x_{n-2}).
+pub fn caustic_form(x: &VeachPath) -> Option<usize> {
     let n = x.len();
     if n < 3 || x.delta[n - 2] || x.x[n - 2].kind != VertexKind::Surface {
-        return Outcome::NotApplicable;
+        return None;
     }
     let s = if n >= 4 {
         x.specular_run_down(n - 3)
@@ -176,10 +194,35 @@ pub fn caustic(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         0
     };
     let e = n - 3 - s;
-    if x.delta[e] || x.x[e].kind == VertexKind::Environment {
+    (!x.delta[e] && x.x[e].kind != VertexKind::Environment).then_some(e)
+}
+
+/// The caustic perturbation's angle range on path `p` with its chain starting at x_e: the
+/// eye-side distance |x_{n-2} x_{n-1}| over the light-side length from x_e to x_{n-2}.
+pub fn caustic_range(cam: &Camera, p: &VeachPath, e: usize) -> LogUniform {
+    let n = p.len();
+    let len = |i: usize| (p.x[i + 1].p.as_dvec3() - p.x[i].p.as_dvec3()).length();
+    let d_light: f64 = (e..n - 2).map(len).sum();
+    caustic_angles(
+        cam.width,
+        cam.height,
+        cam.radians_per_pixel(),
+        len(n - 2),
+        d_light,
+    )
+}
+
+/// Caustic perturbation of E D S* (D|L).
+pub fn caustic(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let n = x.len();
+    let Some(e) = caustic_form(x) else {
         return Outcome::NotApplicable;
+    };
+    let range = caustic_range(&ctx.scene.camera, x, e);
+    if !(range.lo > 0.0) || !range.hi.is_finite() {
+        return Outcome::Rejected;
     }
-    let w = turn(ctx, direction(&x.x[e], &x.x[e + 1]));
+    let w = turn(ctx, direction(&x.x[e], &x.x[e + 1]), range);
     let ray = x.x[e].spawn_point().spawn(w);
     let mut out = std::mem::take(ctx.eye);
     out.clear();
@@ -201,16 +244,22 @@ pub fn caustic(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     if !ok {
         return Outcome::Rejected;
     }
+    // The angle as both directions' densities see it, within x's range (forward) and y's
+    // (the reverse move's range, from y's own lengths).
+    let (old, new) = (dir64(&x.x[e], &x.x[e + 1]), dir64(&y.x[e], &y.x[e + 1]));
+    if !angle_in(range, old, new) || !angle_in(caustic_range(&ctx.scene.camera, y, e), old, new) {
+        return Outcome::Rejected;
+    }
     accept(ctx, x, y, e + 1, n as isize - 2, &[e + 1])
 }
 
 /// Most specular chains a multi-chain perturbation follows.
 const MAX_CHAINS: usize = 8;
 
-/// Multi-chain perturbation of E S+ D S+ D ... (D|L).
-pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+/// The form a multi-chain perturbation needs, E S+ D S+ D ... (D|L) with at least two
+/// specular chains: the chains' D vertices from the eye, d_1 > d_2 > ..., and their count.
+pub fn multi_chain_form(x: &VeachPath) -> Option<([usize; MAX_CHAINS], usize)> {
     let n = x.len();
-    // The chain ends (D vertices) from the eye: d_1 > d_2 > ... > d_last.
     let mut ends = [0usize; MAX_CHAINS];
     let mut count = 0;
     let mut top = n - 2;
@@ -231,9 +280,15 @@ pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         top = d - 1;
     }
     // At least two chains, the last D followed (towards the light) by a non-delta vertex.
-    if count < 2 || x.delta[ends[count - 1] - 1] {
+    (count >= 2 && !x.delta[ends[count - 1] - 1]).then_some((ends, count))
+}
+
+/// Multi-chain perturbation of E S+ D S+ D ... (D|L).
+pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let n = x.len();
+    let Some((ends, count)) = multi_chain_form(x) else {
         return Outcome::NotApplicable;
-    }
+    };
     let Some(mut ray) = perturbed_ray(ctx, x) else {
         return Outcome::Rejected;
     };
@@ -245,7 +300,7 @@ pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         if j > 0 {
             // Turn the direction x leaves its D vertex with, from y's new D vertex.
             let from = *eye.last().expect("previous chain's D");
-            let w = turn(ctx, direction(&x.x[hi], &x.x[hi - 1]));
+            let w = turn(ctx, direction(&x.x[hi], &x.x[hi - 1]), MULTI_CHAIN_ANGLES);
             ray = from.spawn_point().spawn(w);
         }
         if !retrace(
@@ -271,6 +326,14 @@ pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     *ctx.eye = eye;
     if !ok {
         return Outcome::Rejected;
+    }
+    // Each turn's angle between the directions leaving the old and the new D vertex, from
+    // positions: the density is a function of it alone, the same both ways.
+    for &d in &ends[..count - 1] {
+        let (old, new) = (dir64(&x.x[d], &x.x[d - 1]), dir64(&y.x[d], &y.x[d - 1]));
+        if !angle_in(MULTI_CHAIN_ANGLES, old, new) {
+            return Outcome::Rejected;
+        }
     }
     // The first vertex of every chain after the first is reached by a turned direction.
     let mut turned = [0usize; MAX_CHAINS];

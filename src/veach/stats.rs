@@ -53,6 +53,11 @@ pub struct VeachStats {
     pub check: Option<CheckStats>,
     /// `--direct separate`: samples per pixel of the direct pass.
     pub direct_spp: Option<u32>,
+    /// `--mutation-select applicable`: iterations at which no mutation of the mixture
+    /// applied to the current path (the chain stayed).
+    pub none_applicable: u64,
+    /// Of all iterations, the share whose proposal was accepted.
+    pub acceptance: f64,
 }
 
 impl VeachStats {
@@ -85,6 +90,7 @@ impl VeachStats {
         for (a, b) in self.depth_counts.iter_mut().zip(&o.depth_counts) {
             *a += b;
         }
+        self.none_applicable += o.none_applicable;
         if let Some(oc) = o.check {
             let c = self.check.get_or_insert_with(CheckStats::default);
             c.checked += oc.checked;
@@ -102,6 +108,8 @@ impl VeachStats {
             m.mean_a = m.a_sum / evaluated.max(1) as f64;
         }
         let total: u64 = self.depth_counts.iter().sum();
+        let accepted: u64 = self.mutations.iter().map(|m| m.accepted).sum();
+        self.acceptance = accepted as f64 / total.max(1) as f64;
         self.time_share_by_depth = self
             .depth_counts
             .iter()

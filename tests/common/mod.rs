@@ -11,6 +11,7 @@ use mlt::settings::{Mode, RenderSettings};
 use std::path::{Path, PathBuf};
 
 pub mod chains;
+pub mod closed_form;
 pub mod shared;
 pub mod veach_chain;
 

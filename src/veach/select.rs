@@ -1,0 +1,94 @@
+//! Which mutation an iteration tries (`--mutation-select`).
+//!
+//! - `fixed`: the mixture's probabilities p_m whatever the path; a mutation that does not
+//!   apply to the current path is a rejection (the chain stays), so the choice never enters
+//!   the acceptance ratio.
+//! - `applicable`: the choice among the mutations whose form the current path has, with
+//!   probability p_m / W(x), W(x) = sum of p_m' over the mutations suitable for x (Mitsuba
+//!   0.6's `suitability`). The choice is then part of T: the acceptance ratio gains
+//!   P(m | y) / P(m | x) = W(x) / W(y), and a proposal whose reverse mutation could not be
+//!   chosen at y has T(y -> x) = 0.
+
+use super::params::{Mutation, MutationMix};
+use super::path::VeachPath;
+use super::{lens_subpath, perturb};
+
+/// How each iteration picks its mutation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum MutationSelect {
+    /// The fixed mixture; an inapplicable choice is a rejection.
+    #[default]
+    Fixed,
+    /// Among the mutations that apply to the current path, in proportion to the mixture.
+    Applicable,
+}
+
+/// Does path `x` have the form mutation `m` needs (the same test `propose` makes)?
+pub fn suitable(m: Mutation, x: &VeachPath) -> bool {
+    match m {
+        Mutation::Bidirectional => true,
+        Mutation::Lens => perturb::lens_form(x).is_some(),
+        Mutation::Caustic => perturb::caustic_form(x).is_some(),
+        Mutation::MultiChain => perturb::multi_chain_form(x).is_some(),
+        Mutation::LensSubpath => lens_subpath::form(x).is_some(),
+    }
+}
+
+/// W(x): the mixture's weight on the mutations suitable for `x`.
+pub fn suitable_weight(mix: &MutationMix, x: &VeachPath) -> f64 {
+    Mutation::ALL
+        .iter()
+        .zip(mix.p)
+        .filter(|&(&m, p)| p > 0.0 && suitable(m, x))
+        .map(|(_, p)| p as f64)
+        .sum()
+}
+
+impl MutationSelect {
+    /// The mutation to try at `x` with `u` in [0, 1); `None` when `applicable` finds none
+    /// that applies (the chain stays).
+    pub fn choose(self, mix: &MutationMix, x: &VeachPath, u: f32) -> Option<Mutation> {
+        match self {
+            MutationSelect::Fixed => Some(mix.sample(u)),
+            MutationSelect::Applicable => {
+                let w = suitable_weight(mix, x);
+                if !(w > 0.0) {
+                    return None;
+                }
+                let target = u as f64 * w;
+                let mut acc = 0.0;
+                let mut last = Mutation::Bidirectional;
+                for (&m, p) in Mutation::ALL.iter().zip(mix.p) {
+                    if p > 0.0 && suitable(m, x) {
+                        last = m;
+                        acc += p as f64;
+                        if target < acc {
+                            return Some(m);
+                        }
+                    }
+                }
+                Some(last)
+            }
+        }
+    }
+
+    /// P(m | y) / P(m | x) for a proposal y made by mutation `m` from x: zero when m could
+    /// not be chosen at y (the reverse move is impossible).
+    pub fn ratio(self, mix: &MutationMix, m: Mutation, x: &VeachPath, y: &VeachPath) -> f64 {
+        if !suitable(m, y) {
+            return 0.0;
+        }
+        match self {
+            MutationSelect::Fixed => 1.0,
+            MutationSelect::Applicable => {
+                let wy = suitable_weight(mix, y);
+                if wy > 0.0 {
+                    suitable_weight(mix, x) / wy
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,675 @@
+//! Unbiasedness against closed forms, judged by the seeds' own noise.
+//!
+//! An MLT image's mean is the bootstrap's estimate b by construction, so a test of image
+//! means cannot see a chain whose stationary law is wrong: it moves light between pixels
+//! and keeps the total. These tests compare small pixel regions with their exact expected
+//! values instead. Every scene has a closed-form radiance at every point the checked
+//! regions see, and the expected value of a pixel under the box filter is the average of
+//! that radiance over the pixel's raster square (`film.rs`), integrated numerically here
+//! (16 x 16 camera rays per pixel, through `scene.camera`).
+//!
+//! Per case (scene, estimator, region) each of [`SEEDS`] independent renders (MLT:
+//! [`MPP`] mutations per pixel, [`VEACH_MPP`] for veach, [`CHAINS`] chains, [`BOOTSTRAP`]
+//! bootstrap samples) gives the ratio
+//! (region mean) / (expected region mean); the case fails when the seeds' mean ratio is
+//! more than 4 of its own standard errors (from the spread of the seeds' ratios) from 1.
+//! Every case prints one table line: `unbiased | scene region estimator | ratio | se | off`.
+//!
+//! The scenes (all grey, so luminance is the value):
+//! - `floor`: a one-sided square emitter (side 0.3, Le 10, reflectance 0) at height 0.4
+//!   facing down over a diffuse floor (albedo 0.5), seen from below the emitter (height 0.2,
+//!   120 degree field of view) looking straight down: every path is E D L (a plane cannot
+//!   light itself; the emitter is black), the radiance is rho Le F with F the
+//!   point-to-rectangle form factor, falling to a third towards the image corners.
+//! - `point`: [`POINT_LIGHT_PLANE`], radiance I cos / r^2 rho / pi.
+//! - `mirror`: a floor lit like `floor` (emitter of side 1 at height 1) seen in a vertical
+//!   mirror (reflectance 0.8) at max depth 2: the checked pixels carry E S D L only (value 0.8 rho Le F at the reflected
+//!   floor point; the light is never seen in the mirror there, and the mirror shadows
+//!   nothing they see). Longer paths (floor -> mirror -> floor) exist in the scene, so the
+//!   depth cap is part of the closed form.
+//! - `slab`: the floor seen through a thin vertical glass slab (two parallel faces, ior 1.5)
+//!   above the emitter's plane (no light reaches the slab but from the floor, and whatever
+//!   the slab reflects or passes upward escapes), max depth 6: the camera ray passes with
+//!   weight (1 - R)^2 R^(2k) after 2k internal reflections, k = 0, 1 within the depth cap
+//!   (each bounce pair adds 2 to the depth 3 of E S S D L); the radiance scalings of entry
+//!   and exit (1 / eta^2, eta^2) cancel. Caustic and multi-chain perturbations never apply
+//!   to its paths (E S S D L), so those mixes behave as bidir with rejections.
+//!
+//! Last, the glass and mirror Cornell box against a committed BDPT reference, block by
+//! block, by a test robust to heavy tails ([`check_against_reference`]).
+
+mod common;
+
+use common::chains::mlt_settings;
+use common::closed_form::*;
+use common::*;
+use glam::{DVec3, Vec2};
+use mlt::color::Rgb;
+use mlt::filter::FilterKind;
+use mlt::image_io::{Image, read_exr, write_exr};
+use mlt::scene::Scene;
+use mlt::settings::{Mode, RenderSettings};
+use mlt::veach::params::MutationMix;
+
+/// Independent renders per case.
+const SEEDS: u64 = 16;
+/// Mutations per pixel of the MLT renders (veach: [`VEACH_MPP`]; its mutations are cheap).
+const MPP: u32 = 128;
+const VEACH_MPP: u32 = 256;
+const CHAINS: usize = 256;
+const BOOTSTRAP: usize = 20_000;
+/// Samples per pixel of the BDPT control.
+const BDPT_SPP: u32 = 64;
+
+const FLOOR: &str = r#"
+[camera]
+eye = [0.0, 0.2, 0.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov = 120
+width = 32
+height = 32
+
+[materials.floor]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[materials.lamp]
+type = "diffuse"
+reflectance = [0.0, 0.0, 0.0]
+emission = [10.0, 10.0, 10.0]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "floor"
+transform = { scale = 3.0, rotate = [1, 0, 0, -90] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "lamp"
+transform = { scale = 0.15, rotate = [1, 0, 0, 90], translate = [0.0, 0.4, 0.0] }
+"#;
+
+/// The camera sits under the emitter (at height 0.5, between it and the floor) and looks
+/// at the mirror x = 1.5 (spanning y in [0.05, 0.95], z in [-1, 1]); the upper part of the
+/// image sees the floor in the mirror, the lower part the floor directly.
+const MIRROR: &str = r#"
+[camera]
+eye = [0.0, 0.5, 0.0]
+look_at = [1.5, 0.2, 0.0]
+up = [0.0, 1.0, 0.0]
+fov = 30
+width = 32
+height = 32
+
+[materials.floor]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[materials.lamp]
+type = "diffuse"
+reflectance = [0.0, 0.0, 0.0]
+emission = [10.0, 10.0, 10.0]
+
+[materials.chrome]
+type = "mirror"
+reflectance = [0.8, 0.8, 0.8]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "floor"
+transform = { scale = 3.0, rotate = [1, 0, 0, -90] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "lamp"
+transform = { scale = 0.5, rotate = [1, 0, 0, 90], translate = [0.0, 1.0, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "chrome"
+transform = { scale = [1.0, 0.45, 1.0], rotate = [0, 1, 0, -90], translate = [1.5, 0.5, 0.0] }
+"#;
+
+/// The camera, above the emitter's plane and beside it, looks down at the floor under the
+/// emitter through the slab: its front face x = 2.2 faces the camera (+x), its back face
+/// x = 2.15 faces away, both spanning y in [1.05, 1.55], z in [-0.5, 0.5]. The floor ends
+/// at x = 1.5, so what the slab reflects towards +x finds nothing.
+const SLAB: &str = r#"
+[camera]
+eye = [2.5, 1.6, 0.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov = 25
+width = 32
+height = 32
+
+[materials.floor]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[materials.lamp]
+type = "diffuse"
+reflectance = [0.0, 0.0, 0.0]
+emission = [10.0, 10.0, 10.0]
+
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "floor"
+transform = { scale = 1.5, rotate = [1, 0, 0, -90] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "lamp"
+transform = { scale = 0.5, rotate = [1, 0, 0, 90], translate = [0.0, 1.0, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "glass"
+transform = { scale = [0.5, 0.25, 1.0], rotate = [0, 1, 0, 90], translate = [2.2, 1.3, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "glass"
+transform = { scale = [0.5, 0.25, 1.0], rotate = [0, 1, 0, -90], translate = [2.15, 1.3, 0.0] }
+"#;
+
+const RHO: f64 = 0.5;
+/// The emitter of `floor`.
+const FLOOR_LAMP: SquareLight = SquareLight {
+    cx: 0.0,
+    cz: 0.0,
+    half: 0.15,
+    height: 0.4,
+    le: 10.0,
+};
+/// The emitter of `mirror` and `slab`.
+const LAMP: SquareLight = SquareLight {
+    cx: 0.0,
+    cz: 0.0,
+    half: 0.5,
+    height: 1.0,
+    le: 10.0,
+};
+
+/// The floor y = 0 of half-size `half` hit by the ray, lit by `lamp`; `None` when the ray
+/// misses it or passes through the emitter's square first.
+fn lit_floor(lamp: &SquareLight, o: DVec3, d: DVec3, half: f64) -> Option<f64> {
+    if let Some(t) = hit_plane(o, d, 1, lamp.height) {
+        let q = o + t * d;
+        let blocked = (q.x - lamp.cx).abs() <= lamp.half && (q.z - lamp.cz).abs() <= lamp.half;
+        if blocked {
+            return None;
+        }
+    }
+    let p = o + hit_plane(o, d, 1, 0.0)? * d;
+    (p.x.abs() <= half && p.z.abs() <= half).then(|| lamp.floor_radiance(p, RHO))
+}
+
+fn floor_radiance(o: DVec3, d: DVec3) -> f64 {
+    lit_floor(&FLOOR_LAMP, o, d, 3.0).expect("the checked pixels see the lit floor")
+}
+
+fn point_radiance(o: DVec3, d: DVec3) -> f64 {
+    let p = o + hit_plane(o, d, 1, 0.0).expect("floor") * d;
+    assert!(p.x.abs() <= 10.0 && p.z.abs() <= 10.0);
+    point_light_radiance(p, DVec3::new(0.3, 1.0, -0.2), 4.0, RHO)
+}
+
+const MIRROR_R: f64 = 0.8;
+
+fn mirror_radiance(o: DVec3, d: DVec3) -> f64 {
+    let q = o + hit_plane(o, d, 0, 1.5).expect("towards the mirror") * d;
+    assert!(
+        q.y >= 0.05 && q.y <= 0.95 && q.z.abs() <= 1.0,
+        "the checked pixels see the mirror ({q})"
+    );
+    let r = DVec3::new(-d.x, d.y, d.z);
+    assert!(r.y < 0.0, "the mirror shows the floor");
+    let p = q + hit_plane(q, r, 1, 0.0).unwrap() * r;
+    MIRROR_R
+        * lit_floor(&LAMP, q, r, 3.0)
+            .unwrap_or_else(|| panic!("the floor in the mirror is lit ({q} {p})"))
+}
+
+const SLAB_DEPTH: u32 = 6;
+const ETA: f64 = 1.5;
+
+fn slab_radiance(o: DVec3, d: DVec3) -> f64 {
+    let in_face = |p: DVec3| p.y >= 1.05 && p.y <= 1.55 && p.z.abs() <= 0.5;
+    let (front, back) = (2.2, 2.15);
+    let p = o + hit_plane(o, d, 0, front).expect("towards the slab") * d;
+    assert!(in_face(p), "the checked pixels see the slab ({p})");
+    let r = fresnel_dielectric(-d.x, ETA);
+    let mut dt = refract(d, DVec3::X, ETA);
+    let mut p = p;
+    let mut sum = 0.0;
+    // E S S D L has depth 3; each pair of internal reflections adds 2.
+    let mut k = 0;
+    while 3 + 2 * k <= SLAB_DEPTH {
+        p += hit_plane(p, dt, 0, back).expect("inside") * dt;
+        assert!(in_face(p), "an internal path leaves the slab's faces ({p})");
+        // Leaving: the same direction as the camera ray (parallel faces).
+        let out = refract(dt, DVec3::X, 1.0 / ETA);
+        assert!((out - d).length() < 1e-9);
+        let w = (1.0 - r).powi(2) * r.powi(2 * k as i32);
+        sum += w * lit_floor(&LAMP, p, out, 1.5).expect("the floor through the slab is lit");
+        // Reflect at the back face and at the front face.
+        dt.x = -dt.x;
+        p += hit_plane(p, dt, 0, front).expect("inside") * dt;
+        assert!(in_face(p), "an internal path leaves the slab's faces ({p})");
+        dt.x = -dt.x;
+        k += 1;
+    }
+    sum
+}
+
+/// A scene, its depth cap, the regions checked and their expected means.
+struct Setup {
+    name: &'static str,
+    scene: Scene,
+    max_depth: u32,
+    regions: Vec<(Region, f64)>,
+}
+
+fn setup(
+    name: &'static str,
+    text: &str,
+    max_depth: u32,
+    regions: &[Region],
+    radiance: &dyn Fn(DVec3, DVec3) -> f64,
+) -> Setup {
+    let scene = scene_from_text(&format!("unbiased-{name}.toml"), text);
+    let regions = regions
+        .iter()
+        .map(|r| (*r, region_expectation(&scene, r, radiance)))
+        .collect();
+    Setup {
+        name,
+        scene,
+        max_depth,
+        regions,
+    }
+}
+
+const fn region(name: &'static str, x0: u32, y0: u32) -> Region {
+    Region {
+        name,
+        x0,
+        y0,
+        size: 4,
+    }
+}
+
+fn floor() -> Setup {
+    let regions = [
+        region("centre", 14, 14),
+        region("corner", 2, 2),
+        region("side", 26, 14),
+    ];
+    setup("floor", FLOOR, 4, &regions, &floor_radiance)
+}
+
+fn point() -> Setup {
+    let regions = [
+        region("centre", 14, 14),
+        region("corner", 2, 26),
+        region("side", 20, 4),
+    ];
+    setup("point", POINT_LIGHT_PLANE, 4, &regions, &point_radiance)
+}
+
+fn mirror() -> Setup {
+    let regions = [
+        region("centre", 14, 14),
+        region("high", 14, 11),
+        region("left", 3, 17),
+    ];
+    setup("mirror", MIRROR, 2, &regions, &mirror_radiance)
+}
+
+fn slab() -> Setup {
+    let regions = [region("centre", 14, 14), region("low", 14, 24)];
+    setup("slab", SLAB, SLAB_DEPTH, &regions, &slab_radiance)
+}
+
+/// The estimators under test: BDPT (the control), the two primary-sample-space MLTs, and
+/// Veach's MLT with a mutation mixture (`None`: the default mix).
+#[derive(Clone, Copy, Debug)]
+enum Estimator {
+    Pt,
+    Bdpt,
+    Pssmlt,
+    Mmlt,
+    Veach(Option<&'static str>),
+}
+
+impl Estimator {
+    fn name(self) -> String {
+        match self {
+            Estimator::Pt => "pt".into(),
+            Estimator::Bdpt => "bdpt".into(),
+            Estimator::Pssmlt => "pssmlt".into(),
+            Estimator::Mmlt => "mmlt".into(),
+            Estimator::Veach(None) => "veach default".into(),
+            Estimator::Veach(Some(m)) => format!("veach {m}"),
+        }
+    }
+
+    fn settings(self, max_depth: u32, seed: u64) -> RenderSettings {
+        let mlt = |mode| {
+            let mut s = mlt_settings(mode, MPP, max_depth, seed, CHAINS, BOOTSTRAP);
+            s.mlt.keep_groups = false;
+            s
+        };
+        match self {
+            Estimator::Pt => settings(Mode::Pt, BDPT_SPP, max_depth, FilterKind::Box, seed),
+            Estimator::Bdpt => settings(Mode::Bdpt, BDPT_SPP, max_depth, FilterKind::Box, seed),
+            Estimator::Pssmlt => mlt(Mode::Pssmlt),
+            Estimator::Mmlt => mlt(Mode::Mmlt),
+            Estimator::Veach(mix) => {
+                let mut s = mlt(Mode::Veach);
+                s.spp = VEACH_MPP;
+                if let Some(m) = mix {
+                    s.mlt.mutations = MutationMix::parse(m).unwrap();
+                }
+                s
+            }
+        }
+    }
+}
+
+/// Render the setup [`SEEDS`] times and judge every region by the seeds' own standard
+/// error; print a table line per region, fail listing the regions off by more than 4 se.
+fn check(setup: fn() -> Setup, est: Estimator) {
+    let su = setup();
+    let w = su.scene.camera.width as usize;
+    let mut ratios = vec![Vec::new(); su.regions.len()];
+    for k in 0..SEEDS {
+        let out = render(&su.scene, &est.settings(su.max_depth, 1000 + 7919 * k));
+        assert_eq!(out.counters.nonfinite, 0);
+        if let Some(m) = &out.mlt {
+            assert_eq!(m.replay_mismatches, 0);
+        }
+        let lum = luminance(&out.pixels);
+        for (j, (r, e)) in su.regions.iter().enumerate() {
+            ratios[j].push(r.mean(&lum, w) / e);
+        }
+    }
+    let mut failed = Vec::new();
+    for ((r, e), v) in su.regions.iter().zip(&ratios) {
+        let (m, se) = mean_se(v);
+        let off = (m - 1.0) / se;
+        let bad = off.abs() > 4.0;
+        let line = format!(
+            "unbiased | {:<6} {:<6} {:<26} | expected {e:.4} | ratio {m:.4} | se {se:.4} | {off:+6.1} se{}",
+            su.name,
+            r.name,
+            est.name(),
+            if bad { " | FAIL" } else { "" }
+        );
+        eprintln!("{line}");
+        if bad {
+            failed.push(line);
+        }
+    }
+    assert!(failed.is_empty(), "biased:\n{}", failed.join("\n"));
+}
+
+macro_rules! cases {
+    ($scene:ident { $($test:ident => $est:expr),* $(,)? }) => {
+        mod $scene {
+            use super::*;
+            $(
+                #[test]
+                fn $test() {
+                    check(super::$scene, $est);
+                }
+            )*
+        }
+    };
+}
+
+/// The ergodic mixtures every scene runs (the bidirectional mutation alone is ergodic;
+/// each other mutation is added to it alone), and the controls.
+macro_rules! all_cases {
+    ($scene:ident { $($extra:ident => $est:expr),* $(,)? }) => {
+        cases!($scene {
+            pt => Estimator::Pt,
+            bdpt => Estimator::Bdpt,
+            pssmlt => Estimator::Pssmlt,
+            mmlt => Estimator::Mmlt,
+            veach_default => Estimator::Veach(None),
+            veach_bidir => Estimator::Veach(Some("bidir=1")),
+            veach_bidir_lens => Estimator::Veach(Some("bidir=1,lens=1")),
+            veach_bidir_caustic => Estimator::Veach(Some("bidir=1,caustic=1")),
+            veach_bidir_lenssubpath => Estimator::Veach(Some("bidir=1,lenssubpath=1")),
+            $($extra => $est,)*
+        });
+    };
+}
+
+all_cases!(floor {});
+all_cases!(point {});
+all_cases!(mirror {});
+// Multi-chain applies only with delta surfaces and depth >= 4: here alone.
+all_cases!(slab {
+    veach_bidir_multichain => Estimator::Veach(Some("bidir=1,multichain=1")),
+});
+
+/// The closed forms themselves: the form factor against a midpoint quadrature of
+/// cos cos / (pi r^2) over the emitter, and the scenes' first hits along the checked
+/// pixels' centre rays against the renderer's own intersection (so the geometry the
+/// expected values assume is the scene's).
+#[test]
+fn closed_forms_match_quadrature_and_scene_geometry() {
+    let n = 400;
+    for p in [
+        DVec3::ZERO,
+        DVec3::new(0.3, 0.0, -0.2),
+        DVec3::new(1.7, 0.0, 0.4),
+    ] {
+        let mut s = 0.0;
+        for k in 0..n * n {
+            let x = -0.5 + ((k % n) as f64 + 0.5) / n as f64;
+            let z = -0.5 + ((k / n) as f64 + 0.5) / n as f64;
+            let d = DVec3::new(x, 1.0, z) - p;
+            let r2 = d.length_squared();
+            s += (d.y * d.y / r2) / (std::f64::consts::PI * r2);
+        }
+        let f = s / (n * n) as f64;
+        let closed = LAMP.floor_radiance(p, 1.0) / LAMP.le;
+        assert!(closed > 0.0);
+        assert!((closed / f - 1.0).abs() < 1e-4, "at {p}: {closed} vs {f}");
+    }
+    // The first surface along the centre ray of every checked pixel.
+    let first = |s: &Setup, expect: &dyn Fn(DVec3, DVec3) -> (&'static str, DVec3)| {
+        for (r, _) in &s.regions {
+            for (x, y) in r.pixels() {
+                let raster = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                let ray = s.scene.camera.generate_ray(raster, Vec2::ZERO);
+                let hit = s.scene.intersect(&ray).expect("a hit");
+                let name = &s.scene.materials[hit.material as usize].name;
+                let (o, d) = camera_ray(&s.scene, raster);
+                let (want, at) = expect(o, d);
+                let p = hit.p.as_dvec3() / s.scene.scale as f64;
+                assert_eq!(name, want, "{} ({x}, {y})", s.name);
+                assert!(
+                    (p - at).length() < 1e-4,
+                    "{} ({x}, {y}): {p} vs {at}",
+                    s.name
+                );
+            }
+        }
+    };
+    let on =
+        |axis: usize, c: f64| move |o: DVec3, d: DVec3| o + hit_plane(o, d, axis, c).unwrap() * d;
+    first(&floor(), &|o, d| ("floor", on(1, 0.0)(o, d)));
+    first(&point(), &|o, d| ("grey", on(1, 0.0)(o, d)));
+    first(&mirror(), &|o, d| ("chrome", on(0, 1.5)(o, d)));
+    first(&slab(), &|o, d| ("glass", on(0, 2.2)(o, d)));
+    // Every expected value is positive and finite.
+    for s in [floor(), point(), mirror(), slab()] {
+        for (r, e) in &s.regions {
+            assert!(*e > 0.0 && e.is_finite(), "{} {}: {e}", s.name, r.name);
+            eprintln!("{} {}: expected {e:.5}", s.name, r.name);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Against a converged reference: the glass and mirror Cornell box.
+
+/// `scenes/glass-mirror.toml` at 32 x 32, box filter, max depth 6: two independent BDPT
+/// renders of [`REF_SPP`] samples per pixel (seeds 1 and 2) stacked into one 32 x 64 EXR
+/// (top half seed 1), so that the reference's own noise is known pixel by pixel. Written by
+/// `cargo test --release --test unbiased -- --ignored write_glass_mirror_reference`.
+const REFERENCE: &str = "tests/data/unbiased-glass-mirror-bdpt.exr";
+const REF_SPP: u32 = 8192;
+const GLASS_DEPTH: u32 = 6;
+
+fn glass_mirror() -> Scene {
+    let mut scene = load("glass-mirror.toml");
+    scene.set_resolution(32, 32);
+    scene
+}
+
+fn reference_path() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(REFERENCE)
+}
+
+#[test]
+#[ignore = "writes the committed reference (about 3 minutes on 2 cores)"]
+fn write_glass_mirror_reference() {
+    let scene = glass_mirror();
+    let mut px = Vec::new();
+    for seed in [1, 2] {
+        let s = settings(Mode::Bdpt, REF_SPP, GLASS_DEPTH, FilterKind::Box, seed);
+        px.extend(render(&scene, &s).pixels);
+    }
+    let note = format!(
+        "glass-mirror.toml 32x32, bdpt {REF_SPP} spp, max depth {GLASS_DEPTH}, box filter; \
+         rows 0-31 seed 1, rows 32-63 seed 2"
+    );
+    write_exr(
+        &reference_path(),
+        &Image::new(32, 64, px),
+        &[("reference".into(), note)],
+    )
+    .unwrap();
+}
+
+/// Blocks of 8 x 8 pixels of a 32 x 32 image as shares of the image mean.
+fn block_shares(px: &[Rgb]) -> (Vec<f64>, f64) {
+    let lum = luminance(px);
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    let shares = block_means(&lum, 32, 32, 8)
+        .iter()
+        .map(|b| b / mean)
+        .collect();
+    (shares, mean)
+}
+
+/// The seeds' mean image against the reference, block by block, by a test robust to heavy
+/// tails.
+///
+/// Each of [`SEEDS`] renders gives its image mean (the level; for MLT the bootstrap's b)
+/// and its 16 8x8 block means as shares of that mean (the shape). MLT renders share the
+/// factor b across their blocks, so their block errors are correlated; the shares take
+/// that common factor out, leaving nearly independent block errors. Per block, t = (the
+/// seeds' mean share - the reference's share) / sqrt(se_seeds^2 + se_ref^2), with se_seeds
+/// from the spread of the seeds and se_ref from the reference's two independent halves
+/// (per-pixel differences within the block: BDPT pixels are independent under the box
+/// filter). With 16 seeds each t is about Student t with 15 degrees of freedom when the
+/// estimator is unbiased. The test fails when
+/// - the median of |t| over the 16 blocks exceeds 2 (under the null P(|t_15| > 2) = 0.064,
+///   so 8 of 16 blocks beyond 2 has probability below 1e-5; a few heavy-tailed blocks
+///   cannot move the median), or
+/// - more than 2 blocks have |t| > 3.5 (each has probability 0.003), or
+/// - the level is more than 4 of its standard errors from the reference's.
+fn check_against_reference(est: Estimator, seeds: u64, mpp: u32) {
+    let scene = glass_mirror();
+    let r = read_exr(&reference_path()).expect("the committed reference");
+    assert_eq!((r.width, r.height), (32, 64));
+    let (a, b) = r.pixels.split_at(32 * 32);
+    let avg: Vec<Rgb> = a.iter().zip(b).map(|(x, y)| (*x + *y) * 0.5).collect();
+    let (ref_share, ref_mean) = block_shares(&avg);
+    let d: Vec<f64> = luminance(a)
+        .iter()
+        .zip(luminance(b))
+        .map(|(x, y)| x - y)
+        .collect();
+    // se of a block mean of (a + b) / 2 is sd(d) / (2 sqrt(64)); of the image mean
+    // sd(d) / (2 sqrt(1024)).
+    let block_se = |bx: usize, by: usize| {
+        let v: Vec<f64> = (0..64)
+            .map(|k| d[(by * 8 + k / 8) * 32 + bx * 8 + k % 8])
+            .collect();
+        mean_se(&v).1 / 2.0
+    };
+    let ref_mean_se = mean_se(&d).1 / 2.0;
+    let mut shares = vec![Vec::new(); 16];
+    let mut levels = Vec::new();
+    for k in 0..seeds {
+        let mut s = est.settings(GLASS_DEPTH, 2000 + 7919 * k);
+        s.spp = mpp;
+        let out = render(&scene, &s);
+        let (s, m) = block_shares(&out.pixels);
+        for (j, v) in s.into_iter().enumerate() {
+            shares[j].push(v);
+        }
+        levels.push(m);
+    }
+    let mut t = Vec::new();
+    let mut rows = String::new();
+    for by in 0..4 {
+        for bx in 0..4 {
+            let j = by * 4 + bx;
+            let (m, se) = mean_se(&shares[j]);
+            let rse = block_se(bx, by) / ref_mean;
+            let tj = (m - ref_share[j]) / (se * se + rse * rse).sqrt();
+            rows += &format!(" {:+5.1}%({:+5.1})", (m / ref_share[j] - 1.0) * 100.0, tj);
+            t.push(tj);
+        }
+        rows += "\n";
+    }
+    let (lm, lse) = mean_se(&levels);
+    let t_level = (lm - ref_mean) / (lse * lse + ref_mean_se * ref_mean_se).sqrt();
+    let mut abs: Vec<f64> = t.iter().map(|x| x.abs()).collect();
+    abs.sort_by(f64::total_cmp);
+    let median = 0.5 * (abs[7] + abs[8]);
+    let beyond = abs.iter().filter(|&&x| x > 3.5).count();
+    let bad = median > 2.0 || beyond > 2 || t_level.abs() > 4.0;
+    let line = format!(
+        "unbiased | glass-mirror {:<26} | level {:.4} | median |t| {median:.2} | {beyond} blocks |t| > 3.5 | level {t_level:+.1} se{}",
+        est.name(),
+        lm / ref_mean,
+        if bad { " | FAIL" } else { "" }
+    );
+    eprintln!("{line}\nblock share error % (t):\n{rows}");
+    assert!(!bad, "{line}\n{rows}");
+}
+
+#[test]
+fn glass_mirror_bdpt() {
+    check_against_reference(Estimator::Bdpt, SEEDS, BDPT_SPP);
+}
+
+#[test]
+fn glass_mirror_veach_default() {
+    check_against_reference(Estimator::Veach(None), 32, 1024);
+}
+
+#[test]
+fn glass_mirror_pssmlt() {
+    check_against_reference(Estimator::Pssmlt, SEEDS, MPP);
+}
+
+#[test]
+fn glass_mirror_mmlt() {
+    check_against_reference(Estimator::Mmlt, SEEDS, MPP);
+}
