@@ -161,7 +161,7 @@ struct RenderArgs {
     #[arg(long, default_value_t = 16)]
     direct_spp: u32,
     /// veach: verify every proposal (kept vertices untouched, the acceptance ratio recomputed
-    /// the direct way on delta-free paths) and report in the stats; on in debug builds.
+    /// the direct way, delta vertices included) and report in the stats; on in debug builds.
     #[arg(long)]
     check: bool,
     /// Mitsuba scenes: override a `<default name=... value=...>` (as Mitsuba's -D).
@@ -456,22 +456,30 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         );
     }
     if let (Some(m), false) = (&out.mlt, a.quiet) {
+        let acceptance = match &m.veach {
+            Some(v) => format!("acceptance {:.3}", v.acceptance),
+            None => format!(
+                "acceptance small {:.3} large {:.3}",
+                m.acceptance_small, m.acceptance_large
+            ),
+        };
         eprintln!(
-            "mlt: b = {:.6} +- {:.6}, {} chains, {} mutations ({} per chain), acceptance small {:.3} large {:.3}, ESS {:.0}, bootstrap {:.2} s",
+            "mlt: b = {:.6} +- {:.6} ({} samples; bootstrap alone {:.6} +- {:.6}), {} chains, {} mutations ({} per chain), {acceptance}, ESS {:.0}, bootstrap {:.2} s",
             m.b,
             m.b_se,
+            m.b_samples,
+            m.b_bootstrap,
+            m.b_se_bootstrap,
             m.chains,
             m.mutations,
             m.mutations_per_chain,
-            m.acceptance_small,
-            m.acceptance_large,
             m.effective_sample_size,
             m.bootstrap_seconds
         );
         for t in m.targets.iter().filter(|t| t.chains > 0) {
             eprintln!(
-                "  depth {:>3}: b_k = {:.6} +- {:.6}, {} chains",
-                t.depth, t.b, t.b_se, t.chains
+                "  depth {:>3}: b_k = {:.6} +- {:.6} (bootstrap alone {:.6} +- {:.6}), {} chains",
+                t.depth, t.b, t.b_se, t.b_bootstrap, t.b_se_bootstrap, t.chains
             );
         }
     }

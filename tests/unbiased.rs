@@ -35,8 +35,17 @@
 //!   and exit (1 / eta^2, eta^2) cancel. Caustic and multi-chain perturbations never apply
 //!   to its paths (E S S D L), so those mixes behave as bidir with rejections.
 //!
+//! Estimators: `pt` and `bdpt` (controls), `pssmlt`, `mmlt`, `veach` with its default
+//! mixture (under `--mutation-select fixed` and `applicable`) and with each ergodic subset
+//! (bidir alone; bidir with one other mutation).
+//!
 //! Last, the glass and mirror Cornell box against a committed BDPT reference, block by
 //! block, by a test robust to heavy tails ([`check_against_reference`]).
+//!
+//! Before the fix of issue 13 (lens subpath points from a per-chain R2 sequence) every
+//! `veach default` and `veach bidir=1,lenssubpath=1` case here failed (up to +65 se, the
+//! mirror's centre at 1.30 of its closed form) and so did the reference test (median |t|
+//! 3.15); the breaks listed in the issue's closing note fail them too.
 
 mod common;
 
@@ -50,6 +59,7 @@ use mlt::image_io::{Image, read_exr, write_exr};
 use mlt::scene::Scene;
 use mlt::settings::{Mode, RenderSettings};
 use mlt::veach::params::MutationMix;
+use mlt::veach::select::MutationSelect;
 
 /// Independent renders per case.
 const SEEDS: u64 = 16;
@@ -60,6 +70,16 @@ const CHAINS: usize = 256;
 const BOOTSTRAP: usize = 20_000;
 /// Samples per pixel of the BDPT control.
 const BDPT_SPP: u32 = 64;
+
+/// `MLT_UNBIASED_SCALE=K` multiplies every render's work by K and `MLT_UNBIASED_SEEDS=N`
+/// sets the closed-form cases' seeds (measurement runs for tighter figures, e.g. the
+/// issue's table; the suite runs at 1 and [`SEEDS`]).
+fn work_scale() -> u32 {
+    std::env::var("MLT_UNBIASED_SCALE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1)
+}
 
 const FLOOR: &str = r#"
 [camera]
@@ -346,6 +366,8 @@ enum Estimator {
     Pssmlt,
     Mmlt,
     Veach(Option<&'static str>),
+    /// The default mixture with `--mutation-select applicable`.
+    VeachApplicable,
 }
 
 impl Estimator {
@@ -357,26 +379,44 @@ impl Estimator {
             Estimator::Mmlt => "mmlt".into(),
             Estimator::Veach(None) => "veach default".into(),
             Estimator::Veach(Some(m)) => format!("veach {m}"),
+            Estimator::VeachApplicable => "veach applicable".into(),
         }
     }
 
     fn settings(self, max_depth: u32, seed: u64) -> RenderSettings {
         let mlt = |mode| {
-            let mut s = mlt_settings(mode, MPP, max_depth, seed, CHAINS, BOOTSTRAP);
+            let mut s = mlt_settings(mode, MPP * work_scale(), max_depth, seed, CHAINS, BOOTSTRAP);
             s.mlt.keep_groups = false;
             s
         };
         match self {
-            Estimator::Pt => settings(Mode::Pt, BDPT_SPP, max_depth, FilterKind::Box, seed),
-            Estimator::Bdpt => settings(Mode::Bdpt, BDPT_SPP, max_depth, FilterKind::Box, seed),
+            Estimator::Pt => settings(
+                Mode::Pt,
+                BDPT_SPP * work_scale(),
+                max_depth,
+                FilterKind::Box,
+                seed,
+            ),
+            Estimator::Bdpt => settings(
+                Mode::Bdpt,
+                BDPT_SPP * work_scale(),
+                max_depth,
+                FilterKind::Box,
+                seed,
+            ),
             Estimator::Pssmlt => mlt(Mode::Pssmlt),
             Estimator::Mmlt => mlt(Mode::Mmlt),
             Estimator::Veach(mix) => {
                 let mut s = mlt(Mode::Veach);
-                s.spp = VEACH_MPP;
+                s.spp = VEACH_MPP * work_scale();
                 if let Some(m) = mix {
                     s.mlt.mutations = MutationMix::parse(m).unwrap();
                 }
+                s
+            }
+            Estimator::VeachApplicable => {
+                let mut s = Estimator::Veach(None).settings(max_depth, seed);
+                s.mlt.mutation_select = MutationSelect::Applicable;
                 s
             }
         }
@@ -389,7 +429,11 @@ fn check(setup: fn() -> Setup, est: Estimator) {
     let su = setup();
     let w = su.scene.camera.width as usize;
     let mut ratios = vec![Vec::new(); su.regions.len()];
-    for k in 0..SEEDS {
+    let seeds = std::env::var("MLT_UNBIASED_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(SEEDS);
+    for k in 0..seeds {
         let out = render(&su.scene, &est.settings(su.max_depth, 1000 + 7919 * k));
         assert_eq!(out.counters.nonfinite, 0);
         if let Some(m) = &out.mlt {
@@ -444,6 +488,7 @@ macro_rules! all_cases {
             pssmlt => Estimator::Pssmlt,
             mmlt => Estimator::Mmlt,
             veach_default => Estimator::Veach(None),
+            veach_applicable => Estimator::VeachApplicable,
             veach_bidir => Estimator::Veach(Some("bidir=1")),
             veach_bidir_lens => Estimator::Veach(Some("bidir=1,lens=1")),
             veach_bidir_caustic => Estimator::Veach(Some("bidir=1,caustic=1")),

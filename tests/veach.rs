@@ -14,7 +14,7 @@ use mlt::mlt::DirectKind;
 use mlt::path::contribution::path_pdfs;
 use mlt::path::mis::PathPdfs;
 use mlt::settings::{Mode, RenderSettings};
-use mlt::veach::params::{MutationMix, lens_radii};
+use mlt::veach::params::{Mutation, MutationMix, lens_radii};
 use mlt::veach::path::{VeachPath, d3, normalized};
 use mlt::veach::seed::{SeedSpec, Seeds};
 use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
@@ -87,10 +87,31 @@ fn assert_checked(out: &RenderOutput, name: &str) {
     assert_eq!(c.mismatches, 0, "{name}: {c:?}");
     assert_eq!(c.zero_reverse, 0, "{name}: {c:?}");
     assert_eq!(out.counters.nonfinite, 0, "{name}");
+    assert_eq!(c.unchecked, 0, "{name}: {c:?}");
     eprintln!(
-        "{name}: {} proposals checked, max relative error {:.1e}",
-        c.checked, c.max_relative_error
+        "{name}: {} proposals checked ({} with delta vertices, {} ill-conditioned), max relative error {:.1e}",
+        c.checked, c.checked_delta, c.ill_conditioned, c.max_relative_error
     );
+    for m in Mutation::ALL.map(|m| c.of(m)) {
+        eprintln!(
+            "  {:<12} checked {:>7} with delta vertices {:>7} max relative error {:.1e}",
+            m.name, m.checked, m.checked_delta, m.max_relative_error
+        );
+    }
+}
+
+/// `--check` judged proposals with delta vertices of every mutation in `kinds`.
+fn assert_delta_checked(out: &RenderOutput, name: &str, kinds: &[Mutation]) {
+    let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+    let c = v.check.expect("check ran");
+    for &m in kinds {
+        let k = c.of(m);
+        assert!(
+            k.checked_delta > 0,
+            "{name}: no {} proposal with delta vertices checked: {c:?}",
+            m.name()
+        );
+    }
 }
 
 impl Chain {
@@ -433,6 +454,16 @@ fn veach_matches_bdpt() {
         let s = veach_settings(64, depth, 10, 512, 200_000);
         let out = check_against_bdpt_with(&scene, &s, name);
         assert_checked(&out, name);
+        if name == "glass-mirror" {
+            // Multi-chain paths (E S+ D S+ D) are too rare here: see the caustic test.
+            let kinds = [
+                Mutation::Bidirectional,
+                Mutation::Lens,
+                Mutation::Caustic,
+                Mutation::LensSubpath,
+            ];
+            assert_delta_checked(&out, name, &kinds);
+        }
         let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
         for m in &v.mutations {
             eprintln!(
@@ -447,6 +478,35 @@ fn veach_matches_bdpt() {
             );
         }
     }
+}
+
+/// `--check` on specular paths: on the caustic scene (a glass ball on a floor under a small
+/// lamp: L S S D E caustics, E S S D seen through the ball, and E S S D S S D, the
+/// multi-chain form), proposals with delta vertices of every mutation, multi-chain
+/// included, have their acceptance recomputed directly (lobe coefficients and probabilities
+/// from the BSDF parameters, the discrete part of T from its formulas) with no mismatch.
+#[test]
+fn check_covers_specular_paths_and_multi_chain() {
+    let mut scene = load("caustic.toml");
+    scene.set_resolution(32, 32);
+    let mut s = veach_settings(64, 12, 13, 256, 50_000);
+    s.mlt.mutations =
+        MutationMix::parse("bidir=0.3,lens=0.2,caustic=0.2,multichain=0.2,lenssubpath=0.1")
+            .unwrap();
+    let out = render(&scene, &s);
+    assert_checked(&out, "caustic");
+    assert_delta_checked(&out, "caustic", &Mutation::ALL);
+    let c = out
+        .mlt
+        .as_ref()
+        .unwrap()
+        .veach
+        .as_ref()
+        .unwrap()
+        .check
+        .unwrap();
+    let mc = c.of(Mutation::MultiChain);
+    assert!(mc.checked >= 20, "{mc:?}");
 }
 
 /// `--direct separate`: direct lighting by light and BSDF sampling, the chain for two or

@@ -38,6 +38,94 @@ pub struct CheckStats {
     pub max_relative_error: f64,
     /// Proposals whose reverse move has zero density (acceptance 0): there should be none.
     pub zero_reverse: u64,
+    /// Of the checked proposals, those whose x or y has a delta (specular) vertex.
+    pub checked_delta: u64,
+    /// Proposals whose error exceeded 1e-3 but stayed within what f32 roundoff can do at
+    /// their grazing delta vertices (a refraction near the critical angle), not counted as
+    /// mismatches.
+    pub ill_conditioned: u64,
+    /// Proposals the direct evaluation could not judge (not finite, f(x) zero): there
+    /// should be none.
+    pub unchecked: u64,
+    /// The same counts per mutation, in the order of [`Mutation::ALL`].
+    pub by_mutation: [MutationCheck; 5],
+}
+
+/// One mutation's part of [`CheckStats`].
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct MutationCheck {
+    pub name: &'static str,
+    pub checked: u64,
+    pub checked_delta: u64,
+    pub mismatches: u64,
+    pub ill_conditioned: u64,
+    pub max_relative_error: f64,
+}
+
+impl CheckStats {
+    /// Count a checked proposal of mutation `m` with relative error `err` (infinite: the
+    /// kept vertices changed); `delta`: its paths have a delta vertex; `cond`: the relative
+    /// error f32 roundoff can explain at its delta vertices.
+    pub fn record(&mut self, m: Mutation, delta: bool, err: f64, cond: f64) {
+        let i = Mutation::ALL.iter().position(|&k| k == m).expect("listed");
+        let ill = err > 1e-3 && err <= 1e-3 + cond;
+        let bad = !(err <= 1e-3) && !ill;
+        let e = &mut self.by_mutation[i];
+        e.name = m.name();
+        for (checked, checked_delta, mismatches, ill_conditioned, max) in [
+            (
+                &mut self.checked,
+                &mut self.checked_delta,
+                &mut self.mismatches,
+                &mut self.ill_conditioned,
+                &mut self.max_relative_error,
+            ),
+            (
+                &mut e.checked,
+                &mut e.checked_delta,
+                &mut e.mismatches,
+                &mut e.ill_conditioned,
+                &mut e.max_relative_error,
+            ),
+        ] {
+            *checked += 1;
+            *checked_delta += delta as u64;
+            *mismatches += bad as u64;
+            *ill_conditioned += ill as u64;
+            if err.is_finite() {
+                *max = max.max(err);
+            }
+        }
+    }
+
+    pub fn add(&mut self, o: &CheckStats) {
+        self.checked += o.checked;
+        self.mismatches += o.mismatches;
+        self.max_relative_error = self.max_relative_error.max(o.max_relative_error);
+        self.zero_reverse += o.zero_reverse;
+        self.checked_delta += o.checked_delta;
+        self.unchecked += o.unchecked;
+        self.ill_conditioned += o.ill_conditioned;
+        for (a, b) in self.by_mutation.iter_mut().zip(&o.by_mutation) {
+            if a.name.is_empty() {
+                a.name = b.name;
+            }
+            a.checked += b.checked;
+            a.checked_delta += b.checked_delta;
+            a.mismatches += b.mismatches;
+            a.ill_conditioned += b.ill_conditioned;
+            a.max_relative_error = a.max_relative_error.max(b.max_relative_error);
+        }
+    }
+
+    /// The counts of mutation `m`.
+    pub fn of(&self, m: Mutation) -> MutationCheck {
+        let i = Mutation::ALL.iter().position(|&k| k == m).expect("listed");
+        MutationCheck {
+            name: m.name(),
+            ..self.by_mutation[i]
+        }
+    }
 }
 
 /// The Veach-specific part of the statistics.
@@ -92,11 +180,7 @@ impl VeachStats {
         }
         self.none_applicable += o.none_applicable;
         if let Some(oc) = o.check {
-            let c = self.check.get_or_insert_with(CheckStats::default);
-            c.checked += oc.checked;
-            c.mismatches += oc.mismatches;
-            c.max_relative_error = c.max_relative_error.max(oc.max_relative_error);
-            c.zero_reverse += oc.zero_reverse;
+            self.check.get_or_insert_with(CheckStats::default).add(&oc);
         }
     }
 
