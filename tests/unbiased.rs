@@ -21,6 +21,10 @@
 //!   120 degree field of view) looking straight down: every path is E D L (a plane cannot
 //!   light itself; the emitter is black), the radiance is rho Le F with F the
 //!   point-to-rectangle form factor, falling to a third towards the image corners.
+//! - `oblique`: `floor` seen from beside the emitter, below it, looking down 14 degrees
+//!   (60 degree view): the raster-to-floor Jacobian varies over the image, which it does not
+//!   under a camera looking straight down at a plane (there a lens perturbation that drops
+//!   it goes unnoticed).
 //! - `point`: [`POINT_LIGHT_PLANE`], radiance I cos / r^2 rho / pi.
 //! - `mirror`: a floor lit like `floor` (emitter of side 1 at height 1) seen in a vertical
 //!   mirror (reflectance 0.8) at max depth 2: the checked pixels carry E S D L only (value 0.8 rho Le F at the reflected
@@ -334,6 +338,24 @@ fn floor() -> Setup {
     setup("floor", FLOOR, 4, &regions, &floor_radiance)
 }
 
+/// `floor` seen obliquely (from beside the emitter, below it, looking down 14 degrees at
+/// the point under it): the raster-to-floor Jacobian varies over the image, as it does not
+/// under a camera that looks straight down at a plane, so a lens perturbation or lens
+/// subpath that got it wrong would show here.
+fn floor_oblique() -> Setup {
+    let text = FLOOR.replace(
+        "eye = [0.0, 0.2, 0.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, -1.0]\nfov = 120",
+        "eye = [0.6, 0.15, 0.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov = 60",
+    );
+    assert_ne!(text, FLOOR, "camera replaced");
+    let regions = [
+        region("centre", 14, 14),
+        region("near", 14, 27),
+        region("right", 26, 20),
+    ];
+    setup("oblique", &text, 4, &regions, &floor_radiance)
+}
+
 fn point() -> Setup {
     let regions = [
         region("centre", 14, 14),
@@ -499,6 +521,7 @@ macro_rules! all_cases {
 }
 
 all_cases!(floor {});
+all_cases!(floor_oblique {});
 all_cases!(point {});
 all_cases!(mirror {});
 // Multi-chain applies only with delta surfaces and depth >= 4: here alone.
