@@ -395,6 +395,23 @@ fn veach_furnace() {
             "block {j} = {b}, mean {mean}, se {s}"
         );
     }
+    // The whole-path regenerations estimate the same b independently of the bootstrap.
+    let m = out.mlt.as_ref().unwrap();
+    let v = m.veach.as_ref().unwrap();
+    let tol = 4.0 * (m.b_se.powi(2) + v.b_se_regenerated.powi(2)).sqrt();
+    assert!(v.b_regenerated_samples > 1000, "{v:?}");
+    assert!(
+        (v.b_regenerated - m.b).abs() < tol,
+        "regenerated b {} +- {} vs bootstrap {} +- {}",
+        v.b_regenerated,
+        v.b_se_regenerated,
+        m.b,
+        m.b_se
+    );
+    eprintln!(
+        "furnace: b {:.5} +- {:.5}, regenerated {:.5} +- {:.5} ({} samples)",
+        m.b, m.b_se, v.b_regenerated, v.b_se_regenerated, v.b_regenerated_samples
+    );
 }
 
 /// Detailed balance end to end: the chains' time per pixel is proportional to the image

@@ -128,6 +128,12 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         None => return Outcome::NotApplicable,
     };
     let ka = pa1.sample(ctx.rng.uniform());
+    // Deleting every vertex (l = -1, m = k + 1) regenerates y independently of x given ka:
+    // an independent sample of b, counted whatever becomes of it (0 if it is lost).
+    let whole = l == -1 && m as usize == k + 1;
+    if whole {
+        ctx.b_sample = Some(0.0);
+    }
     let lp = ((ctx.rng.uniform() * ka as f32) as usize).min(ka - 1);
     let mp = ka - 1 - lp;
     // Recorded before the attempt can fail: tests count attempts per parameter set.
@@ -192,6 +198,12 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let Some(qy) = y.q_sampled(a_y, b_y, fwd) else {
         return Outcome::Rejected;
     };
+    if whole {
+        // q_sampled is f(y) / (discrete T_splits(y)); conditioned on the deletion (pd1, pd2)
+        // only pa1's choice of ka remains: E[lum f(y) / (pa1(ka) T(y | ka)) | x] = sum over
+        // the allowed lengths of the integral of f over them = b.
+        ctx.b_sample = Some(lum(qy) * fwd / pa1.prob(ka) as f64);
+    }
     let rev = discrete(ctx, y, ka, l, kd);
     let kept = x.kept_chroma([0..l.max(0) as usize, (m_us + 1).min(n)..n]);
     let Some(color) = normalized(kept * qy) else {

@@ -67,6 +67,9 @@ struct Group {
     /// `--debug-images`: the chains' visits per pixel (the current state after each
     /// iteration).
     visits: Option<Vec<f32>>,
+    /// The whole-path bidirectional regenerations' estimates of b: sum, sum of squares,
+    /// count.
+    b_samples: (f64, f64, u64),
 }
 
 /// Fixed per-run parameters of the chains.
@@ -149,6 +152,7 @@ impl Group {
             pdfs,
             eye,
             record: Default::default(),
+            b_sample: None,
         };
         let (x, y) = (&ch.current, &mut ch.proposal);
         let outcome = match m {
@@ -181,6 +185,11 @@ impl Group {
                 a
             }
         };
+        if let Some(v) = ctx.b_sample.filter(|v| v.is_finite()) {
+            self.b_samples.0 += v;
+            self.b_samples.1 += v * v;
+            self.b_samples.2 += 1;
+        }
         if a > 0.0 {
             splat(&mut self.film, y, a * run.splat);
         }
@@ -281,6 +290,7 @@ pub fn render(
             counters: Counters::default(),
             stats: VeachStats::new(mix.p),
             visits: ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
+            b_samples: (0.0, 0.0, 0),
         })
         .collect();
     let mut scratch = BdptScratch::new(max_depth);
@@ -372,6 +382,12 @@ pub fn render(
     let accepted: u64 = vstats.mutations.iter().map(|m| m.accepted).sum();
     stats.acceptance_small = accepted as f64 / stats.mutations.max(1) as f64;
     stats.veach = Some(vstats);
+    // The whole-path regenerations' own estimate of b, reported beside the bootstrap's (the
+    // image stays normalised by the bootstrap's: see `regenerated_b`).
+    let (b, b_se, b_n) = regenerated_b(&groups);
+    if let Some(v) = stats.veach.as_mut() {
+        (v.b_regenerated, v.b_se_regenerated, v.b_regenerated_samples) = (b, b_se, b_n);
+    }
     let scale = mutation_scale(w, h, done);
     let pixels = with_direct(film.image(scale), direct.as_ref());
     let layers = group_layers(ms.keep_groups, groups.iter().map(|g| &g.film), scale);
@@ -442,4 +458,23 @@ fn snapshot_state(
         shadow_rays: c.shadow_rays,
         acceptance: Some(accepted as f64 / (done * chains).max(1) as f64),
     }
+}
+
+/// The mean of the chains' whole-path regenerations ([`Ctx::b_sample`]: each an unbiased
+/// estimate of b given the current path, so their mean is one too), its standard error and
+/// count. A diagnostic, not the normaliser: its weights 1 / pa1(ka) make it noisier than
+/// the BDPT bootstrap (on the Cornell box at the defaults, pooling the two raised b's
+/// standard error from 0.11% to 0.36%), and a difference beyond both errors would say that
+/// the chain's path space and the bootstrap's differ.
+fn regenerated_b(groups: &[Group]) -> (f64, f64, u64) {
+    let (mut s, mut q, mut n) = (0.0, 0.0, 0u64);
+    for g in groups {
+        s += g.b_samples.0;
+        q += g.b_samples.1;
+        n += g.b_samples.2;
+    }
+    let nn = n.max(1) as f64;
+    let b = s / nn;
+    let var = ((q - nn * b * b) / (nn - 1.0).max(1.0)).max(0.0);
+    (b, (var / nn).sqrt(), n)
 }

@@ -50,6 +50,10 @@ pub struct Ctx<'a> {
     pub eye: &'a mut Vec<Vertex>,
     /// What the last proposal changed, for `--check`.
     pub record: Record,
+    /// Set by a bidirectional mutation that deleted the whole path (both endpoints): then y
+    /// was drawn independently of x given its length, and lum f(y) / (pa1(ka) T(y | ka)) is
+    /// an unbiased estimate of b (0 when the attempt was lost); see [`super::bidir`].
+    pub b_sample: Option<f64>,
 }
 
 /// The range a proposal replaced: x_0..=x_l and x_m.. are kept (y_0..=y_l and y_{m_y}..);

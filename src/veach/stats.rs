@@ -146,6 +146,12 @@ pub struct VeachStats {
     pub none_applicable: u64,
     /// Of all iterations, the share whose proposal was accepted.
     pub acceptance: f64,
+    /// b as the bidirectional mutations that regenerated the whole path estimate it (each
+    /// such attempt is an independent unbiased sample given the current path), its
+    /// standard error and the attempts: a check of the bootstrap's b, not the normaliser.
+    pub b_regenerated: f64,
+    pub b_se_regenerated: f64,
+    pub b_regenerated_samples: u64,
 }
 
 impl VeachStats {

@@ -52,6 +52,7 @@ impl Chain {
             pdfs: &mut self.pdfs,
             eye: &mut self.eye,
             record: Record::default(),
+            b_sample: None,
         }
     }
 
