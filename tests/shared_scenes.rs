@@ -417,16 +417,22 @@ fn mlt_modes_match_shared_cornell_box() {
 #[test]
 fn mlt_modes_match_shared_veach_bidir() {
     for mode in [Mode::Veach, Mode::Mmlt] {
-        check(&Case {
-            name: "veach-bidir",
-            mode,
-            size: (1024, 1024),
-            factor: 8,
-            spp: 128,
-            max_depth: 5,
-            blocks: (16, 16),
-            mitsuba3: None,
-        });
+        check(&veach_bidir(mode));
+    }
+}
+
+/// veach-bidir at 128 x 128 and its reference's 5 bounces, 128 samples (or mutations) per
+/// pixel, 16 x 16 blocks.
+fn veach_bidir(mode: Mode) -> Case {
+    Case {
+        name: "veach-bidir",
+        mode,
+        size: (1024, 1024),
+        factor: 8,
+        spp: 128,
+        max_depth: 5,
+        blocks: (16, 16),
+        mitsuba3: None,
     }
 }
 
@@ -461,16 +467,7 @@ fn bdpt_matches_shared_veach_ajar() {
 /// those pixels with the path tracer and matches the reference there.
 #[test]
 fn bdpt_matches_shared_veach_bidir() {
-    check(&Case {
-        name: "veach-bidir",
-        mode: Mode::Bdpt,
-        size: (1024, 1024),
-        factor: 8,
-        spp: 128,
-        max_depth: 5,
-        blocks: (16, 16),
-        mitsuba3: None,
-    });
+    check(&veach_bidir(Mode::Bdpt));
 }
 
 #[test]
