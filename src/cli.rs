@@ -104,7 +104,8 @@ struct RenderArgs {
     /// Reconstruction filter; default: the scene's.
     #[arg(long, value_enum)]
     filter: Option<FilterKind>,
-    /// Output EXR (linear RGB, f32).
+    /// Output image, its format by extension: .exr (linear f32 RGB with the settings in the
+    /// header), .pfm (linear f32 RGB) or .png (tone-mapped 8-bit sRGB).
     #[arg(short, long, default_value = "render.exr")]
     output: PathBuf,
     /// Also write a tone-mapped sRGB PNG preview.
@@ -293,6 +294,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
             )));
         }
     }
+    image_io::Format::of(&a.output).map_err(input)?;
     image_io::check_writable(&a.output)
         .map_err(|e| input(format!("{}: cannot write output: {e}", a.output.display())))?;
     if let Some(p) = &a.png {
@@ -309,7 +311,12 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
     let time = snapshot_time(&a.snapshots, a.time)?;
     let settings = RenderSettings {
         mode: a.mode,
-        spp: a.spp.unwrap_or(scene.defaults.spp),
+        // A budget without --spp means "render for that long", not the scene's spp.
+        spp: a.spp.unwrap_or(if time.is_some() {
+            crate::settings::UNBOUNDED_SPP
+        } else {
+            scene.defaults.spp
+        }),
         time,
         seed: a.seed,
         threads: a.threads,
@@ -386,7 +393,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         ),
         ("mlt.scene".to_string(), scene.name.clone()),
     ];
-    image_io::write_exr(&a.output, &image, &attrs)
+    image_io::write_image(&a.output, &image, &attrs)
         .map_err(|e| Failure::Render(format!("{e:#}")))?;
     if let Some(p) = &a.png {
         image_io::write_png(p, &image_io::to_srgb8(&image))

@@ -138,6 +138,60 @@ pub fn write_png(path: &Path, img: &image::RgbImage) -> Result<()> {
     })
 }
 
+/// The formats `mlt render -o` writes, chosen by the file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Linear f32 RGB with the render's settings as header attributes.
+    Exr,
+    /// Portable float map: linear f32 RGB, little-endian, bottom row first.
+    Pfm,
+    /// Tone-mapped 8-bit sRGB ([`to_srgb8`]).
+    Png,
+}
+
+impl Format {
+    /// From `path`'s extension (case-insensitive); the message names the path.
+    pub fn of(path: &Path) -> std::result::Result<Format, String> {
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        match ext.as_deref() {
+            Some("exr") => Ok(Format::Exr),
+            Some("pfm") => Ok(Format::Pfm),
+            Some("png") => Ok(Format::Png),
+            _ => Err(format!(
+                "{}: unknown output format (use .exr, .pfm or .png)",
+                path.display()
+            )),
+        }
+    }
+}
+
+/// Write `img` to `path` in the format its extension names, whole or not at all.
+pub fn write_image(path: &Path, img: &Image, attributes: &[(String, String)]) -> Result<()> {
+    match Format::of(path).map_err(anyhow::Error::msg)? {
+        Format::Exr => write_exr(path, img, attributes),
+        Format::Png => write_png(path, &to_srgb8(img)),
+        Format::Pfm => write_pfm(path, img),
+    }
+}
+
+/// Write a portable float map (PF, three channels, scale -1: little-endian).
+pub fn write_pfm(path: &Path, img: &Image) -> Result<()> {
+    let mut bytes = format!("PF\n{} {}\n-1.0\n", img.width, img.height).into_bytes();
+    for y in (0..img.height).rev() {
+        for x in 0..img.width {
+            let c = img.at(x, y);
+            for v in [c.r, c.g, c.b] {
+                bytes.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
+    write_atomically(path, |tmp| {
+        std::fs::write(tmp, &bytes).with_context(|| format!("{}: cannot write PFM", path.display()))
+    })
+}
+
 /// Read the first RGB(A) layer of an EXR file as linear RGB.
 pub fn read_exr(path: &Path) -> Result<Image> {
     let img = exr::prelude::read_first_rgba_layer_from_file(

@@ -55,6 +55,10 @@ pub struct RenderSettings {
     pub mlt: crate::mlt::MltSettings,
 }
 
+/// `--spp` when only a time budget bounds the render (`--time` or `--snapshots` without
+/// `--spp`, and every `mlt bench` run): as good as unbounded, the time stops it.
+pub const UNBOUNDED_SPP: u32 = 1 << 30;
+
 /// The default bounce cap: Mitsuba's unlimited `max_depth` (-1) imports as this, and `mmlt`
 /// (one bootstrap and set of chains per depth 0..=max_depth) and bdpt's `--strategy-images`
 /// (one image per strategy: (D + 2)(D + 3)/2 - 1 of them) stop here.

@@ -174,6 +174,37 @@ fn bad_scene_files_name_file_and_line() {
     expect_bad_input(&d, &[p.to_str().unwrap()], "typo.toml:7:");
 }
 
+/// `-o` chooses the format by extension: .png is a PNG, .pfm a float map whose pixels are
+/// the EXR's, anything else a one-line error with exit status 2 before rendering.
+#[test]
+fn output_format_follows_the_extension() {
+    let d = temp_dir("formats");
+    let args = [
+        "render", "--quiet", "--spp", "1", "--width", "8", "--height", "4",
+    ];
+    for name in ["o.exr", "o.png", "o.pfm"] {
+        let o = mlt(&[&args[..], &["-o", name]].concat(), &d);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+    }
+    let png = std::fs::read(d.join("o.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "a PNG file");
+    let pfm = std::fs::read(d.join("o.pfm")).unwrap();
+    let header = b"PF\n8 4\n-1.0\n";
+    assert_eq!(&pfm[..header.len()], header);
+    assert_eq!(pfm.len(), header.len() + 8 * 4 * 3 * 4);
+    // Same seed, same pixels: the PFM's bottom-left pixel is the EXR's (x 0, y 3).
+    let exr = read_exr(&d.join("o.exr")).unwrap();
+    let f = |k: usize| f32::from_le_bytes(pfm[header.len() + 4 * k..][..4].try_into().unwrap());
+    let c = exr.at(0, 3);
+    assert_eq!([f(0), f(1), f(2)], [c.r, c.g, c.b]);
+    let o = mlt(&[&args[..], &["-o", "o.jpg"]].concat(), &d);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("o.jpg: unknown output format"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
+    assert!(!d.join("o.jpg").exists());
+}
+
 #[test]
 fn unwritable_output_fails_before_rendering() {
     let d = temp_dir("unwritable");
@@ -309,6 +340,34 @@ fn time_budget_stops_at_whole_passes() {
         stats["counters"]["samples"].as_u64().unwrap(),
         done * 64 * 64
     );
+}
+
+/// `--time` without `--spp` means "render for that long": the scene's own spp (16 for the
+/// built-in scene) does not cap it, for pt and for the Metropolis modes (as `--snapshots`
+/// alone, which sets the time). What is asserted holds for any machine speed: the requested
+/// spp is the unbounded one, and the render stopped on time, not at the scene's spp.
+#[test]
+fn time_alone_is_not_capped_by_the_scenes_spp() {
+    let d = temp_dir("time-alone");
+    for (mode, extra) in [("pt", "--time"), ("veach", "--time"), ("pt", "--snapshots")] {
+        let o = mlt(
+            &[
+                "render", "--quiet", "--mode", mode, extra, "0.5", "--width", "16", "--height",
+                "16",
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let stats: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("render.stats.json")).unwrap()).unwrap();
+        assert_eq!(
+            stats["spp_requested"].as_u64(),
+            Some(u64::from(mlt::settings::UNBOUNDED_SPP)),
+            "{mode} {extra}: {stats}"
+        );
+        let done = stats["spp_done"].as_u64().unwrap();
+        assert!(done < u64::from(mlt::settings::UNBOUNDED_SPP), "{done}");
+    }
 }
 
 #[test]

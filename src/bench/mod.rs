@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Samples per pixel asked for: large enough that the time budget always ends the render.
-const UNBOUNDED_SPP: u32 = 1 << 30;
+use crate::settings::UNBOUNDED_SPP;
 /// Seed of rendered references: apart from the bench seeds, so their noise is independent.
 const REFERENCE_SEED: u64 = 0x5EF_E7E7CE;
 

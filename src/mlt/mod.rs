@@ -162,7 +162,7 @@ pub(crate) fn run_rounds<S>(
         let round_seconds = t0.elapsed().as_secs_f64();
         done += its;
         progress(
-            (done * settings.spp as u64 / per_chain) as u32,
+            (done as f64 / per_chain as f64 * settings.spp as f64) as u32,
             settings.spp,
         );
         after_round(state, done);
