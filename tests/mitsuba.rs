@@ -17,7 +17,7 @@ use std::path::Path;
 /// `tests/reference.rs` checks against the converged reference).
 #[test]
 fn shared_cornell_xml_equals_the_native_replica() {
-    let xml = shared_scenes().join("cornell-box/scene.xml");
+    let xml = classic_scenes().join("cornell-box/scene.xml");
     let (mut a, warnings) = load_xml(&xml, &[]).unwrap();
     assert!(warnings.is_empty(), "{warnings:?}");
     let mut b =
@@ -35,7 +35,7 @@ fn shared_cornell_xml_equals_the_native_replica() {
 /// `$name` defaults apply and `-D` overrides them.
 #[test]
 fn defaults_and_overrides() {
-    let xml = shared_scenes().join("cornell-box/scene.xml");
+    let xml = classic_scenes().join("cornell-box/scene.xml");
     let defs = [
         ("resx".to_string(), "40".to_string()),
         ("resy".to_string(), "20".to_string()),
@@ -83,7 +83,7 @@ fn bad_xml_names_file_and_line() {
 fn every_shared_scene_loads_without_warnings() {
     for name in ["cornell-box", "veach-ajar", "veach-bidir", "veach-mis"] {
         let (scene, warnings) =
-            load_xml(&shared_scenes().join(name).join("scene.xml"), &[]).unwrap();
+            load_xml(&classic_scenes().join(name).join("scene.xml"), &[]).unwrap();
         assert!(
             scene.triangle_count() > 0 && !scene.lights.is_empty(),
             "{name}"

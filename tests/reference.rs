@@ -1,5 +1,5 @@
 //! The path tracer against a converged render nobody on this project made: the Cornell box
-//! of `../shared/scenes` (Tungsten, CC0), through a native replica of its geometry
+//! of `scenes/classic` (Tungsten, CC0), through a native replica of its geometry
 //! (`tests/data/shared-cornell.toml`).
 
 mod common;
@@ -13,7 +13,7 @@ use std::path::Path;
 
 #[test]
 fn pt_matches_the_shared_cornell_reference() {
-    let reference = read_exr(&shared_scenes().join("cornell-box/reference.exr")).unwrap();
+    let reference = read_exr(&classic_scenes().join("cornell-box/reference.exr")).unwrap();
     let reference = reference.downsample(reference.width / 64);
     let scene =
         load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/shared-cornell.toml"))
@@ -43,7 +43,7 @@ fn pt_matches_the_shared_cornell_reference() {
         / ba.len() as f64;
     let sigma_avg = (s2 / 2.0).sqrt(); // of the average of the two renders
     // The reference's own luminance floor: three RGB renderers agree with it within ~1-2%
-    // (shared/scenes/README.md); allow 2% on top of 4.5 sigma of our noise.
+    // (scenes/classic/README.md); allow 2% on top of 4.5 sigma of our noise.
     let bound = 0.02 + 4.5 * sigma_avg;
     for i in 0..br.len() {
         let ours = 0.5 * (ba[i] + bb[i]);

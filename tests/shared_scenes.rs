@@ -1,5 +1,5 @@
 //! BDPT against converged renders nobody on this project made: the four scenes of
-//! `../shared/scenes` (Tungsten references, CC0), each loaded from its `scene.xml` through
+//! `scenes/classic` (Tungsten references, CC0), each loaded from its `scene.xml` through
 //! the Mitsuba importer and resized as `mlt render scene.xml --width W --height H` does, at
 //! the reference's resolution divided by an integer factor, with the box filter: each of
 //! our pixels then estimates the mean over its square, which is the reference averaged
@@ -7,7 +7,7 @@
 //! full-resolution pixel; that blurs sharp edges by a fraction of one of our pixels.)
 //!
 //! Checks, on luminance (the references agree with other renderers on luminance, not on
-//! per-channel values at the 1% level; see `shared/scenes/README.md`):
+//! per-channel values at the 1% level; see `scenes/classic/README.md`):
 //! - the image mean within [`MEAN_TOLERANCE`];
 //! - the mean of every block of a grid tiling the image within
 //!   [`REFERENCE_FLOOR`] + [`SIGMAS`] sigma, where sigma combines the block's relative
@@ -77,7 +77,7 @@ use std::time::Instant;
 /// How close the image means must be.
 const MEAN_TOLERANCE: f64 = 0.03;
 /// The reference's own luminance floor: three RGB renderers agree with the Cornell box
-/// reference within about 1-2% on blocks (`shared/scenes/README.md`).
+/// reference within about 1-2% on blocks (`scenes/classic/README.md`).
 const REFERENCE_FLOOR: f64 = 0.02;
 /// Standard errors of our noise allowed on top of the floor, per block.
 const SIGMAS: f64 = 4.5;
@@ -111,7 +111,7 @@ struct Case {
 
 fn check(case: &Case) {
     let start = Instant::now();
-    let dir = shared_scenes().join(case.name);
+    let dir = classic_scenes().join(case.name);
     let full = read_exr(&dir.join("reference.exr")).unwrap();
     assert_eq!(
         (full.width, full.height),
@@ -512,7 +512,7 @@ struct GlassCase {
 /// samples' own variance and the reference's noise ([`reference_noise`]).
 fn check_through_delta(case: &GlassCase) {
     let start = Instant::now();
-    let dir = shared_scenes().join(case.name);
+    let dir = classic_scenes().join(case.name);
     let full = read_exr(&dir.join("reference.exr")).unwrap();
     let f = case.factor;
     let (w, h) = (case.size.0 / f, case.size.1 / f);

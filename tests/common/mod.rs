@@ -168,16 +168,14 @@ pub fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-/// `../shared/scenes` (or `$MLT_SHARED_SCENES`): the read-only reference scenes. Panics with
-/// a clear message when missing, so a test that needs them can never pass silently.
-pub fn shared_scenes() -> PathBuf {
-    let p = match std::env::var_os("MLT_SHARED_SCENES") {
-        Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes"),
-    };
+/// `scenes/classic`: the four classic scenes (CC0) with their reference renders, in the
+/// repository. Panics with a clear message when missing, so a test that needs them can never
+/// pass silently.
+pub fn classic_scenes() -> PathBuf {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/classic");
     assert!(
         p.join("cornell-box/reference.exr").exists(),
-        "shared reference scenes not found at {} (set MLT_SHARED_SCENES)",
+        "classic scenes not found at {}",
         p.display()
     );
     p

@@ -7,7 +7,7 @@ with Mitsuba 3's own path tracer, box filter (as the tests render), at W x H, SP
 per pixel and MAX_DEPTH path edges (Mitsuba's count: bounces + 1), and writes OUT (EXR).
 
     pip install mitsuba==3.9.1
-    python3 tests/data/mitsuba3_render.py ../shared/scenes/veach-ajar 80 45 8192 12 1 \
+    python3 tests/data/mitsuba3_render.py scenes/classic/veach-ajar 80 45 8192 12 1 \
         tests/data/veach-ajar-mitsuba3-s1.exr
 
 The scene folder is read, never written: the XML is loaded from a string with the folder
