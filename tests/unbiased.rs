@@ -684,7 +684,7 @@ fn check_against_reference(est: Estimator, seeds: u64, mpp: u32) {
     let mut levels = Vec::new();
     for k in 0..seeds {
         let mut s = est.settings(GLASS_DEPTH, 2000 + 7919 * k);
-        s.spp = mpp;
+        s.spp = mpp * work_scale();
         let out = render(&scene, &s);
         let (s, m) = block_shares(&out.pixels);
         for (j, v) in s.into_iter().enumerate() {

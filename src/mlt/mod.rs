@@ -398,14 +398,14 @@ pub fn render(
         },
         |groups, done| {
             plan.at_boundary(start.elapsed().as_secs_f64(), || {
-                let units = Refined::new(&boots, groups, ms.kelemen_weights).units;
+                let units = Refined::new(&boots, groups, &ms, done * total_chains as u64).units;
                 snapshot_state(groups, &units, &counters, &filter, (w, h), done)
             })
         },
     );
 
     // Merge in group order, each group's film times its target's b_k (refined).
-    let refined = Refined::new(&boots, &groups, ms.kelemen_weights);
+    let refined = Refined::new(&boots, &groups, &ms, done * total_chains as u64);
     let scale = mutation_scale(w, h, done) as f64;
     let film = merged(&groups, &refined.units, &filter, (w, h), None);
     let mut rs = vec![0.0f64; REGIONS * REGIONS];
@@ -594,9 +594,18 @@ fn group_layout(alloc: &[usize], keep_groups: bool) -> Vec<(usize, usize)> {
     out
 }
 
-/// b_k refined by the large steps (Kelemen 2002 sec. 4; Tungsten's MMLT): the bootstrap's
-/// samples and every large step's f are independent samples of target k, so their pooled
-/// mean estimates b_k with the standard error of the pooled samples.
+/// b_k refined by the large steps (Kelemen 2002 sec. 4; Tungsten's MMLT refines its
+/// normalisation the same way): a large step's f is an independent sample of target k
+/// (fresh uniform primary sample), independent of the bootstrap and of the chain's state,
+/// so the mean m_l over the large steps of target k's chains is unbiased for b_k, as is the
+/// bootstrap's mean m_b. They are combined with a weight fixed before either is seen,
+/// b_k = w m_b + (1 - w) m_l with w = N_b / (N_b + L), N_b the target's bootstrap samples and
+/// L = p_large x mutations / targets (the large steps the target would get with an equal
+/// share of the chains), which keeps b_k unbiased; for pssmlt it is the plain pooled mean.
+/// Pooling by the actual counts would not be: a depth's chains, and so its large steps, are
+/// allocated in proportion to its bootstrap estimate, and weights that follow those counts
+/// lean towards a low bootstrap (measured: caustic blocks of the glass test scene 10-25%
+/// dark under mmlt). A target whose chains made no large step keeps m_b.
 struct Refined {
     b: Vec<f64>,
     b_se: Vec<f64>,
@@ -608,36 +617,40 @@ struct Refined {
 }
 
 impl Refined {
-    fn new(boots: &[Bootstrap], groups: &[Group], kelemen: bool) -> Self {
-        let mut sums: Vec<(f64, f64, u64)> = boots
-            .iter()
-            .map(|bt| {
-                let s: f64 = bt.f.iter().map(|&f| f as f64).sum();
-                let q: f64 = bt.f.iter().map(|&f| (f as f64).powi(2)).sum();
-                (s, q, bt.f.len() as u64)
-            })
-            .collect();
-        if !kelemen {
-            for g in groups {
-                let t = &mut sums[g.target];
-                t.0 += g.large_f.0;
-                t.1 += g.large_f.1;
-                t.2 += g.large_f.2;
-            }
+    fn new(boots: &[Bootstrap], groups: &[Group], ms: &MltSettings, mutations: u64) -> Self {
+        let kelemen = ms.kelemen_weights;
+        let mut large = vec![(0.0f64, 0.0f64, 0u64); boots.len()];
+        for g in groups {
+            let t = &mut large[g.target];
+            t.0 += g.large_f.0;
+            t.1 += g.large_f.1;
+            t.2 += g.large_f.2;
         }
+        let share = ms.large_step as f64 * mutations as f64 / boots.len().max(1) as f64;
         let mut r = Refined {
             b: Vec::new(),
             b_se: Vec::new(),
             samples: Vec::new(),
             units: Vec::new(),
         };
-        for (s, q, n) in sums {
-            let nn = n.max(1) as f64;
-            let b = s / nn;
-            let var = ((q - nn * b * b) / (nn - 1.0).max(1.0)).max(0.0);
+        for (bt, (s, q, n)) in boots.iter().zip(large) {
+            let nb = bt.f.len() as f64;
+            let (b, se) = if kelemen || n == 0 {
+                (bt.b, bt.b_se)
+            } else {
+                let nn = n as f64;
+                let m = s / nn;
+                let se_l = (((q - nn * m * m) / (nn - 1.0).max(1.0)).max(0.0) / nn).sqrt();
+                let w = nb / (nb + share);
+                (
+                    w * bt.b + (1.0 - w) * m,
+                    ((w * bt.b_se).powi(2) + ((1.0 - w) * se_l).powi(2)).sqrt(),
+                )
+            };
             r.b.push(b);
-            r.b_se.push((var / nn).sqrt());
-            r.samples.push(n);
+            r.b_se.push(se);
+            r.samples
+                .push(bt.f.len() as u64 + if kelemen { 0 } else { n });
             r.units.push(if kelemen { 1.0 } else { b });
         }
         r

@@ -17,8 +17,9 @@ pub struct DebugImages {
 #[derive(Clone, Debug, Serialize)]
 pub struct TargetStats {
     pub depth: u32,
-    /// b_k and its standard error from the bootstrap and every large step (what the image
-    /// is normalised by), and from the bootstrap alone; the samples pooled.
+    /// b_k and its standard error refined by the large steps of the depth's chains (what the
+    /// image is normalised by; see `Refined`), and from the bootstrap alone; the samples
+    /// behind `b` (bootstrap and large steps).
     pub b: f64,
     pub b_se: f64,
     pub b_bootstrap: f64,
@@ -42,7 +43,7 @@ pub struct MltStats {
     /// step (an independent sample); veach's is the bootstrap's.
     pub b: f64,
     pub b_se: f64,
-    /// b and its standard error from the bootstrap alone, and the samples b pools.
+    /// b and its standard error from the bootstrap alone, and the samples behind `b`.
     pub b_bootstrap: f64,
     pub b_se_bootstrap: f64,
     pub b_samples: u64,
