@@ -379,16 +379,21 @@ fn check(case: &Case) {
 
 #[test]
 fn bdpt_matches_shared_cornell_box() {
-    check(&Case {
+    check(&cornell_box(Mode::Bdpt, 32, 64));
+}
+
+/// The Cornell box at 128 x 128 with 16 x 16 blocks, `spp` samples (or mutations) per pixel.
+fn cornell_box(mode: Mode, spp: u32, max_depth: u32) -> Case {
+    Case {
         name: "cornell-box",
-        mode: Mode::Bdpt,
+        mode,
         size: (1024, 1024),
         factor: 8,
-        spp: 32,
-        max_depth: 64,
+        spp,
+        max_depth,
         blocks: (16, 16),
         mitsuba3: None,
-    });
+    }
 }
 
 /// The Metropolis modes on the Cornell box, judged like BDPT: where the energy lands, block
@@ -397,18 +402,9 @@ fn bdpt_matches_shared_cornell_box() {
 #[test]
 fn mlt_modes_match_shared_cornell_box() {
     for mode in [Mode::Pssmlt, Mode::Mmlt, Mode::Veach] {
-        check(&Case {
-            name: "cornell-box",
-            mode,
-            size: (1024, 1024),
-            factor: 8,
-            spp: 64,
-            // Converged by 16 bounces (to 0.02%, see the module comment); mmlt's 65 depths
-            // would leave each a bootstrap of a few hundred samples.
-            max_depth: 16,
-            blocks: (16, 16),
-            mitsuba3: None,
-        });
+        // Converged by 16 bounces (to 0.02%, see the module comment); mmlt's 65 depths
+        // would leave each a bootstrap of a few hundred samples.
+        check(&cornell_box(mode, 64, 16));
     }
 }
 

@@ -85,7 +85,35 @@ fn work_scale() -> u32 {
         .unwrap_or(1)
 }
 
-const FLOOR: &str = r#"
+/// The materials `floor`, `mirror` and `slab` share: the grey floor (albedo [`RHO`]) and the
+/// black one-sided emitter (Le 10).
+macro_rules! grey_floor_and_lamp_materials {
+    () => {
+        r#"[materials.floor]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[materials.lamp]
+type = "diffuse"
+reflectance = [0.0, 0.0, 0.0]
+emission = [10.0, 10.0, 10.0]
+"#
+    };
+}
+
+/// [`LAMP`]: the emitter of side 1 at height 1 facing down, of `mirror` and `slab`.
+macro_rules! lamp_of_side_one {
+    () => {
+        r#"[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "lamp"
+transform = { scale = 0.5, rotate = [1, 0, 0, 90], translate = [0.0, 1.0, 0.0] }
+"#
+    };
+}
+
+const FLOOR: &str = concat!(
+    r#"
 [camera]
 eye = [0.0, 0.2, 0.0]
 look_at = [0.0, 0.0, 0.0]
@@ -94,14 +122,9 @@ fov = 120
 width = 32
 height = 32
 
-[materials.floor]
-type = "diffuse"
-reflectance = [0.5, 0.5, 0.5]
-
-[materials.lamp]
-type = "diffuse"
-reflectance = [0.0, 0.0, 0.0]
-emission = [10.0, 10.0, 10.0]
+"#,
+    grey_floor_and_lamp_materials!(),
+    r#"
 
 [[shape]]
 obj = "../tests/data/rectangle.obj"
@@ -112,12 +135,14 @@ transform = { scale = 3.0, rotate = [1, 0, 0, -90] }
 obj = "../tests/data/rectangle.obj"
 material = "lamp"
 transform = { scale = 0.15, rotate = [1, 0, 0, 90], translate = [0.0, 0.4, 0.0] }
-"#;
+"#
+);
 
 /// The camera sits under the emitter (at height 0.5, between it and the floor) and looks
 /// at the mirror x = 1.5 (spanning y in [0.05, 0.95], z in [-1, 1]); the upper part of the
 /// image sees the floor in the mirror, the lower part the floor directly.
-const MIRROR: &str = r#"
+const MIRROR: &str = concat!(
+    r#"
 [camera]
 eye = [0.0, 0.5, 0.0]
 look_at = [1.5, 0.2, 0.0]
@@ -126,14 +151,9 @@ fov = 30
 width = 32
 height = 32
 
-[materials.floor]
-type = "diffuse"
-reflectance = [0.5, 0.5, 0.5]
-
-[materials.lamp]
-type = "diffuse"
-reflectance = [0.0, 0.0, 0.0]
-emission = [10.0, 10.0, 10.0]
+"#,
+    grey_floor_and_lamp_materials!(),
+    r#"
 
 [materials.chrome]
 type = "mirror"
@@ -144,22 +164,23 @@ obj = "../tests/data/rectangle.obj"
 material = "floor"
 transform = { scale = 3.0, rotate = [1, 0, 0, -90] }
 
-[[shape]]
-obj = "../tests/data/rectangle.obj"
-material = "lamp"
-transform = { scale = 0.5, rotate = [1, 0, 0, 90], translate = [0.0, 1.0, 0.0] }
+"#,
+    lamp_of_side_one!(),
+    r#"
 
 [[shape]]
 obj = "../tests/data/rectangle.obj"
 material = "chrome"
 transform = { scale = [1.0, 0.45, 1.0], rotate = [0, 1, 0, -90], translate = [1.5, 0.5, 0.0] }
-"#;
+"#
+);
 
 /// The camera, above the emitter's plane and beside it, looks down at the floor under the
 /// emitter through the slab: its front face x = 2.2 faces the camera (+x), its back face
 /// x = 2.15 faces away, both spanning y in [1.05, 1.55], z in [-0.5, 0.5]. The floor ends
 /// at x = 1.5, so what the slab reflects towards +x finds nothing.
-const SLAB: &str = r#"
+const SLAB: &str = concat!(
+    r#"
 [camera]
 eye = [2.5, 1.6, 0.0]
 look_at = [0.0, 0.0, 0.0]
@@ -168,14 +189,9 @@ fov = 25
 width = 32
 height = 32
 
-[materials.floor]
-type = "diffuse"
-reflectance = [0.5, 0.5, 0.5]
-
-[materials.lamp]
-type = "diffuse"
-reflectance = [0.0, 0.0, 0.0]
-emission = [10.0, 10.0, 10.0]
+"#,
+    grey_floor_and_lamp_materials!(),
+    r#"
 
 [materials.glass]
 type = "dielectric"
@@ -186,10 +202,9 @@ obj = "../tests/data/rectangle.obj"
 material = "floor"
 transform = { scale = 1.5, rotate = [1, 0, 0, -90] }
 
-[[shape]]
-obj = "../tests/data/rectangle.obj"
-material = "lamp"
-transform = { scale = 0.5, rotate = [1, 0, 0, 90], translate = [0.0, 1.0, 0.0] }
+"#,
+    lamp_of_side_one!(),
+    r#"
 
 [[shape]]
 obj = "../tests/data/rectangle.obj"
@@ -200,7 +215,8 @@ transform = { scale = [0.5, 0.25, 1.0], rotate = [0, 1, 0, 90], translate = [2.2
 obj = "../tests/data/rectangle.obj"
 material = "glass"
 transform = { scale = [0.5, 0.25, 1.0], rotate = [0, 1, 0, -90], translate = [2.15, 1.3, 0.0] }
-"#;
+"#
+);
 
 const RHO: f64 = 0.5;
 /// The emitter of `floor`.

@@ -50,6 +50,40 @@ pub fn sample_all<S>(
     (all, b, (var / nn).sqrt())
 }
 
+/// Running sums of independent samples of b (large steps, whole-path regenerations): their
+/// mean and its standard error without keeping the samples.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SampleSums {
+    pub sum: f64,
+    pub sq: f64,
+    pub n: u64,
+}
+
+impl SampleSums {
+    pub fn add(&mut self, v: f64) {
+        self.sum += v;
+        self.sq += v * v;
+        self.n += 1;
+    }
+
+    pub fn merge(&mut self, o: &SampleSums) {
+        self.sum += o.sum;
+        self.sq += o.sq;
+        self.n += o.n;
+    }
+
+    /// The mean and its standard error (0, 0 with no sample).
+    pub fn mean_se(&self) -> (f64, f64) {
+        if self.n == 0 {
+            return (0.0, 0.0);
+        }
+        let n = self.n as f64;
+        let m = self.sum / n;
+        let var = ((self.sq - n * m * m) / (n - 1.0).max(1.0)).max(0.0);
+        (m, (var / n).sqrt())
+    }
+}
+
 /// Bootstrap results for one target (all of PSSMLT, or one depth of MMLT).
 pub struct Bootstrap {
     pub target: Target,

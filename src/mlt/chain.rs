@@ -1,6 +1,7 @@
 //! One Markov chain over primary sample space, and a group of chains with its own film: the
 //! acceptance step and the expected-value splatting of Veach 11.3.2 / Kelemen 2002.
 
+use super::bootstrap::SampleSums;
 use super::eval::{Contributions, RasterWindow, Target, evaluate};
 use super::{MltSettings, REGIONS};
 use crate::film::Film;
@@ -33,7 +34,7 @@ pub struct Group {
     /// Large steps' f: each is an independent sample of the target (a fresh uniform primary
     /// sample), so their mean estimates b_k as the bootstrap's does. Sum, sum of squares,
     /// count.
-    pub large_f: (f64, f64, u64),
+    pub large_f: SampleSums,
     pub counters: Counters,
     pub small: (u64, u64),
     pub large: (u64, u64),
@@ -106,10 +107,7 @@ impl Group {
                 );
                 let (fx, fy) = (ch.current.f, ch.proposal.f);
                 if large {
-                    let f = fy as f64;
-                    self.large_f.0 += f;
-                    self.large_f.1 += f * f;
-                    self.large_f.2 += 1;
+                    self.large_f.add(fy as f64);
                 }
                 let a = if fx > 0.0 { (fy / fx).min(1.0) } else { 1.0 };
                 // Expected-value splatting in units of b_k (the film is scaled by b_k at the

@@ -30,7 +30,7 @@ use crate::integrator::{Counters, RenderOutput, interrupted};
 use crate::sampler::{PrimarySample, SmallStep, hash_u64, to_unit_f32};
 use crate::scene::Scene;
 use crate::settings::{Mode, RenderSettings};
-use bootstrap::{Bootstrap, sample_seed};
+use bootstrap::{Bootstrap, SampleSums, sample_seed};
 use chain::{Chain, Group};
 use eval::{Contributions, RasterWindow, Target, evaluate};
 use rand::{Rng, SeedableRng};
@@ -315,7 +315,7 @@ pub fn render(
             chains: Vec::new(),
             film: Film::new(w, h, filter.clone()),
             counters: Counters::default(),
-            large_f: (0.0, 0.0, 0),
+            large_f: Default::default(),
             small: (0, 0),
             large: (0, 0),
             region_sum: vec![0.0; REGIONS * REGIONS],
@@ -619,12 +619,9 @@ struct Refined {
 impl Refined {
     fn new(boots: &[Bootstrap], groups: &[Group], ms: &MltSettings, mutations: u64) -> Self {
         let kelemen = ms.kelemen_weights;
-        let mut large = vec![(0.0f64, 0.0f64, 0u64); boots.len()];
+        let mut large = vec![SampleSums::default(); boots.len()];
         for g in groups {
-            let t = &mut large[g.target];
-            t.0 += g.large_f.0;
-            t.1 += g.large_f.1;
-            t.2 += g.large_f.2;
+            large[g.target].merge(&g.large_f);
         }
         let share = ms.large_step as f64 * mutations as f64 / boots.len().max(1) as f64;
         let mut r = Refined {
@@ -633,14 +630,12 @@ impl Refined {
             samples: Vec::new(),
             units: Vec::new(),
         };
-        for (bt, (s, q, n)) in boots.iter().zip(large) {
-            let nb = bt.f.len() as f64;
+        for (bt, l) in boots.iter().zip(large) {
+            let (nb, n) = (bt.f.len() as f64, l.n);
             let (b, se) = if kelemen || n == 0 {
                 (bt.b, bt.b_se)
             } else {
-                let nn = n as f64;
-                let m = s / nn;
-                let se_l = (((q - nn * m * m) / (nn - 1.0).max(1.0)).max(0.0) / nn).sqrt();
+                let (m, se_l) = l.mean_se();
                 let w = nb / (nb + share);
                 (
                     w * bt.b + (1.0 - w) * m,

@@ -24,6 +24,7 @@ use crate::filter::Filter;
 use crate::integrator::bdpt::BdptScratch;
 use crate::integrator::snapshot::{SnapshotPlan, State};
 use crate::integrator::{Counters, RenderOutput};
+use crate::mlt::bootstrap::SampleSums;
 use crate::mlt::eval::RasterWindow;
 use crate::mlt::{
     DebugImages, DirectKind, GROUPS, MltStats, group_layers, mutation_scale, run_rounds,
@@ -69,7 +70,7 @@ struct Group {
     visits: Option<Vec<f32>>,
     /// The whole-path bidirectional regenerations' estimates of b: sum, sum of squares,
     /// count.
-    b_samples: (f64, f64, u64),
+    b_samples: SampleSums,
 }
 
 /// Fixed per-run parameters of the chains.
@@ -96,7 +97,7 @@ impl Group {
             for _ in 0..iterations {
                 let u = ch.rng.uniform();
                 match run.select.choose(&run.mix, &ch.current, u) {
-                    Some(m) => self.step(run, ch, m, &mut pdfs, &mut eye),
+                    Some((m, w_x)) => self.step(run, ch, m, w_x, &mut pdfs, &mut eye),
                     None => {
                         self.stats.none_applicable += 1;
                         splat(&mut self.film, &ch.current, run.splat);
@@ -127,6 +128,7 @@ impl Group {
         run: &Run,
         ch: &mut PathChain,
         m: Mutation,
+        w_x: f64,
         pdfs: &mut PathPdfs,
         eye: &mut Vec<crate::path::Vertex>,
     ) {
@@ -176,7 +178,7 @@ impl Group {
                 0.0
             }
             Outcome::Proposed { ratio } => {
-                let a = (ratio * run.select.ratio(&run.mix, m, x, y)).min(1.0);
+                let a = (ratio * run.select.ratio(&run.mix, m, w_x, y)).min(1.0);
                 let a = if a.is_finite() { a } else { 0.0 };
                 self.stats.mutations[mi].a_sum += a;
                 if run.check {
@@ -186,9 +188,7 @@ impl Group {
             }
         };
         if let Some(v) = ctx.b_sample.filter(|v| v.is_finite()) {
-            self.b_samples.0 += v;
-            self.b_samples.1 += v * v;
-            self.b_samples.2 += 1;
+            self.b_samples.add(v);
         }
         if a > 0.0 {
             splat(&mut self.film, y, a * run.splat);
@@ -290,7 +290,7 @@ pub fn render(
             counters: Counters::default(),
             stats: VeachStats::new(mix.p),
             visits: ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
-            b_samples: (0.0, 0.0, 0),
+            b_samples: SampleSums::default(),
         })
         .collect();
     let mut scratch = BdptScratch::new(max_depth);
@@ -467,14 +467,10 @@ fn snapshot_state(
 /// standard error from 0.11% to 0.36%), and a difference beyond both errors would say that
 /// the chain's path space and the bootstrap's differ.
 fn regenerated_b(groups: &[Group]) -> (f64, f64, u64) {
-    let (mut s, mut q, mut n) = (0.0, 0.0, 0u64);
+    let mut all = SampleSums::default();
     for g in groups {
-        s += g.b_samples.0;
-        q += g.b_samples.1;
-        n += g.b_samples.2;
+        all.merge(&g.b_samples);
     }
-    let nn = n.max(1) as f64;
-    let b = s / nn;
-    let var = ((q - nn * b * b) / (nn - 1.0).max(1.0)).max(0.0);
-    (b, (var / nn).sqrt(), n)
+    let (b, se) = all.mean_se();
+    (b, se, all.n)
 }

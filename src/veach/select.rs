@@ -46,11 +46,12 @@ pub fn suitable_weight(mix: &MutationMix, x: &VeachPath) -> f64 {
 }
 
 impl MutationSelect {
-    /// The mutation to try at `x` with `u` in [0, 1); `None` when `applicable` finds none
-    /// that applies (the chain stays).
-    pub fn choose(self, mix: &MutationMix, x: &VeachPath, u: f32) -> Option<Mutation> {
+    /// The mutation to try at `x` with `u` in [0, 1), and W(x) for [`Self::ratio`] (`applicable`
+    /// only; 1 for `fixed`); `None` when `applicable` finds none that applies (the chain
+    /// stays).
+    pub fn choose(self, mix: &MutationMix, x: &VeachPath, u: f32) -> Option<(Mutation, f64)> {
         match self {
-            MutationSelect::Fixed => Some(mix.sample(u)),
+            MutationSelect::Fixed => Some((mix.sample(u), 1.0)),
             MutationSelect::Applicable => {
                 let w = suitable_weight(mix, x);
                 if !(w > 0.0) {
@@ -64,18 +65,18 @@ impl MutationSelect {
                         last = m;
                         acc += p as f64;
                         if target < acc {
-                            return Some(m);
+                            return Some((m, w));
                         }
                     }
                 }
-                Some(last)
+                Some((last, w))
             }
         }
     }
 
-    /// P(m | y) / P(m | x) for a proposal y made by mutation `m` from x: zero when m could
-    /// not be chosen at y (the reverse move is impossible).
-    pub fn ratio(self, mix: &MutationMix, m: Mutation, x: &VeachPath, y: &VeachPath) -> f64 {
+    /// P(m | y) / P(m | x) for a proposal y made by mutation `m` from x, whose W(x) `choose`
+    /// returned: zero when m could not be chosen at y (the reverse move is impossible).
+    pub fn ratio(self, mix: &MutationMix, m: Mutation, w_x: f64, y: &VeachPath) -> f64 {
         if !suitable(m, y) {
             return 0.0;
         }
@@ -83,11 +84,7 @@ impl MutationSelect {
             MutationSelect::Fixed => 1.0,
             MutationSelect::Applicable => {
                 let wy = suitable_weight(mix, y);
-                if wy > 0.0 {
-                    suitable_weight(mix, x) / wy
-                } else {
-                    0.0
-                }
+                if wy > 0.0 { w_x / wy } else { 0.0 }
             }
         }
     }
