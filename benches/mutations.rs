@@ -21,17 +21,18 @@
 
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec2;
+use mlt::bdpt::{self, BdptScratch, Strategies};
 use mlt::color::Rgb;
 use mlt::film::Film;
 use mlt::filter::{Filter, FilterKind};
-use mlt::integrator::Counters;
-use mlt::integrator::bdpt::{self, BdptScratch, Strategies};
-use mlt::mlt::eval::{Contributions, RasterWindow, Target, evaluate};
+use mlt::metropolis::RasterWindow;
+use mlt::path::Counters;
+use mlt::pssmlt::eval::{Contributions, Target, evaluate};
 
 use mlt::sampler::{Independent, PrimarySample, Sampler, SmallStep, Stream};
 use mlt::scene::Scene;
-use mlt::veach::local::{ChainRng, Ctx};
-use mlt::veach::path::VeachPath;
+use mlt::veach::local::{ChainRng, MutationContext};
+use mlt::veach::state::VeachPath;
 
 use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
 use rand::SeedableRng;
@@ -155,7 +156,7 @@ fn primary_sample(c: &mut Criterion) {
     g.finish();
 }
 
-fn lens_subpath_propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+fn lens_subpath_propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let u = Vec2::new(ctx.rng.uniform(), ctx.rng.uniform());
     lens_subpath::propose(ctx, x, y, u)
 }
@@ -216,19 +217,22 @@ fn film_splat(c: &mut Criterion) {
 fn skip_inapplicable(c: &mut Criterion) {
     let mut scene = cornell();
     scene.set_resolution(64, 64);
-    let settings = |keep: bool| mlt::settings::RenderSettings {
-        mode: mlt::settings::Mode::Veach,
+    let settings = |keep: bool| mlt::render::RenderSettings {
+        mode: mlt::render::Mode::Veach,
         spp: 16,
         time: None,
         seed: 1,
         threads: 1,
         max_depth: MAX_DEPTH,
         filter: FilterKind::Box,
-        strategy: None,
-        strategy_images: false,
-        mlt: mlt::mlt::MltSettings {
+        bdpt: Default::default(),
+        metropolis: mlt::metropolis::MetropolisSettings {
             bootstrap: 5000,
             chains: 64,
+            ..Default::default()
+        },
+        pssmlt: Default::default(),
+        veach: mlt::veach::VeachSettings {
             check: false,
             keep_inapplicable: keep,
             ..Default::default()
@@ -242,13 +246,9 @@ fn skip_inapplicable(c: &mut Criterion) {
     configure(&mut g);
     for (name, keep) in [("veach_switched_off", false), ("veach_kept", true)] {
         let s = settings(keep);
-        let render = || pool.install(|| mlt::integrator::render(&scene, &s, &|_, _| {}));
+        let render = || pool.install(|| mlt::render::render(&scene, &s, &|_, _| {}));
         let out = render().expect("renders");
-        let v = out
-            .mlt
-            .as_ref()
-            .and_then(|m| m.veach.as_ref())
-            .expect("veach stats");
+        let v = out.veach.as_ref().expect("veach stats");
         let useful: u64 = v
             .mutations
             .iter()

@@ -20,11 +20,11 @@ use mlt::color::Rgb;
 use mlt::geometry::{Frame, Ray, SpawnPoint};
 use mlt::light::Emission;
 use mlt::material::Material;
+use mlt::render::{Mode, RenderSettings};
 use mlt::sampler::{Independent, Sampler, Stream};
 use mlt::sampling::cosine_hemisphere;
 use mlt::scene::Scene;
 use mlt::scene::builder::SceneBuilder;
-use mlt::settings::{Mode, RenderSettings};
 use rayon::prelude::*;
 use std::f32::consts::PI;
 use std::hint::black_box;
@@ -378,19 +378,20 @@ fn pt_samples(c: &mut Criterion) {
                 threads,
                 max_depth: 10,
                 filter: scene.defaults.filter,
-                strategy: None,
-                strategy_images: false,
+                bdpt: Default::default(),
                 // MLT: a small bootstrap so that the mutations dominate the measured time
                 // (it is included); throughput is mutations per second there.
-                mlt: mlt::mlt::MltSettings {
+                metropolis: mlt::metropolis::MetropolisSettings {
                     bootstrap: 10_000,
                     chains: 256,
                     ..Default::default()
                 },
+                pssmlt: Default::default(),
+                veach: Default::default(),
             };
             let pool = pool(threads);
             if threads == 1 {
-                let out = mlt::integrator::render(&scene, &settings, &|_, _| {}).expect("renders");
+                let out = mlt::render::render(&scene, &settings, &|_, _| {}).expect("renders");
                 let c = out.counters;
                 // Samples for pt/bdpt; mutations (plus the bootstrap) for the MLT modes.
                 let n = match &out.mlt {
@@ -410,7 +411,7 @@ fn pt_samples(c: &mut Criterion) {
             g.bench_function(format!("cornell_{w}x{h}_{spp}spp/{threads}t"), |b| {
                 b.iter(|| {
                     let out = pool
-                        .install(|| mlt::integrator::render(&scene, &settings, &|_, _| {}))
+                        .install(|| mlt::render::render(&scene, &settings, &|_, _| {}))
                         .expect("renders");
                     black_box(out.counters.rays)
                 })

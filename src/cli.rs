@@ -3,19 +3,23 @@
 //! Exit status: 0 done; 1 a failure while rendering (or `compare --max-relmse` exceeded);
 //! 2 bad input or usage; 130 after Ctrl-C (the image rendered so far is written first).
 
+use crate::bdpt::BdptSettings;
+use crate::driver::INTERRUPTED;
 use crate::error::InputError;
 use crate::filter::FilterKind;
 use crate::image_io::{self, Image};
-use crate::integrator::{self, INTERRUPTED};
-use crate::mlt::{DirectKind, MltSettings, SmallStepKind};
+use crate::metropolis::MetropolisSettings;
+use crate::pssmlt::{PssmltSettings, SmallStepKind};
+use crate::render;
+use crate::render::{Mode, RenderSettings};
 use crate::scene::Scene;
 use crate::scene::source::Source;
 use crate::scene::toml::{MAX_RESOLUTION, load_scene, parse_scene};
-use crate::settings::{Mode, RenderSettings};
 use crate::stats::RenderStats;
 use crate::veach::lens_subpath::LensPoints;
 use crate::veach::params::MutationMix;
 use crate::veach::select::MutationSelect;
+use crate::veach::{DirectKind, VeachSettings};
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -313,7 +317,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         mode: a.mode,
         // A budget without --spp means "render for that long", not the scene's spp.
         spp: a.spp.unwrap_or(if time.is_some() {
-            crate::settings::UNBOUNDED_SPP
+            render::UNBOUNDED_SPP
         } else {
             scene.defaults.spp
         }),
@@ -322,16 +326,22 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         threads: a.threads,
         max_depth: a.max_depth.unwrap_or(scene.defaults.max_depth),
         filter: a.filter.unwrap_or(scene.defaults.filter),
-        strategy: a.strategy,
-        strategy_images: a.strategy_images.is_some(),
-        mlt: MltSettings {
-            large_step: a.large_step,
-            small_step: a.small_step,
+        bdpt: BdptSettings {
+            strategy: a.strategy,
+            strategy_images: a.strategy_images.is_some(),
+        },
+        metropolis: MetropolisSettings {
             bootstrap: a.bootstrap,
             chains: a.chains,
-            kelemen_weights: a.kelemen_weights,
             keep_groups: false,
             debug_images: a.debug_images.is_some(),
+        },
+        pssmlt: PssmltSettings {
+            large_step: a.large_step,
+            small_step: a.small_step,
+            kelemen_weights: a.kelemen_weights,
+        },
+        veach: VeachSettings {
             mutations: a.mutations,
             mutation_select: a.mutation_select,
             lens_points: a.lens_subpath_points,
@@ -364,7 +374,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
     };
     let out = pool
         .install(|| {
-            integrator::render_with_snapshots(
+            render::render_with_snapshots(
                 &scene,
                 &settings,
                 &|done, _| bar.set_position(done as u64),
@@ -408,7 +418,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
     }
     if let Some(dir) = &a.strategy_images {
         for (i, px) in out.layers.iter().enumerate() {
-            let (s, t) = crate::integrator::bdpt::strategy_of(i as u32 + 1);
+            let (s, t) = crate::bdpt::strategy_of(i as u32 + 1);
             let img = Image::new(out.width as usize, out.height as usize, px.clone());
             let path = dir.join(format!("s{s}_t{t}.exr"));
             let mut attrs = attrs.clone();
@@ -463,7 +473,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         );
     }
     if let (Some(m), false) = (&out.mlt, a.quiet) {
-        let acceptance = match &m.veach {
+        let acceptance = match &out.veach {
             Some(v) => format!("acceptance {:.3}", v.acceptance),
             None => format!(
                 "acceptance small {:.3} large {:.3}",

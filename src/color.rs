@@ -2,6 +2,15 @@
 
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Sub};
 
+/// Rec. 709 / sRGB-primaries luminance weights of R, G and B: one definition for the f32
+/// colours of the film and the f64 colours of path-space ratios.
+pub const LUMINANCE: [f64; 3] = [0.212671, 0.715160, 0.072169];
+
+/// Luminance Y of an f64 colour (weights [`LUMINANCE`]).
+pub fn luminance_f64(c: glam::DVec3) -> f64 {
+    LUMINANCE[0] * c.x + LUMINANCE[1] * c.y + LUMINANCE[2] * c.z
+}
+
 /// A linear-RGB triple (radiance, importance, throughput or reflectance).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Rgb {
@@ -26,9 +35,13 @@ impl Rgb {
     pub fn to_array(self) -> [f32; 3] {
         [self.r, self.g, self.b]
     }
-    /// Rec. 709 / sRGB-primaries luminance Y.
+    /// Rec. 709 / sRGB-primaries luminance Y (weights [`LUMINANCE`]).
     pub fn luminance(self) -> f32 {
-        0.212671 * self.r + 0.715160 * self.g + 0.072169 * self.b
+        LUMINANCE[0] as f32 * self.r + LUMINANCE[1] as f32 * self.g + LUMINANCE[2] as f32 * self.b
+    }
+    /// The colour in f64, for sums and path-space ratios.
+    pub fn to_dvec3(self) -> glam::DVec3 {
+        glam::DVec3::new(self.r as f64, self.g as f64, self.b as f64)
     }
     pub fn max_component(self) -> f32 {
         self.r.max(self.g).max(self.b)
@@ -114,5 +127,19 @@ pub fn linear_to_srgb(v: f32) -> f32 {
         12.92 * v
     } else {
         1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+#[cfg(test)]
+mod luminance_tests {
+    use super::*;
+
+    /// The f32 weights are the f64 ones rounded once more: they must equal the f32
+    /// literals the film always used, or images would change.
+    #[test]
+    fn f32_weights_equal_their_literals() {
+        assert_eq!(LUMINANCE[0] as f32, 0.212671f32);
+        assert_eq!(LUMINANCE[1] as f32, 0.715160f32);
+        assert_eq!(LUMINANCE[2] as f32, 0.072169f32);
     }
 }

@@ -17,6 +17,18 @@ use crate::color::Rgb;
 use crate::filter::Filter;
 use glam::{DVec3, Vec2};
 
+/// A contribution to an image other than the sample's own pixel: a splat at a raster
+/// position (`raster` set; filtered onto every pixel it covers), or a camera-side value for
+/// the sample's pixel (`raster` none) in an extra `layer` (0 is the main image; bdpt's
+/// `--strategy-images` use one layer per (s, t)).
+#[derive(Clone, Copy, Debug)]
+pub struct Splat {
+    pub layer: u32,
+    pub raster: Option<Vec2>,
+    pub pixel: u32,
+    pub value: Rgb,
+}
+
 /// A rectangle of pixels [x0, x1) x [y0, y1).
 #[derive(Clone, Copy, Debug)]
 pub struct Tile {
@@ -62,10 +74,6 @@ pub struct Film {
     sum: Vec<DVec3>,
 }
 
-fn d3(v: Rgb) -> DVec3 {
-    DVec3::new(v.r as f64, v.g as f64, v.b as f64)
-}
-
 impl Film {
     pub fn new(width: u32, height: u32, filter: Filter) -> Self {
         Self {
@@ -82,13 +90,13 @@ impl Film {
         for (i, v) in pixels.iter().enumerate() {
             let x = tile.x0 as usize + i % w;
             let y = tile.y0 as usize + i / w;
-            self.sum[y * self.width as usize + x] += d3(*v);
+            self.sum[y * self.width as usize + x] += v.to_dvec3();
         }
     }
 
     /// Add a camera-sample value to pixel `index` (row-major).
     pub fn add_pixel(&mut self, index: u32, value: Rgb) {
-        self.sum[index as usize] += d3(value);
+        self.sum[index as usize] += value.to_dvec3();
     }
 
     /// Add `value * h_j(raster)` to every pixel j whose filter support covers `raster`.
@@ -103,7 +111,8 @@ impl Film {
                 let d = raster - Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
                 let h = self.filter.eval(d);
                 if h != 0.0 {
-                    self.sum[y as usize * self.width as usize + x as usize] += d3(value * h);
+                    self.sum[y as usize * self.width as usize + x as usize] +=
+                        (value * h).to_dvec3();
                 }
             }
         }

@@ -82,7 +82,7 @@ pub fn summary(scene: &Scene) -> String {
     // off at the start of a veach render).
     let (on, off): (Vec<_>, Vec<_>) = crate::veach::params::Mutation::ALL
         .iter()
-        .partition(|&&m| crate::veach::driver::applies(scene, m, d.max_depth));
+        .partition(|&&m| m.applies(scene, d.max_depth));
     let names = |v: &[&crate::veach::params::Mutation]| {
         v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
     };

@@ -1,46 +1,52 @@
 //! # mlt: a CPU renderer built around Metropolis light transport
 //!
-//! Architecture (one concept per module):
-//! - [`scene`] loads scenes (native TOML + OBJ/MTL), stores triangles at a canonical scale and
-//!   answers ray queries through an obvhs CwBvh with a watertight triangle test;
-//! - [`bsdf`], [`light`], [`camera`] give each scattering, emission and sensing event its
-//!   value and densities, in both transport directions;
-//! - [`sampler`] is where integrators get random numbers (separate camera, light and
-//!   connection streams, static dispatch);
-//! - [`integrator`] drives renders (passes of one sample per pixel, tiles in parallel,
-//!   merged in a fixed order) and holds the estimators (`pt`);
-//! - [`film`] states the single estimator convention shared by camera samples and splats;
-//! - [`image_io`] writes EXR/PNG atomically and compares images.
-//! - [`bench`] is the time-vs-error harness (`mlt bench`): snapshots at time budgets
-//!   against references, CSV, plots and a report.
+//! The modules, bottom to top (each imports only modules below it; `tests/module_graph.rs`
+//! fails on an import cycle between top-level modules):
+//! - foundations: [`color`], [`geometry`], [`sampling`], [`distribution`], [`error`],
+//!   [`texture`], [`bsdf`], [`material`], [`light`], [`camera`], [`filter`], [`film`] (the
+//!   one estimator convention of camera samples and splats), [`sampler`] (random numbers,
+//!   separate camera, light and connection streams);
+//! - [`scene`]: loading (native TOML, Mitsuba XML, OBJ/MTL) and ray queries (obvhs CwBvh);
+//! - [`path`]: the path-space core every algorithm shares (vertices, walks, connections,
+//!   MIS densities, contributions, counters);
+//! - [`driver`]: what every render driver shares (the pass/tile loop, snapshots, Ctrl-C);
+//! - one module per algorithm: [`pt`], [`bdpt`], [`pssmlt`] (with mmlt) and [`veach`]
+//!   (path-space MLT), the two Metropolis spaces over the shared [`metropolis`] machinery
+//!   (bootstrap samples, chain groups, rounds, film scale, statistics);
+//! - [`render`]: the only place that names every mode; its settings and output;
+//! - above the library: [`stats`] (the stats file), [`info`], [`image_io`], [`bench`] (the
+//!   time-vs-error harness) and [`cli`].
 //!
-//! Data flow: CLI -> [`settings::RenderSettings`] -> scene load -> BVH -> integrator -> film
-//! -> EXR + PNG + stats JSON.
+//! Data flow: CLI -> [`render::RenderSettings`] -> scene load -> BVH -> algorithm -> film
+//! -> EXR / PFM / PNG + stats JSON.
 
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod bdpt;
 pub mod bench;
 pub mod bsdf;
 pub mod camera;
 pub mod cli;
 pub mod color;
 pub mod distribution;
+pub mod driver;
 pub mod error;
 pub mod film;
 pub mod filter;
 pub mod geometry;
 pub mod image_io;
 pub mod info;
-pub mod integrator;
 pub mod light;
 pub mod material;
-pub mod mlt;
+pub mod metropolis;
 pub mod path;
+pub mod pssmlt;
+pub mod pt;
+pub mod render;
 pub mod sampler;
 pub mod sampling;
 pub mod scene;
-pub mod settings;
 pub mod stats;
 pub mod texture;
 pub mod veach;

@@ -1,7 +1,10 @@
 //! The `OUT.stats.json` written beside every render.
 
-use crate::integrator::{Counters, RenderOutput};
-use crate::settings::RenderSettings;
+use crate::driver::snapshot::Snapshot;
+use crate::metropolis::MltStats;
+use crate::path::Counters;
+use crate::render::{RenderOutput, RenderSettings};
+use crate::veach::stats::VeachStats;
 use serde::Serialize;
 
 /// Everything a run reports about itself.
@@ -27,11 +30,11 @@ pub struct RenderStats<'a> {
     pub interrupted: bool,
     /// MLT modes: mutations, acceptance, b and b_k with standard errors, ESS.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub mlt: Option<crate::mlt::MltStats>,
+    pub mlt: Option<MltJson<'a>>,
     /// `--snapshots`: budget, seconds, samples or mutations, rays, acceptance of each
     /// `OUT.snapN.exr`.
     #[serde(skip_serializing_if = "<[_]>::is_empty")]
-    pub snapshots: &'a [crate::integrator::snapshot::Snapshot],
+    pub snapshots: &'a [Snapshot],
 }
 
 impl<'a> RenderStats<'a> {
@@ -67,8 +70,21 @@ impl<'a> RenderStats<'a> {
                 0.0
             },
             interrupted: out.interrupted,
-            mlt: out.mlt.clone(),
+            mlt: out.mlt.as_ref().map(|stats| MltJson {
+                stats,
+                veach: out.veach.as_ref(),
+            }),
             snapshots: &out.snapshots,
         }
     }
+}
+
+/// The `mlt` object of the stats file: the Metropolis figures, with veach's own nested
+/// under `veach`.
+#[derive(Serialize)]
+pub struct MltJson<'a> {
+    #[serde(flatten)]
+    pub stats: &'a MltStats,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub veach: Option<&'a VeachStats>,
 }

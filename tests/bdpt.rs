@@ -7,12 +7,12 @@ mod common;
 use common::*;
 use glam::Vec2;
 use mlt::filter::FilterKind;
-use mlt::integrator::Counters;
+use mlt::path::Counters;
 use mlt::path::contribution::{contribution_over_pdf, path_contribution, path_pdfs, strategy_pdf};
 use mlt::path::walk::{camera_subpath, light_subpath};
 use mlt::path::{PathPdfs, Vertex, VertexKind, connect, fill_pdfs};
+use mlt::render::{Mode, RenderSettings};
 use mlt::sampler::{Independent, Sampler, Stream};
-use mlt::settings::{Mode, RenderSettings};
 
 fn rel(a: f32, b: f32) -> f32 {
     (a - b).abs() / a.abs().max(b.abs()).max(1e-30)
@@ -222,10 +222,9 @@ fn bdpt_settings(
     seed: u64,
     strategy: Option<(u32, u32)>,
 ) -> RenderSettings {
-    RenderSettings {
-        strategy,
-        ..settings(Mode::Bdpt, spp, max_depth, FilterKind::Box, seed)
-    }
+    let mut s = settings(Mode::Bdpt, spp, max_depth, FilterKind::Box, seed);
+    s.bdpt.strategy = strategy;
+    s
 }
 
 /// The same on the glossy scene, whose every non-diffuse BSDF is a microfacet lobe (rough
@@ -294,7 +293,7 @@ fn bdpt_matches_pt() {
 /// to the image.
 #[test]
 fn strategy_images_sum_to_the_image() {
-    use mlt::integrator::bdpt::{layer_count, layer_of, strategy_of};
+    use mlt::bdpt::{layer_count, layer_of, strategy_of};
     for d in 0..6usize {
         for s in 0..=d + 1 {
             let l = layer_of(s, d + 2 - s);
@@ -305,7 +304,7 @@ fn strategy_images_sum_to_the_image() {
     let mut scene = load("glass-mirror.toml");
     scene.set_resolution(24, 24);
     let mut st = bdpt_settings(4, 3, 5, None);
-    st.strategy_images = true;
+    st.bdpt.strategy_images = true;
     st.filter = FilterKind::Tent;
     let out = render(&scene, &st);
     assert_eq!(out.layers.len(), layer_count(3));

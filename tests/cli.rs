@@ -362,11 +362,11 @@ fn time_alone_is_not_capped_by_the_scenes_spp() {
             serde_json::from_slice(&std::fs::read(d.join("render.stats.json")).unwrap()).unwrap();
         assert_eq!(
             stats["spp_requested"].as_u64(),
-            Some(u64::from(mlt::settings::UNBOUNDED_SPP)),
+            Some(u64::from(mlt::render::UNBOUNDED_SPP)),
             "{mode} {extra}: {stats}"
         );
         let done = stats["spp_done"].as_u64().unwrap();
-        assert!(done < u64::from(mlt::settings::UNBOUNDED_SPP), "{done}");
+        assert!(done < u64::from(mlt::render::UNBOUNDED_SPP), "{done}");
     }
 }
 

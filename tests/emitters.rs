@@ -7,11 +7,11 @@ use common::*;
 use glam::{DVec3, Vec2};
 use mlt::filter::FilterKind;
 use mlt::light::Light;
+use mlt::render::Mode;
 use mlt::scene::Scene;
 use mlt::scene::mitsuba::parse_scene as parse_xml;
 use mlt::scene::source::Source;
 use mlt::scene::toml::parse_scene as parse_toml;
-use mlt::settings::{Mode, RenderSettings};
 use std::f64::consts::PI;
 
 /// Box-filtered pixel values (the average over the pixel square) of a function of the camera
@@ -157,10 +157,8 @@ fn point_light_strategies_alone() {
         .map(Some)
         .collect();
     for (st, spp, seed) in [((2, 1), 128, 5), ((1, 2), 16, 6)] {
-        let s = RenderSettings {
-            strategy: Some(st),
-            ..settings(Mode::Bdpt, spp, 1, FilterKind::Box, seed)
-        };
+        let mut s = settings(Mode::Bdpt, spp, 1, FilterKind::Box, seed);
+        s.bdpt.strategy = Some(st);
         let img = luminance(&render(&scene, &s).pixels);
         check_pixels(&img, &expected, 32, &format!("strategy {st:?}"), 0.05);
     }
@@ -260,10 +258,8 @@ fn constant_environment_around_a_convex_cube() {
         .map(|e| e.filter(|v| *v == CUBE_ALBEDO * l_env))
         .collect();
     for (st, spp, seed) in [((0, 3), 64, 9), ((1, 2), 64, 10), ((2, 1), 256, 11)] {
-        let s = RenderSettings {
-            strategy: Some(st),
-            ..settings(Mode::Bdpt, spp, 1, FilterKind::Box, seed)
-        };
+        let mut s = settings(Mode::Bdpt, spp, 1, FilterKind::Box, seed);
+        s.bdpt.strategy = Some(st);
         let img = luminance(&render(&scene, &s).pixels);
         check_pixels(&img, &on, 32, &format!("bdpt strategy {st:?}"), 0.05);
     }
@@ -279,9 +275,9 @@ fn constant_environment_with_mlt() {
     // bootstrap finds no light is (rightly) reported.
     for (mode, depth, seed) in [(Mode::Pssmlt, 3, 12), (Mode::Mmlt, 1, 13)] {
         let mut s = settings(mode, 128, depth, FilterKind::Box, seed);
-        s.mlt.chains = 256;
-        s.mlt.bootstrap = 100_000;
-        s.mlt.keep_groups = true;
+        s.metropolis.chains = 256;
+        s.metropolis.bootstrap = 100_000;
+        s.metropolis.keep_groups = true;
         let out = render(&scene, &s);
         let stats = out.mlt.as_ref().unwrap();
         assert_eq!(stats.replay_mismatches, 0);

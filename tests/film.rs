@@ -8,7 +8,7 @@ use glam::{Vec2, Vec3};
 use mlt::color::Rgb;
 use mlt::film::Film;
 use mlt::filter::{Filter, FilterKind};
-use mlt::settings::Mode;
+use mlt::render::Mode;
 use mlt::texture::Bitmap;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;

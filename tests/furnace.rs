@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use mlt::filter::FilterKind;
-use mlt::settings::Mode;
+use mlt::render::Mode;
 
 fn check_furnace(filter: FilterKind, max_depth: u32, spp: u32, seed: u64) {
     check_furnace_mode(Mode::Pt, filter, max_depth, spp, seed);

@@ -12,9 +12,9 @@ use mlt::filter::FilterKind;
 use mlt::geometry::Ray;
 use mlt::image_io::{Image, compare};
 use mlt::material::Material;
+use mlt::render::Mode;
 use mlt::scene::Scene;
 use mlt::scene::builder::SceneBuilder;
-use mlt::settings::Mode;
 
 /// A closed icosphere of radius `r` (subdivided `levels` times), emissive so it builds.
 fn icosphere_scene(levels: u32, r: f32, center: Vec3) -> (Scene, Vec<[Vec3; 3]>) {

@@ -5,10 +5,10 @@ mod common;
 
 use common::*;
 use mlt::filter::FilterKind;
+use mlt::render::Mode;
 use mlt::scene::mitsuba::{load_scene as load_xml, parse_scene};
 use mlt::scene::source::Source;
 use mlt::scene::toml::load_scene;
-use mlt::settings::Mode;
 use std::path::Path;
 
 /// The XML Cornell box and its hand-written native replica render bit-identically: camera

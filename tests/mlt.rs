@@ -7,8 +7,8 @@ use common::chains::*;
 use common::*;
 use mlt::filter::FilterKind;
 use mlt::image_io::{Image, compare};
-use mlt::integrator::RenderOutput;
-use mlt::settings::{Mode, RenderSettings};
+use mlt::render::RenderOutput;
+use mlt::render::{Mode, RenderSettings};
 
 fn check_furnace(mode: Mode) {
     check_furnace_with(mlt_settings(mode, 16, 4, 3, 256, 20_000));
@@ -65,11 +65,11 @@ fn mmlt_furnace() {
 #[test]
 fn pssmlt_furnace_with_kelemen_weights_and_gaussian_kernel() {
     let mut s = mlt_settings(Mode::Pssmlt, 16, 4, 4, 256, 20_000);
-    s.mlt.kelemen_weights = true;
+    s.pssmlt.kelemen_weights = true;
     check_furnace_with(s);
     let mut s = mlt_settings(Mode::Mmlt, 16, 4, 5, 256, 20_000);
-    s.mlt.small_step = mlt::mlt::SmallStepKind::Gaussian;
-    s.mlt.large_step = 0.1;
+    s.pssmlt.small_step = mlt::pssmlt::SmallStepKind::Gaussian;
+    s.pssmlt.large_step = 0.1;
     check_furnace_with(s);
 }
 
@@ -119,7 +119,7 @@ fn debug_images_are_consistent() {
     let mut scene = load("cornell-box.toml");
     scene.set_resolution(32, 32);
     let mut s = mlt_settings(Mode::Mmlt, 8, 4, 5, 64, 10_000);
-    s.mlt.debug_images = true;
+    s.metropolis.debug_images = true;
     let out = render(&scene, &s);
     let dbg = out.mlt_debug.as_ref().expect("debug images");
     assert_eq!(dbg.per_target.len(), 5);

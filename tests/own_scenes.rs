@@ -8,8 +8,8 @@ use mlt::bsdf::microfacet::Distribution;
 use mlt::filter::FilterKind;
 use mlt::light::Light;
 use mlt::material::MaterialKind;
+use mlt::render::Mode;
 use mlt::scene::Scene;
-use mlt::settings::Mode;
 
 const SCENES: [(&str, u32); 3] = [
     ("door-ajar.toml", 16),
@@ -47,7 +47,7 @@ fn small(name: &str, w: u32, h: u32) -> Scene {
     scene
 }
 
-fn mean(out: &mlt::integrator::RenderOutput) -> f64 {
+fn mean(out: &mlt::render::RenderOutput) -> f64 {
     let lum = luminance(&out.pixels);
     lum.iter().sum::<f64>() / lum.len() as f64
 }

@@ -7,8 +7,8 @@ mod common;
 use common::*;
 use mlt::filter::FilterKind;
 use mlt::image_io::{Image, read_exr};
+use mlt::render::Mode;
 use mlt::scene::toml::load_scene;
-use mlt::settings::Mode;
 use std::path::Path;
 
 #[test]

@@ -70,7 +70,7 @@ use common::shared::*;
 use common::*;
 use mlt::filter::FilterKind;
 use mlt::image_io::{self, Image, read_exr};
-use mlt::settings::Mode;
+use mlt::render::Mode;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -159,8 +159,8 @@ fn check(case: &Case) {
         .iter()
         .map(|&seed| {
             let mut s = settings(case.mode, case.spp, case.max_depth, FilterKind::Box, seed);
-            s.mlt.bootstrap = 50_000;
-            s.mlt.chains = 256;
+            s.metropolis.bootstrap = 50_000;
+            s.metropolis.chains = 256;
             let o = render(&scene, &s);
             assert_eq!(o.counters.nonfinite, 0, "{}: non-finite samples", case.name);
             Image::new(w, h, o.pixels)

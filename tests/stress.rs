@@ -26,15 +26,17 @@ use common::*;
 use glam::Vec2;
 use mlt::error::InputResult;
 use mlt::filter::{Filter, FilterKind};
-use mlt::integrator::{Counters, RenderOutput};
-use mlt::mlt::bootstrap::Bootstrap;
-use mlt::mlt::eval::{RasterWindow, Target};
+use mlt::metropolis::RasterWindow;
+use mlt::path::Counters;
 use mlt::path::walk::{camera_subpath, light_subpath};
 use mlt::path::{PathPdfs, connect};
+use mlt::pssmlt::bootstrap::Bootstrap;
+use mlt::pssmlt::eval::Target;
+use mlt::render::RenderOutput;
+use mlt::render::{Mode, RenderSettings};
 use mlt::sampler::{Independent, Sampler, Stream};
 use mlt::scene::Scene;
 use mlt::scene::source::Source;
-use mlt::settings::{Mode, RenderSettings};
 use mlt::stats::RenderStats;
 use std::path::Path;
 use std::time::Instant;
@@ -69,9 +71,9 @@ fn scene(toml: &str, files: &[(&str, &str)]) -> Scene {
 /// mmlt: the error of b then stays near 1%).
 fn stress_settings(mode: Mode, spp: u32, max_depth: u32, seed: u64) -> RenderSettings {
     let mut s = settings(mode, spp, max_depth, FilterKind::Box, seed);
-    s.mlt.chains = 64;
-    s.mlt.bootstrap = 16384;
-    s.mlt.keep_groups = true;
+    s.metropolis.chains = 64;
+    s.metropolis.bootstrap = 16384;
+    s.metropolis.keep_groups = true;
     s.validate().expect("valid settings");
     s
 }
@@ -266,10 +268,10 @@ fn depth_limits_per_mode() {
     assert!(ok(Mode::Mmlt, 64) && !ok(Mode::Mmlt, 65));
     assert!(ok(Mode::Veach, 64) && !ok(Mode::Veach, 65));
     let mut s = settings(Mode::Bdpt, 1, 65, FilterKind::Box, 0);
-    s.strategy_images = true;
+    s.bdpt.strategy_images = true;
     assert!(s.validate().is_err());
-    s.strategy = Some((u32::MAX, 2));
-    s.strategy_images = false;
+    s.bdpt.strategy = Some((u32::MAX, 2));
+    s.bdpt.strategy_images = false;
     assert!(s.validate().is_ok(), "a huge --strategy does not overflow");
 }
 
@@ -358,7 +360,7 @@ fn grazing_views_along_a_plane() {
             if mode == Mode::Veach {
                 // Path-space chains cross between sky (E L) and floor (E D L) only by
                 // bidirectional mutations: more chains, so the groups' batches agree.
-                s.mlt.chains = 256;
+                s.metropolis.chains = 256;
             }
             let out = run(&sc, &s, &what);
             assert_eq!(out.counters.nonfinite, 0, "{what}");
@@ -752,7 +754,7 @@ fn mlt_bootstrap_with_a_single_light_carrying_sample() {
     println!("light-carrying bootstrap samples: {} of 100000", hits.len());
     let n = hits[1];
     let mut s = stress_settings(Mode::Pssmlt, 64, depth, seed);
-    s.mlt.bootstrap = n;
+    s.metropolis.bootstrap = n;
     let out = run(&sc, &s, "single light path pssmlt");
     let m = out.mlt.as_ref().unwrap();
     let b1 = probe.f[hits[0]] as f64 / n as f64;
@@ -773,7 +775,7 @@ fn mlt_bootstrap_with_a_single_light_carrying_sample() {
     assert_eq!(out.counters.nonfinite, 0);
 
     let mut s = stress_settings(Mode::Mmlt, 64, depth, seed);
-    s.mlt.bootstrap = 20_000;
+    s.metropolis.bootstrap = 20_000;
     let out = run(&sc, &s, "mirror lamp mmlt");
     let m = out.mlt.as_ref().unwrap();
     assert!(
@@ -784,7 +786,7 @@ fn mlt_bootstrap_with_a_single_light_carrying_sample() {
 
     let sc = furnace(1.0, 0.5, 0.5, 8);
     let mut s = stress_settings(Mode::Mmlt, 16, 2, seed);
-    s.mlt.bootstrap = 1;
+    s.metropolis.bootstrap = 1;
     let out = run(&sc, &s, "one-sample bootstrap mmlt");
     let m = out.mlt.as_ref().unwrap();
     // One sample per depth and no second try where it carried no light (re-sampling only
@@ -814,7 +816,7 @@ fn nonfinite_samples_are_reported_for_every_mode() {
         for (sc, overflow) in [(&plain, false), (&hot, true)] {
             let what = format!("{mode:?} overflow {overflow}");
             let s = stress_settings(mode, 4, 2, 1500 + k as u64);
-            let out = match mlt::integrator::render(sc, &s, &|_, _| {}) {
+            let out = match mlt::render::render(sc, &s, &|_, _| {}) {
                 Ok(o) => o,
                 Err(e) => panic!("{what}: {e}"),
             };

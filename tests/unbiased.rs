@@ -60,8 +60,8 @@ use glam::{DVec3, Vec2};
 use mlt::color::Rgb;
 use mlt::filter::FilterKind;
 use mlt::image_io::{Image, read_exr, write_exr};
+use mlt::render::{Mode, RenderSettings};
 use mlt::scene::Scene;
-use mlt::settings::{Mode, RenderSettings};
 use mlt::veach::params::MutationMix;
 use mlt::veach::select::MutationSelect;
 
@@ -424,7 +424,7 @@ impl Estimator {
     fn settings(self, max_depth: u32, seed: u64) -> RenderSettings {
         let mlt = |mode| {
             let mut s = mlt_settings(mode, MPP * work_scale(), max_depth, seed, CHAINS, BOOTSTRAP);
-            s.mlt.keep_groups = false;
+            s.metropolis.keep_groups = false;
             s
         };
         match self {
@@ -448,13 +448,13 @@ impl Estimator {
                 let mut s = mlt(Mode::Veach);
                 s.spp = VEACH_MPP * work_scale();
                 if let Some(m) = mix {
-                    s.mlt.mutations = MutationMix::parse(m).unwrap();
+                    s.veach.mutations = MutationMix::parse(m).unwrap();
                 }
                 s
             }
             Estimator::VeachApplicable => {
                 let mut s = Estimator::Veach(None).settings(max_depth, seed);
-                s.mlt.mutation_select = MutationSelect::Applicable;
+                s.veach.mutation_select = MutationSelect::Applicable;
                 s
             }
         }

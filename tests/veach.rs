@@ -7,16 +7,16 @@ mod common;
 use common::chains::*;
 use common::veach_chain::Chain;
 use common::*;
+use mlt::bdpt::BdptScratch;
 use mlt::filter::FilterKind;
-use mlt::integrator::RenderOutput;
-use mlt::integrator::bdpt::BdptScratch;
-use mlt::mlt::DirectKind;
 use mlt::path::contribution::path_pdfs;
 use mlt::path::mis::PathPdfs;
-use mlt::settings::{Mode, RenderSettings};
+use mlt::render::RenderOutput;
+use mlt::render::{Mode, RenderSettings};
+use mlt::veach::DirectKind;
 use mlt::veach::params::{Mutation, MutationMix, lens_radii};
-use mlt::veach::path::{VeachPath, d3, normalized};
-use mlt::veach::seed::{SeedSpec, Seeds};
+use mlt::veach::seed::{BootstrapSpec, PathBootstrap};
+use mlt::veach::state::{VeachPath, normalized};
 use mlt::veach::{Outcome, bidir, lens_subpath, perturb};
 
 /// A mirror turned 45 degrees towards an area light outside the field of view, above a
@@ -70,19 +70,13 @@ fn veach_settings(
     bootstrap: usize,
 ) -> RenderSettings {
     let mut s = mlt_settings(Mode::Veach, mpp, max_depth, seed, chains, bootstrap);
-    s.mlt.check = true;
+    s.veach.check = true;
     s
 }
 
 /// `--check` saw no mismatch, no reverse move of density zero, no non-finite sample.
 fn assert_checked(out: &RenderOutput, name: &str) {
-    let v = out
-        .mlt
-        .as_ref()
-        .unwrap()
-        .veach
-        .as_ref()
-        .expect("veach stats");
+    let v = out.veach.as_ref().expect("veach stats");
     let c = v.check.expect("check ran");
     assert_eq!(c.mismatches, 0, "{name}: {c:?}");
     assert_eq!(c.zero_reverse, 0, "{name}: {c:?}");
@@ -102,7 +96,7 @@ fn assert_checked(out: &RenderOutput, name: &str) {
 
 /// `--check` judged proposals with delta vertices of every mutation in `kinds`.
 fn assert_delta_checked(out: &RenderOutput, name: &str, kinds: &[Mutation]) {
-    let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+    let v = out.veach.as_ref().unwrap();
     let c = v.check.expect("check ran");
     for &m in kinds {
         let k = c.of(m);
@@ -117,13 +111,13 @@ fn assert_delta_checked(out: &RenderOutput, name: &str, kinds: &[Mutation]) {
 impl Chain {
     /// A start path of `n` vertices whose raster lies near `near` (pixels).
     fn start(&mut self, n: usize, near: glam::Vec2) -> VeachPath {
-        let spec = SeedSpec {
+        let spec = BootstrapSpec {
             seed: 1,
             window: self.window,
             min_depth: 0,
             max_depth: self.max_depth,
         };
-        let seeds = Seeds::run(&self.scene, spec, 4000, &mut self.counters);
+        let seeds = PathBootstrap::run(&self.scene, spec, 4000, &mut self.counters);
         let mut scratch = BdptScratch::new(self.max_depth);
         let mut path = Vec::new();
         for i in 0..100_000 {
@@ -146,7 +140,7 @@ impl Chain {
                 && x.update(&self.scene, 0.5, &mut self.pdfs)
                 && (x.raster - near).length() < 4.0
             {
-                x.color = normalized(d3(c)).expect("positive");
+                x.color = normalized(c.to_dvec3()).expect("positive");
                 return x;
             }
         }
@@ -199,7 +193,7 @@ fn bidirectional_proposals_follow_their_transition_density() {
     for _ in 0..800_000 {
         let mut ctx = b.ctx();
         let out = bidir::propose(&mut ctx, &x, &mut y);
-        let rec = ctx.record;
+        let rec = ctx.replaced;
         if (rec.kd, rec.l, rec.ka) != (2, 0, 2) {
             continue;
         }
@@ -397,7 +391,7 @@ fn veach_furnace() {
     }
     // The whole-path regenerations estimate the same b independently of the bootstrap.
     let m = out.mlt.as_ref().unwrap();
-    let v = m.veach.as_ref().unwrap();
+    let v = out.veach.as_ref().unwrap();
     let tol = 4.0 * (m.b_se.powi(2) + v.b_se_regenerated.powi(2)).sqrt();
     assert!(v.b_regenerated_samples > 1000, "{v:?}");
     assert!(
@@ -422,7 +416,7 @@ fn chains_visit_states_in_proportion_to_f() {
     let mut scene = load("cornell-box.toml");
     scene.set_resolution(32, 32);
     let mut s = veach_settings(64, 4, 5, 512, 100_000);
-    s.mlt.debug_images = true;
+    s.metropolis.debug_images = true;
     let out = render(&scene, &s);
     let dbg = out.mlt_debug.as_ref().expect("visits");
     let bdpt = render(&scene, &settings(Mode::Bdpt, 256, 4, FilterKind::Box, 2));
@@ -481,7 +475,7 @@ fn veach_matches_bdpt() {
             ];
             assert_delta_checked(&out, name, &kinds);
         }
-        let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+        let v = out.veach.as_ref().unwrap();
         for m in &v.mutations {
             eprintln!(
                 "  {:<12} p {:.2} proposed {:>7} n/a {:>7} lost {:>7} accepted {:>7} mean a {:.3}",
@@ -507,21 +501,13 @@ fn check_covers_specular_paths_and_multi_chain() {
     let mut scene = load("caustic.toml");
     scene.set_resolution(32, 32);
     let mut s = veach_settings(64, 12, 13, 256, 50_000);
-    s.mlt.mutations =
+    s.veach.mutations =
         MutationMix::parse("bidir=0.3,lens=0.2,caustic=0.2,multichain=0.2,lenssubpath=0.1")
             .unwrap();
     let out = render(&scene, &s);
     assert_checked(&out, "caustic");
     assert_delta_checked(&out, "caustic", &Mutation::ALL);
-    let c = out
-        .mlt
-        .as_ref()
-        .unwrap()
-        .veach
-        .as_ref()
-        .unwrap()
-        .check
-        .unwrap();
+    let c = out.veach.as_ref().unwrap().check.unwrap();
     let mc = c.of(Mutation::MultiChain);
     assert!(mc.checked >= 20, "{mc:?}");
 }
@@ -533,11 +519,11 @@ fn direct_separate_matches_bdpt() {
     let mut scene = load("cornell-box.toml");
     scene.set_resolution(32, 32);
     let mut s = veach_settings(64, 6, 11, 512, 200_000);
-    s.mlt.direct = DirectKind::Separate;
+    s.veach.direct = DirectKind::Separate;
     // Enough direct samples that their noise on the mean is well below the chains'.
-    s.mlt.direct_spp = 256;
+    s.veach.direct_spp = 256;
     let out = check_against_bdpt_with(&scene, &s, "cornell-box separate");
-    let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+    let v = out.veach.as_ref().unwrap();
     assert_eq!(v.direct_spp, Some(256));
     assert!(
         v.time_share_by_depth.iter().take(2).all(|&t| t == 0.0),
@@ -553,9 +539,9 @@ fn bidirectional_mutation_alone_converges() {
     let mut scene = load("cornell-box.toml");
     scene.set_resolution(32, 32);
     let mut s = veach_settings(64, 6, 12, 512, 200_000);
-    s.mlt.mutations = MutationMix::parse("bidir=1").unwrap();
+    s.veach.mutations = MutationMix::parse("bidir=1").unwrap();
     let out = check_against_bdpt_with(&scene, &s, "cornell-box bidir only");
-    let v = out.mlt.as_ref().unwrap().veach.as_ref().unwrap();
+    let v = out.veach.as_ref().unwrap();
     assert!(v.switched_off.is_empty());
     assert_eq!(v.mutations[0].proposed, out.mlt.as_ref().unwrap().mutations);
 }
@@ -599,7 +585,7 @@ fn multi_chain_perturbation_keeps_its_form() {
     for _ in 0..20_000 {
         let mut ctx = b.ctx();
         if let Outcome::Proposed { ratio: a } = perturb::multi_chain(&mut ctx, &x, &mut y) {
-            let r = ctx.record;
+            let r = ctx.replaced;
             assert!(a > 0.0 && a.is_finite());
             assert_eq!(y.len(), x.len(), "form kept");
             assert!(y.delta == x.delta, "same S/D sequence");

@@ -1,6 +1,6 @@
 //! `mlt bench`: the time-vs-error harness. Every scene is rendered in every mode (with its
 //! parameters) once per seed up to the largest time budget, on one thread pool, with a
-//! snapshot at each budget ([`crate::integrator::render_with_snapshots`]); each snapshot is
+//! snapshot at each budget ([`crate::render::render_with_snapshots`]); each snapshot is
 //! compared with the scene's reference ([`image_io::compare`]: mean, RMSE, relMSE). The
 //! results go to `DIR/results.csv`, a log-log plot of relMSE against time per scene, crops
 //! of the images with their error heatmaps, and `DIR/report.md`, which ranks the modes per
@@ -15,19 +15,19 @@ pub mod modes;
 pub mod plot;
 pub mod report;
 
+use crate::driver::snapshot::Snapshot;
 use crate::error::InputError;
 use crate::image_io::{self, Image};
-use crate::integrator::{self, snapshot::Snapshot};
-use crate::mlt::MltSettings;
+use crate::render;
+use crate::render::{Mode, RenderSettings};
 use crate::scene::Scene;
-use crate::settings::{Mode, RenderSettings};
 pub use modes::{ModeSpec, parse_modes};
 use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Samples per pixel asked for: large enough that the time budget always ends the render.
-use crate::settings::UNBOUNDED_SPP;
+use crate::render::UNBOUNDED_SPP;
 /// Seed of rendered references: apart from the bench seeds, so their noise is independent.
 const REFERENCE_SEED: u64 = 0x5EF_E7E7CE;
 
@@ -129,11 +129,12 @@ fn base_settings(scene: &Scene, cfg: &BenchConfig, seed: u64, time: f64) -> Rend
         threads: cfg.threads,
         max_depth: scene.defaults.max_depth,
         filter: scene.defaults.filter,
-        strategy: None,
-        strategy_images: false,
-        mlt: MltSettings {
+        bdpt: Default::default(),
+        metropolis: Default::default(),
+        pssmlt: Default::default(),
+        veach: crate::veach::VeachSettings {
             check: false,
-            ..MltSettings::default()
+            ..Default::default()
         },
     }
 }
@@ -224,9 +225,9 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
             for seed in 0..cfg.seeds {
                 let mut s = base_settings(scene, &cfg, seed, max);
                 spec.apply(&mut s)?;
-                let out = match pool.install(|| {
-                    integrator::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times)
-                }) {
+                let out = match pool
+                    .install(|| render::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times))
+                {
                     Ok(o) => o,
                     Err(e) => {
                         eprintln!("{label} {} seed {seed}: failed: {e}", spec.label());
@@ -329,7 +330,7 @@ fn reference(
     let mut s = base_settings(scene, cfg, REFERENCE_SEED, seconds);
     s.mode = Mode::Bdpt;
     let out = pool
-        .install(|| integrator::render(scene, &s, &|_, _| {}))
+        .install(|| render::render(scene, &s, &|_, _| {}))
         .map_err(|e| BenchError::Failed(format!("{label}: reference: {e}")))?;
     if out.interrupted {
         return Err(BenchError::Failed("interrupted".into()));

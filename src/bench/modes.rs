@@ -9,7 +9,7 @@
 //! mode name continues the piece before it.
 
 use crate::error::{InputError, InputResult};
-use crate::settings::{Mode, RenderSettings};
+use crate::render::{Mode, RenderSettings};
 use crate::veach::params::MutationMix;
 use clap::ValueEnum;
 
@@ -60,43 +60,43 @@ impl ModeSpec {
                 "filter" => s.filter = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?,
                 "large-step" => {
                     needs(mlt, "MLT modes")?;
-                    s.mlt.large_step = v.parse().map_err(|_| num())?;
+                    s.pssmlt.large_step = v.parse().map_err(|_| num())?;
                 }
                 "small-step" => {
                     needs(mlt, "MLT modes")?;
-                    s.mlt.small_step = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
+                    s.pssmlt.small_step = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
                 }
                 "bootstrap" => {
                     needs(mlt, "MLT modes")?;
-                    s.mlt.bootstrap = v.parse().map_err(|_| num())?;
+                    s.metropolis.bootstrap = v.parse().map_err(|_| num())?;
                 }
                 "chains" => {
                     needs(mlt, "MLT modes")?;
-                    s.mlt.chains = v.parse().map_err(|_| num())?;
+                    s.metropolis.chains = v.parse().map_err(|_| num())?;
                 }
                 "kelemen-weights" => {
                     needs(self.mode == Mode::Pssmlt, "pssmlt")?;
-                    s.mlt.kelemen_weights = v.parse().map_err(|_| bad("not true or false"))?;
+                    s.pssmlt.kelemen_weights = v.parse().map_err(|_| bad("not true or false"))?;
                 }
                 "mutations" => {
                     needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.mutations = MutationMix::parse(v).map_err(|e| bad(&e.to_string()))?;
+                    s.veach.mutations = MutationMix::parse(v).map_err(|e| bad(&e.to_string()))?;
                 }
                 "direct" => {
                     needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.direct = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
+                    s.veach.direct = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
                 }
                 "mutation-select" => {
                     needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.mutation_select = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
+                    s.veach.mutation_select = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
                 }
                 "lens-subpath-points" => {
                     needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.lens_points = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
+                    s.veach.lens_points = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
                 }
                 "direct-spp" => {
                     needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.direct_spp = v.parse().map_err(|_| num())?;
+                    s.veach.direct_spp = v.parse().map_err(|_| num())?;
                 }
                 _ => {
                     return Err(bad(

@@ -10,7 +10,7 @@ use super::mis::PathPdfs;
 use super::vertex::{Vertex, VertexKind, geometry};
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
-use crate::integrator::Counters;
+use crate::path::Counters;
 use crate::sampler::Sampler;
 use crate::scene::Scene;
 use glam::Vec2;

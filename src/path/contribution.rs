@@ -19,9 +19,10 @@ use crate::bsdf::TransportMode;
 use crate::color::Rgb;
 use crate::scene::Scene;
 
-/// G(a, b) = |cos_a| |cos_b| / r^2 with the geometric normals; an environment end counts
-/// in solid angle, a point light has no cosine.
-pub fn geometry_geo(a: &Vertex, b: &Vertex) -> f32 {
+/// G(a, b) = |cos_a| |cos_b| / r^2 with the geometric normals n_g (hence the name;
+/// [`super::geometry`] uses the shading normals); an environment end counts in solid angle,
+/// a point light has no cosine.
+pub fn geometry_ng(a: &Vertex, b: &Vertex) -> f32 {
     let cos = |v: &Vertex, w: glam::Vec3| {
         if v.kind == VertexKind::PointLight {
             1.0
@@ -85,7 +86,7 @@ pub fn path_contribution(scene: &Scene, x: &[Vertex], margin: f32) -> Rgb {
     for i in 0..n {
         f *= vertex_factor(scene, x, i, margin);
         if i + 1 < n {
-            f *= geometry_geo(&x[i], &x[i + 1]);
+            f *= geometry_ng(&x[i], &x[i + 1]);
         }
     }
     f
@@ -152,7 +153,7 @@ pub fn contribution_over_pdf(
         r /= pdfs.light_density(0);
     }
     for i in 0..n - 1 {
-        let g = geometry_geo(&x[i], &x[i + 1]);
+        let g = geometry_ng(&x[i], &x[i + 1]);
         // The edge (i, i+1) produced x_{i+1} on the light walk, x_i on the eye walk, or is
         // the connection (no density).
         let p = if i + 1 < s {

@@ -10,7 +10,7 @@ use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
 use crate::geometry::Ray;
-use crate::integrator::Counters;
+use crate::path::Counters;
 use crate::sampler::{Sampler, Stream};
 use crate::scene::Scene;
 use glam::Vec2;

@@ -9,6 +9,10 @@ mod obj;
 pub mod source;
 pub mod toml;
 
+/// The bounce cap a scene's "unlimited" depth (Mitsuba's max_depth -1) imports as; the
+/// render settings' default cap for the modes that keep per-depth state.
+pub const UNLIMITED_DEPTH: u32 = 64;
+
 use crate::bsdf::SurfaceBsdf;
 use crate::camera::{Camera, CameraDesc};
 use crate::filter::FilterKind;

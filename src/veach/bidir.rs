@@ -11,11 +11,15 @@
 //! factors set to one), mixed with a uniform choice (1/4) so no start is starved.
 
 use super::Outcome;
-use super::local::{Ctx, Record};
+use super::local::{MutationContext, Replaced};
+use super::mutator::Mutator;
+use super::params::Mutation;
 use super::params::{LengthPmf, MAX_LENGTH, addition_lengths_for, deletion_lengths};
-use super::path::{VeachPath, as_light_endpoint, lum, normalized};
+use super::state::{VeachPath, as_light_endpoint, normalized};
+use crate::color::luminance_f64;
 use crate::path::VertexKind;
 use crate::path::connect::unoccluded;
+use crate::scene::Scene;
 
 /// Weight of the uniform part of pd2.
 const UNIFORM_SHARE: f64 = 0.25;
@@ -51,7 +55,7 @@ impl StartPmf {
             let a = (l + 1) as usize;
             let b = l + kd as isize - 1;
             if let Some(q) = x.q_sampled(a, b, 1.0) {
-                let v = 1.0 / lum(q);
+                let v = 1.0 / luminance_f64(q);
                 if v.is_finite() && v > 0.0 {
                     *wi = v;
                 }
@@ -97,7 +101,7 @@ fn touches_end(l: isize, kd: usize, k: usize) -> bool {
 }
 
 /// The discrete part of T for deleting `kd` edges at `l` on `x` and adding `ka`.
-pub fn discrete(ctx: &Ctx, x: &VeachPath, kd: usize, l: isize, ka: usize) -> f64 {
+pub fn discrete(ctx: &MutationContext, x: &VeachPath, kd: usize, l: isize, ka: usize) -> f64 {
     let k = x.len() - 1;
     let (Some(pd1), Some(pd2), Some(pa1)) = (
         deletion_lengths(k + 2),
@@ -110,7 +114,7 @@ pub fn discrete(ctx: &Ctx, x: &VeachPath, kd: usize, l: isize, ka: usize) -> f64
 }
 
 /// Propose y from x; on [`Outcome::Proposed`] `y` holds the new path.
-pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
     let k = n - 1;
     let Some(pd1) = deletion_lengths(k + 2) else {
@@ -137,7 +141,7 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let lp = ((ctx.rng.uniform() * ka as f32) as usize).min(ka - 1);
     let mp = ka - 1 - lp;
     // Recorded before the attempt can fail: tests count attempts per parameter set.
-    ctx.record = Record {
+    ctx.replaced = Replaced {
         l,
         m: m as usize,
         m_y: (l + ka as isize) as usize,
@@ -202,16 +206,16 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         // q_sampled is f(y) / (discrete T_splits(y)); conditioned on the deletion (pd1, pd2)
         // only pa1's choice of ka remains: E[lum f(y) / (pa1(ka) T(y | ka)) | x] = sum over
         // the allowed lengths of the integral of f over them = b.
-        ctx.b_sample = Some(lum(qy) * fwd / pa1.prob(ka) as f64);
+        ctx.b_sample = Some(luminance_f64(qy) * fwd / pa1.prob(ka) as f64);
     }
     let rev = discrete(ctx, y, ka, l, kd);
     let kept = x.kept_chroma([0..l.max(0) as usize, (m_us + 1).min(n)..n]);
     let Some(color) = normalized(kept * qy) else {
         return Outcome::Rejected;
     };
-    let num = lum(kept * qy);
+    let num = luminance_f64(kept * qy);
     let a = match x.q_sampled((l + 1) as usize, m - 1, rev) {
-        Some(qx) if lum(kept * qx) > 0.0 => num / lum(kept * qx),
+        Some(qx) if luminance_f64(kept * qx) > 0.0 => num / luminance_f64(kept * qx),
         _ => 0.0,
     };
     y.color = color;
@@ -223,7 +227,7 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
 /// y's caches.
 #[allow(clippy::too_many_arguments)]
 fn assemble(
-    ctx: &mut Ctx,
+    ctx: &mut MutationContext,
     x: &VeachPath,
     y: &mut VeachPath,
     l: isize,
@@ -271,4 +275,20 @@ fn assemble(
         return Outcome::Rejected;
     }
     Outcome::Proposed { ratio: 0.0 }
+}
+
+/// The bidirectional mutation as a [`Mutator`]: it applies to every path in every scene.
+pub struct Bidirectional;
+
+impl Mutator for Bidirectional {
+    const KIND: Mutation = Mutation::Bidirectional;
+    fn applies(_: &Scene, _: u32) -> bool {
+        true
+    }
+    fn suitable(_: &VeachPath) -> bool {
+        true
+    }
+    fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+        propose(ctx, x, y)
+    }
 }

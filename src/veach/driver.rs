@@ -1,6 +1,6 @@
-//! The `veach` mode: the Metropolis driver of [`crate::mlt`] (bootstrap, chains in a fixed
-//! number of groups, rounds, expected-value splatting, normalisation by b) with a chain whose
-//! state is an explicit path, mutated in path space.
+//! The `veach` mode: the Metropolis machinery of [`crate::metropolis`] (bootstrap, chains
+//! in a fixed number of groups, rounds, expected-value splatting, normalisation by b) with a
+//! chain whose state is an explicit path, mutated in path space.
 //!
 //! Each iteration picks one mutation from the fixed mixture (`--mutations`); one that does
 //! not apply to the current path is a rejection. The proposal y is splatted with weight a,
@@ -10,54 +10,47 @@
 //! and the two images are added (Veach 11.5).
 
 use super::check;
-use super::lens_subpath::{self, LensPoints, lattice_point};
-use super::local::{ChainRng, Ctx};
+use super::lens_subpath::LensCursor;
+use super::local::{ChainRng, MutationContext};
 use super::params::{Mutation, MutationMix};
-use super::path::VeachPath;
-use super::seed::{SeedSpec, Seeds};
+use super::seed::{BootstrapSpec, PathBootstrap};
 use super::select::MutationSelect;
+use super::state::VeachPath;
 use super::stats::VeachStats;
-use super::{Outcome, bidir, perturb};
+use super::{DirectKind, Outcome, VeachSettings};
+use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
+use crate::driver::snapshot::{SnapshotPlan, State};
+use crate::driver::{Progress, Rendered, Run};
 use crate::film::Film;
 use crate::filter::Filter;
-use crate::integrator::bdpt::BdptScratch;
-use crate::integrator::snapshot::{SnapshotPlan, State};
-use crate::integrator::{Counters, RenderOutput};
-use crate::mlt::bootstrap::SampleSums;
-use crate::mlt::eval::RasterWindow;
-use crate::mlt::{
-    DebugImages, DirectKind, GROUPS, MltStats, group_layers, mutation_scale, run_rounds,
+use crate::metropolis::{
+    ChainGroup, DebugImages, GROUPS, MetropolisSettings, MltStats, RasterWindow, SampleSums,
+    group_layers, mutation_scale, mutations_per_chain, rendered, round_state, run_rounds,
 };
 use crate::path::mis::PathPdfs;
+use crate::path::{Counters, Vertex};
 use crate::sampler::hash_u64;
 use crate::scene::Scene;
-use crate::settings::{Mode, RenderSettings};
-use glam::Vec2;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Can mutation `m` ever apply in `scene` with paths of at most `max_depth` bounces? A lens
-/// or caustic perturbation needs a D vertex between the lens and the (D|L) end; a
-/// multi-chain perturbation two specular chains, so delta BSDFs and four bounces.
-pub fn applies(scene: &Scene, m: Mutation, max_depth: u32) -> bool {
-    match m {
-        Mutation::Bidirectional | Mutation::LensSubpath => true,
-        Mutation::Lens | Mutation::Caustic => max_depth >= 1,
-        Mutation::MultiChain => scene.features.specular && max_depth >= 4,
-    }
+/// What a veach render hands back.
+pub struct Output {
+    pub rendered: Rendered,
+    pub stats: MltStats,
+    /// Per-mutation and per-depth figures.
+    pub veach: VeachStats,
+    pub debug: Option<DebugImages>,
 }
 
 struct PathChain {
-    /// The chain's number in the run: its place in the lens subpath lattice.
-    id: u64,
     rng: ChainRng,
     current: VeachPath,
     proposal: VeachPath,
-    /// Lens subpath proposals made so far (the lattice's shift index).
-    lens_index: u64,
+    lens: LensCursor,
 }
 
 struct Group {
@@ -68,19 +61,28 @@ struct Group {
     /// `--debug-images`: the chains' visits per pixel (the current state after each
     /// iteration).
     visits: Option<Vec<f32>>,
-    /// The whole-path bidirectional regenerations' estimates of b: sum, sum of squares,
-    /// count.
+    /// The whole-path bidirectional regenerations' estimates of b.
     b_samples: SampleSums,
 }
 
+impl ChainGroup for Group {
+    fn counters(&self) -> &Counters {
+        &self.counters
+    }
+    fn accepted(&self) -> u64 {
+        self.stats.accepted()
+    }
+    fn chains(&self) -> usize {
+        self.chains.len()
+    }
+}
+
 /// Fixed per-run parameters of the chains.
-struct Run<'a> {
+struct Chains<'a> {
     scene: &'a Scene,
     window: RasterWindow,
     mix: MutationMix,
     select: MutationSelect,
-    lens_points: LensPoints,
-    seed: u64,
     min_edges: usize,
     max_edges: usize,
     /// b / chains: each splat's weight per unit acceptance.
@@ -89,7 +91,7 @@ struct Run<'a> {
 }
 
 impl Group {
-    fn run(&mut self, run: &Run, iterations: u64) {
+    fn run(&mut self, run: &Chains, iterations: u64) {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
         let mut chains = std::mem::take(&mut self.chains);
@@ -125,26 +127,15 @@ impl Group {
     /// then move to y with probability a.
     fn step(
         &mut self,
-        run: &Run,
+        run: &Chains,
         ch: &mut PathChain,
         m: Mutation,
         w_x: f64,
         pdfs: &mut PathPdfs,
-        eye: &mut Vec<crate::path::Vertex>,
+        eye: &mut Vec<Vertex>,
     ) {
         let mi = Mutation::ALL.iter().position(|&x| x == m).expect("listed");
-        let u_lens = match (m, run.lens_points) {
-            (Mutation::LensSubpath, LensPoints::Stratified) => {
-                let u = lattice_point(run.seed, ch.id, ch.lens_index);
-                ch.lens_index += 1;
-                Some(u)
-            }
-            (Mutation::LensSubpath, LensPoints::Uniform) => {
-                Some(Vec2::new(ch.rng.uniform(), ch.rng.uniform()))
-            }
-            _ => None,
-        };
-        let mut ctx = Ctx {
+        let mut ctx = MutationContext {
             scene: run.scene,
             window: run.window,
             min_edges: run.min_edges,
@@ -153,19 +144,12 @@ impl Group {
             counters: &mut self.counters,
             pdfs,
             eye,
-            record: Default::default(),
+            lens: &mut ch.lens,
+            replaced: Default::default(),
             b_sample: None,
         };
         let (x, y) = (&ch.current, &mut ch.proposal);
-        let outcome = match m {
-            Mutation::Bidirectional => bidir::propose(&mut ctx, x, y),
-            Mutation::Lens => perturb::lens(&mut ctx, x, y),
-            Mutation::Caustic => perturb::caustic(&mut ctx, x, y),
-            Mutation::MultiChain => perturb::multi_chain(&mut ctx, x, y),
-            Mutation::LensSubpath => {
-                lens_subpath::propose(&mut ctx, x, y, u_lens.expect("drawn above"))
-            }
-        };
+        let outcome = m.propose(&mut ctx, x, y);
         let st = &mut self.stats.mutations[mi];
         st.proposed += 1;
         let a = match outcome {
@@ -211,57 +195,159 @@ fn splat(film: &mut Film, p: &VeachPath, weight: f64) {
     }
 }
 
-/// Render with `--mode veach`.
+/// Render with `--mode veach`. Fails when the bootstrap finds no light (and no direct pass
+/// renders anything) or no bootstrap path can start a chain.
 pub fn render(
     scene: &Scene,
-    settings: &RenderSettings,
-    progress: &(dyn Fn(u32, u32) + Sync),
+    run: &Run,
+    ms: &MetropolisSettings,
+    vs: &VeachSettings,
+    progress: Progress,
     plan: &mut SnapshotPlan,
-) -> Result<(RenderOutput, MltStats), String> {
+) -> Result<Output, String> {
     let start = Instant::now();
-    let ms = settings.mlt;
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let filter = Filter::new(settings.filter);
+    let filter = Filter::new(run.filter);
     let window = RasterWindow::new(scene, filter.radius);
-    let max_depth = settings.max_depth;
-    let separate = ms.direct == DirectKind::Separate;
+    let separate = vs.direct == DirectKind::Separate;
     let mut counters = Counters::default();
-    let (mix, off) = ms
+    let (mix, mut vstats) = mixture(scene, run.max_depth, vs)?;
+
+    // The direct pass first, so that a time budget is shared.
+    let direct = separate.then(|| direct_pass(scene, run, vs, &mut counters, &mut vstats));
+
+    let min_depth = if separate { 2 } else { 0 };
+    let (seeds, mut stats, n_chains) = bootstrap(
+        scene,
+        run,
+        ms,
+        window,
+        min_depth,
+        separate,
+        start,
+        &mut counters,
+    )?;
+    let mut groups = start_chains(scene, run, ms, vs, &seeds, n_chains, &mut counters, mix.p)?;
+    stats.chains = n_chains;
+
+    let chains = Chains {
+        scene,
+        window,
+        mix,
+        select: vs.mutation_select,
+        min_edges: min_depth as usize + 1,
+        max_edges: run.max_depth as usize + 1,
+        // b / chains: each splat's weight per unit acceptance.
+        splat: seeds.b / n_chains.max(1) as f64,
+        check: vs.check,
+    };
+    let per_chain = mutations_per_chain(run, (w, h), n_chains);
+    let (done, was_interrupted) = run_rounds(
+        per_chain,
+        run,
+        start,
+        progress,
+        &mut groups,
+        |groups, its| groups.par_iter_mut().for_each(|g| g.run(&chains, its)),
+        |groups, done| {
+            plan.at_boundary(start.elapsed().as_secs_f64(), || {
+                snapshot_state(groups, &counters, &filter, direct.as_ref(), (w, h), done)
+            })
+        },
+    );
+
+    let film = merge_groups(&groups, &filter, (w, h), &mut counters, &mut vstats);
+    stats.mutations = done * n_chains as u64;
+    stats.mutations_per_chain = done;
+    stats.acceptance = vstats.accepted() as f64 / stats.mutations.max(1) as f64;
+    let (pixels, layers, debug) = images(&groups, &film, direct.as_ref(), ms, done, (w, h));
+    Ok(Output {
+        rendered: rendered(
+            pixels,
+            layers,
+            counters,
+            stats.mutations,
+            (w, h),
+            start,
+            was_interrupted,
+        ),
+        stats,
+        veach: vstats,
+        debug,
+    })
+}
+
+/// The image (the chains' film plus the direct pass), the chain groups' batches of
+/// `keep_groups` and the `--debug-images`, after `done` mutations per chain.
+fn images(
+    groups: &[Group],
+    film: &Film,
+    direct: Option<&Rendered>,
+    ms: &MetropolisSettings,
+    done: u64,
+    (w, h): (u32, u32),
+) -> (Vec<Rgb>, Vec<Vec<Rgb>>, Option<DebugImages>) {
+    let scale = mutation_scale(w, h, done);
+    let pixels = with_direct(film.image(scale), direct);
+    let layers = group_layers(ms.keep_groups, groups.iter().map(|g| &g.film), scale);
+    let chains: usize = groups.iter().map(|g| g.chains.len()).sum();
+    let debug = ms
+        .debug_images
+        .then(|| debug_images(groups, done * chains as u64, (w, h)));
+    (pixels, layers, debug)
+}
+
+/// The mixture with the mutations that can never apply to `scene` switched off (and
+/// said so), and the statistics that record it.
+fn mixture(
+    scene: &Scene,
+    max_depth: u32,
+    vs: &VeachSettings,
+) -> Result<(MutationMix, VeachStats), String> {
+    let (mix, off) = vs
         .mutations
-        .restricted(|m| ms.keep_inapplicable || applies(scene, m, max_depth))
+        .restricted(|m| vs.keep_inapplicable || m.applies(scene, max_depth))
         .map_err(|e| format!("--mutations: {e}"))?;
     if !off.is_empty() {
-        eprintln!(
+        log::warn!(
             "veach: switched off {} (cannot apply to this scene at --max-depth {max_depth})",
             off.join(", ")
         );
     }
     let mut vstats = VeachStats::new(mix.p);
     vstats.switched_off = off;
+    Ok((mix, vstats))
+}
 
-    // The direct pass first, so that a time budget is shared.
-    let mut direct: Option<RenderOutput> = None;
-    if separate {
-        let mut ds = settings.clone();
-        ds.mode = Mode::Pt;
-        ds.max_depth = max_depth.min(1);
-        ds.spp = ms.direct_spp;
-        ds.time = None;
-        let out = crate::integrator::render(scene, &ds, &|_, _| {})?;
-        counters.add(&out.counters);
-        vstats.direct_spp = Some(out.spp_done);
-        direct = Some(out);
-    }
-
-    let min_depth = if separate { 2 } else { 0 };
-    let spec = SeedSpec {
-        seed: settings.seed,
+/// The bootstrap of paths of `min_depth` bounces or more, its figures (b, its standard
+/// error, its samples and time) and the number of chains it can start: `ms.chains`, or none
+/// when it found no light (an error unless the direct pass renders something).
+#[allow(clippy::too_many_arguments)]
+fn bootstrap(
+    scene: &Scene,
+    run: &Run,
+    ms: &MetropolisSettings,
+    window: RasterWindow,
+    min_depth: u32,
+    separate: bool,
+    start: Instant,
+    counters: &mut Counters,
+) -> Result<(PathBootstrap, MltStats, usize), String> {
+    let spec = BootstrapSpec {
+        seed: run.seed,
         window,
         min_depth,
-        max_depth,
+        max_depth: run.max_depth,
     };
-    let seeds = Seeds::run(scene, spec, ms.bootstrap, &mut counters);
-    let mut stats = MltStats {
+    let seeds = PathBootstrap::run(scene, spec, ms.bootstrap, counters);
+    let chain_part = seeds.b > 0.0 && run.max_depth >= min_depth;
+    if !chain_part && !separate {
+        return Err(format!(
+            "no light-carrying path found in {} bootstrap samples: the image would be black (try more --bootstrap)",
+            ms.bootstrap
+        ));
+    }
+    let stats = MltStats {
         chains: 0,
         bootstrap_samples: seeds.f.len(),
         b: seeds.b,
@@ -272,35 +358,89 @@ pub fn render(
         bootstrap_seconds: start.elapsed().as_secs_f64(),
         ..Default::default()
     };
-    let chain_part = seeds.b > 0.0 && max_depth >= min_depth;
-    if !chain_part && !separate {
-        return Err(format!(
-            "no light-carrying path found in {} bootstrap samples: the image would be black (try more --bootstrap)",
-            ms.bootstrap
-        ));
-    }
-
-    // Start paths, resampled from the bootstrap.
     let n_chains = if chain_part { ms.chains } else { 0 };
+    Ok((seeds, stats, n_chains))
+}
+
+/// The groups' films merged in group order; their counters and statistics added, with the
+/// whole-path regenerations' own estimate of b reported beside the bootstrap's (the image
+/// stays normalised by the bootstrap's: see `regenerated_b`).
+fn merge_groups(
+    groups: &[Group],
+    filter: &Filter,
+    (w, h): (u32, u32),
+    counters: &mut Counters,
+    vstats: &mut VeachStats,
+) -> Film {
+    let mut film = Film::new(w, h, filter.clone());
+    for g in groups {
+        film.add_film(&g.film);
+        counters.add(&g.counters);
+        vstats.add(&g.stats);
+    }
+    vstats.finish();
+    (
+        vstats.b_regenerated,
+        vstats.b_se_regenerated,
+        vstats.b_regenerated_samples,
+    ) = regenerated_b(groups);
+    film
+}
+
+/// `--direct separate`: `pt` at depth <= 1 for `direct_spp` samples per pixel, untimed; its
+/// counters and samples per pixel recorded.
+fn direct_pass(
+    scene: &Scene,
+    run: &Run,
+    vs: &VeachSettings,
+    counters: &mut Counters,
+    vstats: &mut VeachStats,
+) -> Rendered {
+    let direct = Run {
+        max_depth: run.max_depth.min(1),
+        spp: vs.direct_spp,
+        time: None,
+        ..*run
+    };
+    let out = crate::pt::render(scene, &direct, &|_, _| {}, &mut SnapshotPlan::default());
+    counters.add(&out.counters);
+    vstats.direct_spp = Some(out.spp_done);
+    out
+}
+
+/// `n_chains` chains dealt round-robin into at most [`GROUPS`] groups, each started from a
+/// path resampled from the bootstrap (redrawn up to 64 times when a start fails).
+#[allow(clippy::too_many_arguments)]
+fn start_chains(
+    scene: &Scene,
+    run: &Run,
+    ms: &MetropolisSettings,
+    vs: &VeachSettings,
+    seeds: &PathBootstrap,
+    n_chains: usize,
+    counters: &mut Counters,
+    p: [f32; 5],
+) -> Result<Vec<Group>, String> {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let filter = Filter::new(run.filter);
+    let margin = filter.radius;
     let groups_n = GROUPS.min(n_chains.max(1));
     let mut groups: Vec<Group> = (0..groups_n)
         .map(|_| Group {
             chains: Vec::new(),
             film: Film::new(w, h, filter.clone()),
             counters: Counters::default(),
-            stats: VeachStats::new(mix.p),
+            stats: VeachStats::new(p),
             visits: ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
             b_samples: SampleSums::default(),
         })
         .collect();
-    let mut scratch = BdptScratch::new(max_depth);
+    let mut scratch = BdptScratch::new(run.max_depth);
     let mut pdfs = PathPdfs::default();
     let mut failed_starts = 0u64;
     for id in 0..n_chains {
         let mut rng = ChainRng(Xoshiro256PlusPlus::seed_from_u64(hash_u64(&[
-            settings.seed,
-            0x7EAC,
-            id as u64,
+            run.seed, 0x7EAC, id as u64,
         ])));
         let mut current = VeachPath::default();
         let mut found = false;
@@ -309,9 +449,9 @@ pub fn render(
             if seeds.start_state(
                 scene,
                 u,
-                window.margin,
+                margin,
                 &mut scratch,
-                &mut counters,
+                counters,
                 &mut pdfs,
                 &mut current,
             ) {
@@ -324,106 +464,25 @@ pub fn render(
             return Err("veach: no bootstrap path could start a chain".into());
         }
         groups[id % groups_n].chains.push(PathChain {
-            id: id as u64,
             rng,
             proposal: VeachPath::default(),
             current,
-            lens_index: 0,
+            lens: LensCursor {
+                points: vs.lens_points,
+                seed: run.seed,
+                chain: id as u64,
+                index: 0,
+            },
         });
     }
     if failed_starts > 0 {
-        eprintln!(
-            "warning: veach: {failed_starts} bootstrap paths could not start a chain (redrawn)"
-        );
+        log::warn!("veach: {failed_starts} bootstrap paths could not start a chain (redrawn)");
     }
-    stats.chains = n_chains;
-
-    let run = Run {
-        scene,
-        window,
-        mix,
-        select: ms.mutation_select,
-        lens_points: ms.lens_points,
-        seed: settings.seed,
-        min_edges: min_depth as usize + 1,
-        max_edges: max_depth as usize + 1,
-        splat: seeds.b / n_chains.max(1) as f64,
-        check: ms.check,
-    };
-    let total_mutations = settings.spp as u64 * w as u64 * h as u64;
-    let per_chain = if n_chains > 0 {
-        (total_mutations / n_chains as u64).max(1)
-    } else {
-        0
-    };
-    let (done, was_interrupted) = run_rounds(
-        per_chain,
-        settings,
-        start,
-        progress,
-        &mut groups,
-        |groups, its| groups.par_iter_mut().for_each(|g| g.run(&run, its)),
-        |groups, done| {
-            plan.at_boundary(start.elapsed().as_secs_f64(), || {
-                snapshot_state(groups, &counters, &filter, direct.as_ref(), (w, h), done)
-            })
-        },
-    );
-
-    let mut film = Film::new(w, h, filter.clone());
-    for g in &groups {
-        film.add_film(&g.film);
-        counters.add(&g.counters);
-        vstats.add(&g.stats);
-    }
-    vstats.finish();
-    stats.mutations = done * n_chains as u64;
-    stats.mutations_per_chain = done;
-    let accepted: u64 = vstats.mutations.iter().map(|m| m.accepted).sum();
-    stats.acceptance_small = accepted as f64 / stats.mutations.max(1) as f64;
-    stats.veach = Some(vstats);
-    // The whole-path regenerations' own estimate of b, reported beside the bootstrap's (the
-    // image stays normalised by the bootstrap's: see `regenerated_b`).
-    let (b, b_se, b_n) = regenerated_b(&groups);
-    if let Some(v) = stats.veach.as_mut() {
-        (v.b_regenerated, v.b_se_regenerated, v.b_regenerated_samples) = (b, b_se, b_n);
-    }
-    let scale = mutation_scale(w, h, done);
-    let pixels = with_direct(film.image(scale), direct.as_ref());
-    let layers = group_layers(ms.keep_groups, groups.iter().map(|g| &g.film), scale);
-    let debug = ms.debug_images.then(|| {
-        let group_visits: Vec<Vec<f32>> = groups.iter().filter_map(|g| g.visits.clone()).collect();
-        let mean = (stats.mutations as f64 / (w as f64 * h as f64)).max(1e-30) as f32;
-        let visits = (0..(w * h) as usize)
-            .map(|i| Rgb::splat(group_visits.iter().map(|v| v[i]).sum::<f32>() / mean))
-            .collect();
-        DebugImages {
-            per_target: Vec::new(),
-            visits,
-            group_visits,
-        }
-    });
-    let spp_done = (stats.mutations / (w as u64 * h as u64)) as u32;
-    Ok((
-        RenderOutput {
-            width: w,
-            height: h,
-            pixels,
-            layers,
-            mlt: None,
-            mlt_debug: debug,
-            counters,
-            spp_done,
-            render_seconds: start.elapsed().as_secs_f64(),
-            interrupted: was_interrupted,
-            snapshots: Vec::new(),
-        },
-        stats,
-    ))
+    Ok(groups)
 }
 
 /// The chains' image plus the `--direct separate` pass, if any.
-fn with_direct(mut pixels: Vec<Rgb>, direct: Option<&RenderOutput>) -> Vec<Rgb> {
+fn with_direct(mut pixels: Vec<Rgb>, direct: Option<&Rendered>) -> Vec<Rgb> {
     if let Some(d) = direct {
         for (p, q) in pixels.iter_mut().zip(&d.pixels) {
             *p += *q;
@@ -438,34 +497,38 @@ fn snapshot_state(
     groups: &[Group],
     counters: &Counters,
     filter: &Filter,
-    direct: Option<&RenderOutput>,
+    direct: Option<&Rendered>,
     (w, h): (u32, u32),
     done: u64,
 ) -> State {
     let mut film = Film::new(w, h, filter.clone());
-    let mut c = *counters;
-    let (mut accepted, mut chains) = (0u64, 0u64);
     for g in groups {
         film.add_film(&g.film);
-        c.add(&g.counters);
-        accepted += g.stats.mutations.iter().map(|m| m.accepted).sum::<u64>();
-        chains += g.chains.len() as u64;
     }
-    State {
-        pixels: with_direct(film.image(mutation_scale(w, h, done)), direct),
-        samples: done * chains,
-        rays: c.rays,
-        shadow_rays: c.shadow_rays,
-        acceptance: Some(accepted as f64 / (done * chains).max(1) as f64),
+    let pixels = with_direct(film.image(mutation_scale(w, h, done)), direct);
+    round_state(pixels, counters, groups, done)
+}
+
+/// `--debug-images`: the chains' visits per pixel relative to the mean, and per group.
+fn debug_images(groups: &[Group], mutations: u64, (w, h): (u32, u32)) -> DebugImages {
+    let group_visits: Vec<Vec<f32>> = groups.iter().filter_map(|g| g.visits.clone()).collect();
+    let mean = (mutations as f64 / (w as f64 * h as f64)).max(1e-30) as f32;
+    let visits = (0..(w * h) as usize)
+        .map(|i| Rgb::splat(group_visits.iter().map(|v| v[i]).sum::<f32>() / mean))
+        .collect();
+    DebugImages {
+        per_target: Vec::new(),
+        visits,
+        group_visits,
     }
 }
 
-/// The mean of the chains' whole-path regenerations ([`Ctx::b_sample`]: each an unbiased
-/// estimate of b given the current path, so their mean is one too), its standard error and
-/// count. A diagnostic, not the normaliser: its weights 1 / pa1(ka) make it noisier than
-/// the BDPT bootstrap (on the Cornell box at the defaults, pooling the two raised b's
-/// standard error from 0.11% to 0.36%), and a difference beyond both errors would say that
-/// the chain's path space and the bootstrap's differ.
+/// The mean of the chains' whole-path regenerations ([`MutationContext::b_sample`]: each an
+/// unbiased estimate of b given the current path, so their mean is one too), its standard
+/// error and count. A diagnostic, not the normaliser: its weights 1 / pa1(ka) make it
+/// noisier than the BDPT bootstrap (on the Cornell box at the defaults, pooling the two
+/// raised b's standard error from 0.11% to 0.36%), and a difference beyond both errors
+/// would say that the chain's path space and the bootstrap's differ.
 fn regenerated_b(groups: &[Group]) -> (f64, f64, u64) {
     let mut all = SampleSums::default();
     for g in groups {

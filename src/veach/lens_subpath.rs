@@ -15,12 +15,16 @@
 //! lattice, which spreads them over the image (papers/veach-mlt.md, "Lens subpath points").
 
 use super::Outcome;
-use super::local::{Ctx, Record};
-use super::path::{Regen, VeachPath, as_light_endpoint, lum, normalized};
+use super::local::{ChainRng, MutationContext, Replaced};
+use super::mutator::Mutator;
+use super::params::Mutation;
+use super::state::{Regen, VeachPath, as_light_endpoint, normalized};
 use crate::bsdf::TransportMode;
+use crate::color::luminance_f64;
 use crate::path::VertexKind;
 use crate::path::connect::unoccluded;
 use crate::sampler::{Sampler, hash_u64};
+use crate::scene::Scene;
 use glam::Vec2;
 
 /// The R2 sequence's increments (Roberts 2018: powers of the plastic number's inverse) in
@@ -68,7 +72,7 @@ pub fn form(x: &VeachPath) -> Option<usize> {
 
 /// Lens subpath mutation; `u` is the chain's next raster point in [0, 1)^2 (uniform and
 /// independent of the chain's past: [`LensPoints`]).
-pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outcome {
+pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outcome {
     let n = x.len();
     let Some(e) = form(x) else {
         return Outcome::NotApplicable;
@@ -141,11 +145,11 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outc
         return Outcome::Rejected;
     };
     let a = match x.run_contribution(e, n as isize - 1, c, Regen::Sampled, &[]) {
-        Some(q) if lum(kept * q) > 0.0 => lum(qy) / lum(kept * q),
+        Some(q) if luminance_f64(kept * q) > 0.0 => luminance_f64(qy) / luminance_f64(kept * q),
         _ => 0.0,
     };
     y.color = color;
-    ctx.record = Record {
+    ctx.replaced = Replaced {
         l: e as isize - 1,
         m: n,
         m_y: ny,
@@ -153,4 +157,47 @@ pub fn propose(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath, u: Vec2) -> Outc
         ka: 0,
     };
     Outcome::Proposed { ratio: a }
+}
+
+/// Where one chain's lens subpath mutations take their raster points.
+#[derive(Clone, Copy, Debug)]
+pub struct LensCursor {
+    pub points: LensPoints,
+    /// The run's seed and the chain's number: its place in the lattice.
+    pub seed: u64,
+    pub chain: u64,
+    /// Lens subpath proposals made so far (the lattice's shift index).
+    pub index: u64,
+}
+
+impl LensCursor {
+    /// The next raster point in [0, 1)^2.
+    pub fn next(&mut self, rng: &mut ChainRng) -> Vec2 {
+        match self.points {
+            LensPoints::Stratified => {
+                let u = lattice_point(self.seed, self.chain, self.index);
+                self.index += 1;
+                u
+            }
+            LensPoints::Uniform => Vec2::new(rng.uniform(), rng.uniform()),
+        }
+    }
+}
+
+/// The lens subpath mutation as a [`Mutator`]: it applies to every path in every scene
+/// (a path whose lens subpath cannot be replaced is rejected by [`form`]).
+pub struct LensSubpath;
+
+impl Mutator for LensSubpath {
+    const KIND: Mutation = Mutation::LensSubpath;
+    fn applies(_: &Scene, _: u32) -> bool {
+        true
+    }
+    fn suitable(x: &VeachPath) -> bool {
+        form(x).is_some()
+    }
+    fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+        let u = ctx.lens.next(ctx.rng);
+        propose(ctx, x, y, u)
+    }
 }

@@ -1,15 +1,15 @@
 //! What every Veach mutation needs around it: the per-chain context (scene, raster window,
 //! length limits, random numbers, counters, scratch) and local path sampling, one vertex at a
 //! time from either end of a subpath (Veach thesis 11.4.2: "the new vertices are generated
-//! by local path sampling from both ends"), with the densities [`super::path::VeachPath`]
+//! by local path sampling from both ends"), with the densities [`super::state::VeachPath`]
 //! counts.
 
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
 use crate::geometry::Ray;
-use crate::integrator::Counters;
 use crate::light::{Emission, LightPoint};
-use crate::mlt::eval::RasterWindow;
+use crate::metropolis::RasterWindow;
+use crate::path::Counters;
 use crate::path::mis::PathPdfs;
 use crate::path::{Vertex, VertexKind, direction};
 use crate::sampler::{Sampler, Stream, to_unit_f32};
@@ -37,7 +37,7 @@ impl Sampler for ChainRng {
 }
 
 /// Per-chain context of a mutation.
-pub struct Ctx<'a> {
+pub struct MutationContext<'a> {
     pub scene: &'a Scene,
     pub window: RasterWindow,
     /// Path lengths the chain may visit, in edges (bounces + 1).
@@ -48,8 +48,10 @@ pub struct Ctx<'a> {
     pub pdfs: &'a mut PathPdfs,
     /// Eye-side vertices of a subpath under construction (reused).
     pub eye: &'a mut Vec<Vertex>,
+    /// The chain's raster points for lens subpath mutations.
+    pub lens: &'a mut super::lens_subpath::LensCursor,
     /// What the last proposal changed, for `--check`.
-    pub record: Record,
+    pub replaced: Replaced,
     /// Set by a bidirectional mutation that deleted the whole path (both endpoints): then y
     /// was drawn independently of x given its length, and lum f(y) / (pa1(ka) T(y | ka)) is
     /// an unbiased estimate of b (0 when the attempt was lost); see [`super::bidir`].
@@ -59,7 +61,7 @@ pub struct Ctx<'a> {
 /// The range a proposal replaced: x_0..=x_l and x_m.. are kept (y_0..=y_l and y_{m_y}..);
 /// `kd`, `ka` are the bidirectional mutation's deleted and added edge counts.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Record {
+pub struct Replaced {
     pub l: isize,
     pub m: usize,
     pub m_y: usize,
@@ -67,7 +69,7 @@ pub struct Record {
     pub ka: usize,
 }
 
-impl Ctx<'_> {
+impl MutationContext<'_> {
     pub fn margin(&self) -> f32 {
         self.window.margin
     }

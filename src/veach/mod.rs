@@ -2,10 +2,11 @@
 //! a chain whose state is an explicit path, mutated by bidirectional mutations,
 //! perturbations and lens subpath mutations through the path-space core of [`crate::path`].
 //!
-//! - [`path`]: the state and the per-vertex factors every acceptance ratio is built from;
+//! - [`state`]: the state and the per-vertex factors every acceptance ratio is built from;
 //! - [`bidir`], [`perturb`], [`lens_subpath`]: the mutations; [`local`]: local sampling;
 //! - [`params`]: their parameter distributions and the fixed mixture; [`select`]: which
 //!   mutation an iteration tries;
+//! - [`mutator`]: the interface every mutation implements (suitability, proposal);
 //! - [`seed`]: the BDPT bootstrap; [`driver`]: the chains; [`check`]: `--check`.
 
 pub mod bidir;
@@ -13,12 +14,68 @@ pub mod check;
 pub mod driver;
 pub mod lens_subpath;
 pub mod local;
+pub mod mutator;
 pub mod params;
-pub mod path;
 pub mod perturb;
 pub mod seed;
 pub mod select;
+pub mod state;
 pub mod stats;
+
+pub use driver::{Output, render};
+
+use lens_subpath::LensPoints;
+use params::MutationMix;
+use select::MutationSelect;
+use serde::Serialize;
+
+/// veach's own knobs (the bootstrap and chain counts are
+/// [`crate::metropolis::MetropolisSettings`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct VeachSettings {
+    /// The fixed mutation mixture (`--mutations`).
+    pub mutations: MutationMix,
+    /// How each iteration picks its mutation (`--mutation-select`).
+    pub mutation_select: MutationSelect,
+    /// The lens subpath mutation's raster points (`--lens-subpath-points`).
+    pub lens_points: LensPoints,
+    /// Who renders direct illumination (`--direct`).
+    pub direct: DirectKind,
+    /// `--direct separate`: samples per pixel of the direct-lighting pass.
+    pub direct_spp: u32,
+    /// Verify every proposal (`--check`; always on in debug builds).
+    pub check: bool,
+    /// Benches only: keep the mutations that can never apply to the scene in the mixture
+    /// instead of switching them off, to measure what switching them off saves.
+    #[serde(skip)]
+    pub keep_inapplicable: bool,
+}
+
+impl Default for VeachSettings {
+    fn default() -> Self {
+        Self {
+            mutations: MutationMix::default(),
+            mutation_select: MutationSelect::default(),
+            lens_points: LensPoints::default(),
+            direct: DirectKind::Mlt,
+            direct_spp: 16,
+            check: cfg!(debug_assertions),
+            keep_inapplicable: false,
+        }
+    }
+}
+
+/// Who renders paths of fewer than two bounces in `veach` mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum DirectKind {
+    /// The Metropolis chain renders every path.
+    #[default]
+    Mlt,
+    /// Light and BSDF sampling with MIS (`pt` at depth <= 1) render emitters seen directly and
+    /// direct illumination; the chain renders paths of two or more bounces (Veach 11.5).
+    Separate,
+}
 
 /// What a mutation made of the current path.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -45,11 +45,6 @@ impl LengthPmf {
         }
     }
 
-    /// The largest length with non-zero probability.
-    pub fn max_len(&self) -> usize {
-        self.n
-    }
-
     /// Invert the CDF at `u` in [0, 1).
     pub fn sample(&self, u: f32) -> usize {
         let mut acc = 0.0;

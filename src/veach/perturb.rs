@@ -14,14 +14,18 @@
 //! light, so "from the eye" means down from x_{n-1}.
 
 use super::Outcome;
-use super::local::{Ctx, Record};
+use super::local::{MutationContext, Replaced};
+use super::mutator::Mutator;
+use super::params::Mutation;
 use super::params::{LogUniform, MULTI_CHAIN_ANGLES, angle_between, caustic_angles, lens_radii};
-use super::path::{Regen, VeachPath, lum, normalized};
+use super::state::{Regen, VeachPath, normalized};
 use crate::bsdf::TransportMode;
 use crate::camera::Camera;
+use crate::color::luminance_f64;
 use crate::geometry::{Frame, Ray};
 use crate::path::connect::unoccluded;
 use crate::path::{Vertex, VertexKind, direction};
+use crate::scene::Scene;
 use glam::{DVec3, Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -29,7 +33,7 @@ use std::f32::consts::PI;
 /// `lobes` (in walk order), then to one more hit, which must be a non-delta surface. The new
 /// vertices are pushed onto `out`; `false` when the form changes or a ray escapes.
 fn retrace(
-    ctx: &mut Ctx,
+    ctx: &mut MutationContext,
     x: &VeachPath,
     mut ray: Ray,
     lobes: impl Iterator<Item = usize>,
@@ -60,7 +64,7 @@ fn retrace(
 
 /// `w` turned by an angle drawn from `range` (log-uniform) about itself, in a uniformly
 /// random direction.
-fn turn(ctx: &mut Ctx, w: Vec3, range: LogUniform) -> Vec3 {
+fn turn(ctx: &mut MutationContext, w: Vec3, range: LogUniform) -> Vec3 {
     let theta = range.sample(ctx.rng.uniform());
     let phi = 2.0 * PI * ctx.rng.uniform();
     let (s, c) = theta.sin_cos();
@@ -86,7 +90,7 @@ fn angle_in(range: LogUniform, old: DVec3, new: DVec3) -> bool {
 /// The acceptance of a perturbation that regenerated a..=b of x into y (the eye side when
 /// `c = a - 1`, the light side when `c = b`), the kept factors being those of 0..a-1.
 fn accept(
-    ctx: &mut Ctx,
+    ctx: &mut MutationContext,
     x: &VeachPath,
     y: &mut VeachPath,
     a: usize,
@@ -111,11 +115,11 @@ fn accept(
         return Outcome::Rejected;
     };
     let accept = match x.run_contribution(a, b, c, Regen::Retraced, perturbed) {
-        Some(q) if lum(kept * q) > 0.0 => lum(qy) / lum(kept * q),
+        Some(q) if luminance_f64(kept * q) > 0.0 => luminance_f64(qy) / luminance_f64(kept * q),
         _ => 0.0,
     };
     y.color = color;
-    ctx.record = Record {
+    ctx.replaced = Replaced {
         l: a as isize - 1,
         m: n - 1,
         m_y: y.len() - 1,
@@ -133,7 +137,7 @@ fn first_diffuse(x: &VeachPath) -> Option<usize> {
 }
 
 /// A new raster point for the lens perturbation, or `None` outside the window.
-fn perturbed_ray(ctx: &mut Ctx, x: &VeachPath) -> Option<Ray> {
+fn perturbed_ray(ctx: &mut MutationContext, x: &VeachPath) -> Option<Ray> {
     let cam = &ctx.scene.camera;
     let r = lens_radii(cam.width, cam.height).sample(ctx.rng.uniform());
     let phi = 2.0 * PI * ctx.rng.uniform();
@@ -150,7 +154,7 @@ pub fn lens_form(x: &VeachPath) -> Option<usize> {
 }
 
 /// Lens perturbation of E S* D (D|L).
-pub fn lens(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+pub fn lens(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
     let Some(d) = lens_form(x) else {
         return Outcome::NotApplicable;
@@ -213,7 +217,7 @@ pub fn caustic_range(cam: &Camera, p: &VeachPath, e: usize) -> LogUniform {
 }
 
 /// Caustic perturbation of E D S* (D|L).
-pub fn caustic(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+pub fn caustic(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
     let Some(e) = caustic_form(x) else {
         return Outcome::NotApplicable;
@@ -284,7 +288,7 @@ pub fn multi_chain_form(x: &VeachPath) -> Option<([usize; MAX_CHAINS], usize)> {
 }
 
 /// Multi-chain perturbation of E S+ D S+ D ... (D|L).
-pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+pub fn multi_chain(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
     let Some((ends, count)) = multi_chain_form(x) else {
         return Outcome::NotApplicable;
@@ -341,4 +345,53 @@ pub fn multi_chain(ctx: &mut Ctx, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         turned[j - 1] = ends[j - 1] - 1;
     }
     accept(ctx, x, y, last, last as isize - 1, &turned[..count - 1])
+}
+
+/// The lens perturbation as a [`Mutator`].
+pub struct LensPerturbation;
+/// The caustic perturbation as a [`Mutator`].
+pub struct CausticPerturbation;
+/// The multi-chain perturbation as a [`Mutator`].
+pub struct MultiChainPerturbation;
+
+impl Mutator for LensPerturbation {
+    const KIND: Mutation = Mutation::Lens;
+    /// It needs a D vertex between the lens and the (D|L) end: one bounce.
+    fn applies(_: &Scene, max_depth: u32) -> bool {
+        max_depth >= 1
+    }
+    fn suitable(x: &VeachPath) -> bool {
+        lens_form(x).is_some()
+    }
+    fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+        lens(ctx, x, y)
+    }
+}
+
+impl Mutator for CausticPerturbation {
+    const KIND: Mutation = Mutation::Caustic;
+    /// It needs a D vertex between the lens and the (D|L) end: one bounce.
+    fn applies(_: &Scene, max_depth: u32) -> bool {
+        max_depth >= 1
+    }
+    fn suitable(x: &VeachPath) -> bool {
+        caustic_form(x).is_some()
+    }
+    fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+        caustic(ctx, x, y)
+    }
+}
+
+impl Mutator for MultiChainPerturbation {
+    const KIND: Mutation = Mutation::MultiChain;
+    /// It needs two specular chains: delta BSDFs in the scene and four bounces.
+    fn applies(scene: &Scene, max_depth: u32) -> bool {
+        scene.features.specular && max_depth >= 4
+    }
+    fn suitable(x: &VeachPath) -> bool {
+        multi_chain_form(x).is_some()
+    }
+    fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+        multi_chain(ctx, x, y)
+    }
 }

@@ -4,13 +4,13 @@
 //! paths in proportion to its MIS-weighted contribution w_{s,t} C*_{s,t}, which together
 //! distribute the start path in proportion to f as the bootstrap grows.
 
-use super::path::{VeachPath, as_light_endpoint, normalized};
+use super::state::{VeachPath, as_light_endpoint, normalized};
+use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
 use crate::distribution::Distribution1D;
-use crate::integrator::Counters;
-use crate::integrator::bdpt::BdptScratch;
-use crate::mlt::bootstrap::sample_all;
-use crate::mlt::eval::RasterWindow;
+use crate::metropolis::RasterWindow;
+use crate::metropolis::sample_all;
+use crate::path::Counters;
 use crate::path::mis::PathPdfs;
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
@@ -19,7 +19,7 @@ use crate::scene::Scene;
 
 /// What the bootstrap samples: paths of `min_depth..=max_depth` bounces.
 #[derive(Clone, Copy, Debug)]
-pub struct SeedSpec {
+pub struct BootstrapSpec {
     pub seed: u64,
     pub window: RasterWindow,
     pub min_depth: u32,
@@ -32,7 +32,7 @@ pub struct SeedSpec {
 #[allow(clippy::too_many_arguments)]
 fn bdpt_sample(
     scene: &Scene,
-    spec: &SeedSpec,
+    spec: &BootstrapSpec,
     index: u64,
     scratch: &mut BdptScratch,
     c: &mut Counters,
@@ -113,16 +113,16 @@ fn bdpt_sample(
 }
 
 /// The bootstrap: per sample its total luminance, b and its standard error.
-pub struct Seeds {
-    spec: SeedSpec,
+pub struct PathBootstrap {
+    spec: BootstrapSpec,
     pub f: Vec<f32>,
     pub b: f64,
     pub b_se: f64,
     distribution: Option<Distribution1D>,
 }
 
-impl Seeds {
-    pub fn run(scene: &Scene, spec: SeedSpec, n: usize, c: &mut Counters) -> Self {
+impl PathBootstrap {
+    pub fn run(scene: &Scene, spec: BootstrapSpec, n: usize, c: &mut Counters) -> Self {
         let (f, b, b_se) = sample_all(
             n,
             c,
@@ -187,7 +187,7 @@ impl Seeds {
         )
     }
 
-    /// A chain's start state from the start path that `u` chooses ([`Seeds::start_path`]):
+    /// A chain's start state from the start path that `u` chooses ([`PathBootstrap::start_path`]):
     /// the path in `out` with its cached factors ([`VeachPath::update`], raster margin
     /// `margin`) and the colour of its f from the path's own factors in f64 (the BDPT
     /// estimate's f32 can overflow where f's factors do not). False when the path is lost

@@ -10,8 +10,7 @@
 //!   chosen at y has T(y -> x) = 0.
 
 use super::params::{Mutation, MutationMix};
-use super::path::VeachPath;
-use super::{lens_subpath, perturb};
+use super::state::VeachPath;
 
 /// How each iteration picks its mutation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
@@ -24,23 +23,12 @@ pub enum MutationSelect {
     Applicable,
 }
 
-/// Does path `x` have the form mutation `m` needs (the same test `propose` makes)?
-pub fn suitable(m: Mutation, x: &VeachPath) -> bool {
-    match m {
-        Mutation::Bidirectional => true,
-        Mutation::Lens => perturb::lens_form(x).is_some(),
-        Mutation::Caustic => perturb::caustic_form(x).is_some(),
-        Mutation::MultiChain => perturb::multi_chain_form(x).is_some(),
-        Mutation::LensSubpath => lens_subpath::form(x).is_some(),
-    }
-}
-
 /// W(x): the mixture's weight on the mutations suitable for `x`.
 pub fn suitable_weight(mix: &MutationMix, x: &VeachPath) -> f64 {
     Mutation::ALL
         .iter()
         .zip(mix.p)
-        .filter(|&(&m, p)| p > 0.0 && suitable(m, x))
+        .filter(|&(&m, p)| p > 0.0 && m.suitable(x))
         .map(|(_, p)| p as f64)
         .sum()
 }
@@ -61,7 +49,7 @@ impl MutationSelect {
                 let mut acc = 0.0;
                 let mut last = Mutation::Bidirectional;
                 for (&m, p) in Mutation::ALL.iter().zip(mix.p) {
-                    if p > 0.0 && suitable(m, x) {
+                    if p > 0.0 && m.suitable(x) {
                         last = m;
                         acc += p as f64;
                         if target < acc {
@@ -77,7 +65,7 @@ impl MutationSelect {
     /// P(m | y) / P(m | x) for a proposal y made by mutation `m` from x, whose W(x) `choose`
     /// returned: zero when m could not be chosen at y (the reverse move is impossible).
     pub fn ratio(self, mix: &MutationMix, m: Mutation, w_x: f64, y: &VeachPath) -> f64 {
-        if !suitable(m, y) {
+        if !m.suitable(y) {
             return 0.0;
         }
         match self {

@@ -170,6 +170,11 @@ impl VeachStats {
         }
     }
 
+    /// Mutations accepted, all kinds together.
+    pub fn accepted(&self) -> u64 {
+        self.mutations.iter().map(|m| m.accepted).sum()
+    }
+
     pub fn add(&mut self, o: &VeachStats) {
         for (a, b) in self.mutations.iter_mut().zip(&o.mutations) {
             a.proposed += b.proposed;

@@ -3,9 +3,9 @@
 
 use super::*;
 use mlt::filter::FilterKind;
-use mlt::integrator::RenderOutput;
+use mlt::render::RenderOutput;
+use mlt::render::{Mode, RenderSettings};
 use mlt::scene::Scene;
-use mlt::settings::{Mode, RenderSettings};
 
 pub fn mlt_settings(
     mode: Mode,
@@ -16,9 +16,9 @@ pub fn mlt_settings(
     bootstrap: usize,
 ) -> RenderSettings {
     let mut s = settings(mode, mpp, max_depth, FilterKind::Box, seed);
-    s.mlt.chains = chains;
-    s.mlt.bootstrap = bootstrap;
-    s.mlt.keep_groups = true;
+    s.metropolis.chains = chains;
+    s.metropolis.bootstrap = bootstrap;
+    s.metropolis.keep_groups = true;
     s
 }
 

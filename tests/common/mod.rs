@@ -3,11 +3,10 @@
 
 use mlt::color::Rgb;
 use mlt::filter::FilterKind;
-use mlt::integrator::{self, RenderOutput};
+use mlt::render::{self, Mode, RenderOutput, RenderSettings};
 use mlt::scene::Scene;
 use mlt::scene::source::Source;
 use mlt::scene::toml::parse_scene;
-use mlt::settings::{Mode, RenderSettings};
 use std::path::{Path, PathBuf};
 
 pub mod chains;
@@ -86,14 +85,15 @@ pub fn settings(
         threads: 0,
         max_depth,
         filter,
-        strategy: None,
-        strategy_images: false,
-        mlt: Default::default(),
+        bdpt: Default::default(),
+        metropolis: Default::default(),
+        pssmlt: Default::default(),
+        veach: Default::default(),
     }
 }
 
 pub fn render(scene: &Scene, s: &RenderSettings) -> RenderOutput {
-    integrator::render(scene, s, &|_, _| {}).expect("render succeeds")
+    render::render(scene, s, &|_, _| {}).expect("render succeeds")
 }
 
 /// Mean and standard error of the mean of a set of independent values.

@@ -5,7 +5,8 @@
 
 use glam::Vec2;
 use mlt::image_io::Image;
-use mlt::integrator::{Counters, pt};
+use mlt::path::Counters;
+use mlt::pt;
 use mlt::sampler::{Independent, Sampler, Stream};
 use mlt::scene::Scene;
 use rayon::prelude::*;

@@ -2,20 +2,21 @@
 //! and the mutation benches (`benches/mutations.rs`, which include this file by path)
 //! drive a single mutation with.
 
-use mlt::integrator::Counters;
-use mlt::integrator::bdpt::BdptScratch;
-use mlt::mlt::eval::RasterWindow;
+use mlt::bdpt::BdptScratch;
+use mlt::metropolis::RasterWindow;
+use mlt::path::Counters;
 use mlt::path::mis::PathPdfs;
 use mlt::scene::Scene;
 use mlt::veach::Outcome;
-use mlt::veach::local::{ChainRng, Ctx, Record};
-use mlt::veach::path::VeachPath;
-use mlt::veach::seed::{SeedSpec, Seeds};
+use mlt::veach::lens_subpath::{LensCursor, LensPoints};
+use mlt::veach::local::{ChainRng, MutationContext, Replaced};
+use mlt::veach::seed::{BootstrapSpec, PathBootstrap};
+use mlt::veach::state::VeachPath;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// A mutation's proposal from `x` into `y`.
-pub type Propose = fn(&mut Ctx, &VeachPath, &mut VeachPath) -> Outcome;
+pub type Propose = fn(&mut MutationContext, &VeachPath, &mut VeachPath) -> Outcome;
 
 /// A chain's state: its scene, random numbers and scratch buffers.
 pub struct Chain {
@@ -25,6 +26,8 @@ pub struct Chain {
     pub counters: Counters,
     pub pdfs: PathPdfs,
     pub eye: Vec<mlt::path::Vertex>,
+    /// The raster points of lens subpath mutations proposed through the mixture.
+    pub lens: LensCursor,
     pub max_depth: u32,
 }
 
@@ -37,12 +40,18 @@ impl Chain {
             counters: Counters::default(),
             pdfs: PathPdfs::default(),
             eye: Vec::new(),
+            lens: LensCursor {
+                points: LensPoints::Stratified,
+                seed: 7,
+                chain: 0,
+                index: 0,
+            },
             max_depth,
         }
     }
 
-    pub fn ctx(&mut self) -> Ctx<'_> {
-        Ctx {
+    pub fn ctx(&mut self) -> MutationContext<'_> {
+        MutationContext {
             scene: &self.scene,
             window: self.window,
             min_edges: 1,
@@ -51,21 +60,22 @@ impl Chain {
             counters: &mut self.counters,
             pdfs: &mut self.pdfs,
             eye: &mut self.eye,
-            record: Record::default(),
+            lens: &mut self.lens,
+            replaced: Replaced::default(),
             b_sample: None,
         }
     }
 
-    /// The first start state ([`Seeds::start_state`], stratified choices) of a 200 000
+    /// The first start state ([`PathBootstrap::start_state`], stratified choices) of a 200 000
     /// sample bootstrap of paths of at least `min_depth` bounces that `m` applies to.
     pub fn first_start(&mut self, min_depth: u32, m: Propose) -> Option<VeachPath> {
-        let spec = SeedSpec {
+        let spec = BootstrapSpec {
             seed: 2,
             window: self.window,
             min_depth,
             max_depth: self.max_depth,
         };
-        let seeds = Seeds::run(&self.scene, spec, 200_000, &mut self.counters);
+        let seeds = PathBootstrap::run(&self.scene, spec, 200_000, &mut self.counters);
         let mut scratch = BdptScratch::new(self.max_depth);
         let (mut x, mut y) = (VeachPath::default(), VeachPath::default());
         for i in 0..200_000u64 {

@@ -15,6 +15,7 @@ mod context;
 mod shapes;
 mod texture;
 
+use super::UNLIMITED_DEPTH as MAX_DEPTH;
 use crate::camera::CameraDesc;
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
@@ -24,7 +25,6 @@ use crate::scene::builder::SceneBuilder;
 use crate::scene::obj::{ObjOptions, load_obj};
 use crate::scene::source::Source;
 use crate::scene::{RenderDefaults, Scene};
-use crate::settings::MAX_DEPTH;
 use glam::Vec3;
 use roxmltree::Document;
 use std::collections::HashMap;

@@ -5,7 +5,6 @@
 
 use crate::bsdf::{Bsdf, ConductorFresnel};
 use crate::path::{Vertex, VertexKind};
-use crate::veach::path::d3;
 use glam::DVec3;
 
 /// Is the vertex's scattering a Dirac delta (smooth conductor or dielectric)? From the
@@ -138,7 +137,7 @@ pub(super) fn lobe(x: &[Vertex], i: usize, from_light: bool) -> Lobe {
                 ),
             };
             Lobe {
-                coeff: d3(r) * f * adjoint,
+                coeff: r.to_dvec3() * f * adjoint,
                 prob: 1.0,
             }
         }

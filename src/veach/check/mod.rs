@@ -22,7 +22,7 @@
 //! - f = the product over non-delta vertices of [`vertex_factor`](crate::path::contribution::vertex_factor), over delta vertices of
 //!   the lobe coefficient in that split's transport mode ([`lobe`]: Fresnel of a smooth
 //!   dielectric and the eta^2 scaling, the mirror's reflectance, from the BSDF's parameters,
-//!   not through `delta_lobe` or the path's caches), and over every edge of [`geometry_geo`]
+//!   not through `delta_lobe` or the path's caches), and over every edge of [`geometry_ng`]
 //!   except the edges towards a generated delta neighbour;
 //! - T = the densities of the regenerated vertices from [`path_pdfs`], the lobe
 //!   probabilities recomputed by [`lobe`] where the generating vertex is delta, the raster
@@ -35,7 +35,7 @@
 //! written in; T(x -> y) / f(y) is their sum with the splits' probabilities.
 //!
 //! Not recomputed here: the non-delta vertex factors, G and the BSDF / emitter / lens
-//! densities come from the path core ([`vertex_factor`](crate::path::contribution::vertex_factor), [`geometry_geo`], [`path_pdfs`]),
+//! densities come from the path core ([`vertex_factor`](crate::path::contribution::vertex_factor), [`geometry_ng`], [`path_pdfs`]),
 //! which the delta-free check always relied on; the symmetric perturbation densities (raster
 //! offset, multi-chain turns) are taken to cancel, the caustic angle's range is
 //! [`caustic_range`]'s. A disagreement above 1e-3 that f32 roundoff at grazing delta vertices
@@ -47,14 +47,14 @@ mod lobe;
 use direct::*;
 use lobe::*;
 
-use super::local::Ctx;
+use super::local::MutationContext;
 use super::params::Mutation;
-use super::path::VeachPath;
-use super::path::lum;
 use super::perturb::caustic_range;
+use super::state::VeachPath;
 use super::stats::{CheckStats, VeachStats};
+use crate::color::luminance_f64;
 use crate::path::Vertex;
-use crate::path::contribution::{geometry_geo, path_pdfs};
+use crate::path::contribution::{geometry_ng, path_pdfs};
 use glam::DVec3;
 
 fn same(a: &Vertex, b: &Vertex) -> bool {
@@ -63,14 +63,14 @@ fn same(a: &Vertex, b: &Vertex) -> bool {
 
 /// Verify one proposal with acceptance `a` (see the module comment).
 pub fn verify(
-    ctx: &mut Ctx,
+    ctx: &mut MutationContext,
     m: Mutation,
     x: &VeachPath,
     y: &VeachPath,
     a: f64,
     st: &mut VeachStats,
 ) {
-    let r = ctx.record;
+    let r = ctx.replaced;
     let c = st.check.get_or_insert_with(CheckStats::default);
     if a == 0.0 {
         c.zero_reverse += 1;
@@ -126,7 +126,7 @@ pub fn verify(
         // The lens subpath above x_l regenerated from the eye by local sampling.
         Mutation::LensSubpath => {
             let e = (r.l + 1) as usize;
-            let w = |ctx: &mut Ctx, p: &[Vertex]| {
+            let w = |ctx: &mut MutationContext, p: &[Vertex]| {
                 let (np, c) = (p.len(), e as isize - 1);
                 if !splittable(p, c) {
                     return DVec3::INFINITY;
@@ -138,7 +138,7 @@ pub fn verify(
         }
     };
     let delta = x.x.iter().chain(&y.x).any(is_delta);
-    let (lx, ly) = (lum(wx), lum(wy));
+    let (lx, ly) = (luminance_f64(wx), luminance_f64(wy));
     // A reverse move of density zero (f(x) / T(y->x) infinite) has acceptance zero.
     let direct = if lx == f64::INFINITY && ly.is_finite() {
         0.0
@@ -196,7 +196,7 @@ fn dump(p: &VeachPath, name: &str) {
             format!("f {:.6e}", p.f[i].x)
         };
         let g = if i + 1 < n {
-            geometry_geo(&p.x[i], &p.x[i + 1])
+            geometry_ng(&p.x[i], &p.x[i + 1])
         } else {
             0.0
         };

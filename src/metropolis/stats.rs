@@ -52,6 +52,9 @@ pub struct MltStats {
     pub small_accepted: u64,
     pub large_steps: u64,
     pub large_accepted: u64,
+    /// Accepted over proposed mutations, all kinds together.
+    pub acceptance: f64,
+    /// pssmlt, mmlt: the acceptance of small and of large steps (veach: 0, it has none).
     pub acceptance_small: f64,
     pub acceptance_large: f64,
     /// Chains whose start state did not reproduce its bootstrap value (a sampler bug).
@@ -59,22 +62,6 @@ pub struct MltStats {
     /// Median over image regions of N sigma^2_iid / sigma^2_batch-means (groups as batches).
     pub effective_sample_size: f64,
     pub bootstrap_seconds: f64,
-    /// veach mode: per-mutation and per-depth figures.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub veach: Option<crate::veach::stats::VeachStats>,
-}
-
-impl MltStats {
-    /// Accepted over proposed mutations, small and large steps together (veach: over every
-    /// mutation, which it counts as small steps).
-    pub fn acceptance(&self) -> f64 {
-        let steps = self.small_steps + self.large_steps;
-        if steps > 0 {
-            (self.small_accepted + self.large_accepted) as f64 / steps as f64
-        } else {
-            self.acceptance_small
-        }
-    }
 }
 
 /// ESS of the image-region means: for region j, N s_j^2 / Var_bm with s_j^2 the

@@ -4,14 +4,70 @@
 //! importance; t = 0 (a light path hitting the lens) is impossible for a pinhole and left
 //! out for a thin lens too, from the estimates and from the MIS denominators.
 
-use super::{Counters, Record};
 use crate::color::Rgb;
+use crate::driver::snapshot::SnapshotPlan;
+use crate::driver::{Progress, Rendered, Run, passes};
+use crate::film::Splat;
+use crate::filter::Filter;
+use crate::path::Counters;
 use crate::path::mis::{PathPdfs, vertices_for_depth};
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
 use crate::sampler::{Sampler, Stream};
 use crate::scene::Scene;
 use glam::Vec2;
+use serde::Serialize;
+
+/// The deepest paths `bdpt` (and `pssmlt`, which runs it) accepts, in bounces: the
+/// per-thread scratch holds two subpaths and the flat density arrays of max depth + 2
+/// vertices, sized once.
+pub const MAX_DEPTH_BDPT: u32 = 1000;
+
+/// bdpt's own knobs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct BdptSettings {
+    /// Render this (s, t) strategy alone, without MIS weights (debugging).
+    pub strategy: Option<(u32, u32)>,
+    /// Also keep the MIS-weighted image of every (s, t) (layers, see [`layer_of`]).
+    #[serde(skip)]
+    pub strategy_images: bool,
+}
+
+/// Render with `--mode bdpt`: one camera and one light subpath per pixel sample
+/// ([`sample`]), light-tracing strategies splatted.
+pub fn render(
+    scene: &Scene,
+    run: &Run,
+    settings: &BdptSettings,
+    progress: Progress,
+    plan: &mut SnapshotPlan,
+) -> Rendered {
+    let max_depth = run.max_depth;
+    let strategies = match settings.strategy {
+        Some((s, t)) => Strategies::Only(s as usize, t as usize),
+        None => Strategies::All,
+    };
+    let margin = Filter::new(run.filter).radius;
+    let layers = settings.strategy_images;
+    let n_layers = if layers {
+        layer_count(max_depth as usize)
+    } else {
+        0
+    };
+    passes::render(
+        scene,
+        run,
+        n_layers,
+        progress,
+        plan,
+        || BdptScratch::new(max_depth),
+        |scene, raster, s, scratch, c, splats| {
+            sample(
+                scene, raster, s, max_depth, strategies, margin, scratch, c, splats, layers,
+            )
+        },
+    )
+}
 
 /// Per-thread buffers reused across samples (no allocation per sample).
 pub struct BdptScratch {
@@ -79,7 +135,7 @@ pub fn sample<S: Sampler>(
     margin: f32,
     scratch: &mut BdptScratch,
     c: &mut Counters,
-    splats: &mut Vec<Record>,
+    splats: &mut Vec<Splat>,
     layers: bool,
 ) -> Rgb {
     let max_depth = match strategies {
@@ -131,7 +187,7 @@ pub fn sample<S: Sampler>(
             }
             if layers {
                 let layer = layer_of(s, t);
-                splats.push(Record {
+                splats.push(Splat {
                     layer,
                     raster: conn.raster,
                     pixel: 0,
@@ -139,7 +195,7 @@ pub fn sample<S: Sampler>(
                 });
             }
             match conn.raster {
-                Some(r) => splats.push(Record {
+                Some(r) => splats.push(Splat {
                     layer: 0,
                     raster: Some(r),
                     pixel: 0,

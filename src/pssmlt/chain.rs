@@ -1,12 +1,12 @@
 //! One Markov chain over primary sample space, and a group of chains with its own film: the
 //! acceptance step and the expected-value splatting of Veach 11.3.2 / Kelemen 2002.
 
-use super::bootstrap::SampleSums;
-use super::eval::{Contributions, RasterWindow, Target, evaluate};
-use super::{MltSettings, REGIONS};
+use super::PssmltSettings;
+use super::eval::{Contributions, Target, evaluate};
+use crate::bdpt::BdptScratch;
 use crate::film::Film;
-use crate::integrator::Counters;
-use crate::integrator::bdpt::BdptScratch;
+use crate::metropolis::{ChainGroup, REGIONS, RasterWindow, SampleSums};
+use crate::path::Counters;
 use crate::sampler::{PrimarySample, to_unit_f32};
 use crate::scene::Scene;
 use rand::Rng;
@@ -86,7 +86,7 @@ impl Group {
         targets: &[Target],
         window: &RasterWindow,
         iterations: u64,
-        ms: &MltSettings,
+        ms: &PssmltSettings,
         max_depth: u32,
     ) {
         let mut scratch = BdptScratch::new(max_depth);
@@ -168,5 +168,17 @@ impl Group {
             }
         }
         self.chains = chains;
+    }
+}
+
+impl ChainGroup for Group {
+    fn counters(&self) -> &Counters {
+        &self.counters
+    }
+    fn accepted(&self) -> u64 {
+        self.small.1 + self.large.1
+    }
+    fn chains(&self) -> usize {
+        self.chains.len()
     }
 }

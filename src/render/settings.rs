@@ -1,7 +1,13 @@
-//! Every render knob, with its default and its validation.
+//! Every render knob, with its validation: the settings every mode reads, then each
+//! algorithm's own.
 
+use crate::bdpt::{BdptSettings, MAX_DEPTH_BDPT};
+use crate::driver::Run;
 use crate::error::{InputError, InputResult};
 use crate::filter::FilterKind;
+use crate::metropolis::MetropolisSettings;
+use crate::pssmlt::PssmltSettings;
+use crate::veach::VeachSettings;
 use serde::Serialize;
 
 /// The integrator.
@@ -46,13 +52,27 @@ pub struct RenderSettings {
     /// Maximum number of bounces (path edges - 1).
     pub max_depth: u32,
     pub filter: FilterKind,
-    /// bdpt only: render this (s, t) strategy alone, without MIS weights (debugging).
-    pub strategy: Option<(u32, u32)>,
-    /// bdpt only: also keep the MIS-weighted image of every (s, t).
-    #[serde(skip)]
-    pub strategy_images: bool,
-    /// MLT modes: large-step probability, kernel, bootstrap size, chains.
-    pub mlt: crate::mlt::MltSettings,
+    /// bdpt: `--strategy`, `--strategy-images`.
+    pub bdpt: BdptSettings,
+    /// Both Metropolis spaces: bootstrap size, chains.
+    pub metropolis: MetropolisSettings,
+    /// pssmlt, mmlt: large-step probability, kernel, Kelemen's weights.
+    pub pssmlt: PssmltSettings,
+    /// veach: the mutation mixture and how it is used, the direct pass, `--check`.
+    pub veach: VeachSettings,
+}
+
+impl RenderSettings {
+    /// The settings every mode reads.
+    pub fn run(&self) -> Run {
+        Run {
+            spp: self.spp,
+            time: self.time,
+            seed: self.seed,
+            max_depth: self.max_depth,
+            filter: self.filter,
+        }
+    }
 }
 
 /// `--spp` when only a time budget bounds the render (`--time` or `--snapshots` without
@@ -62,11 +82,7 @@ pub const UNBOUNDED_SPP: u32 = 1 << 30;
 /// The default bounce cap: Mitsuba's unlimited `max_depth` (-1) imports as this, and `mmlt`
 /// (one bootstrap and set of chains per depth 0..=max_depth) and bdpt's `--strategy-images`
 /// (one image per strategy: (D + 2)(D + 3)/2 - 1 of them) stop here.
-pub const MAX_DEPTH: u32 = 64;
-
-/// The deepest paths `bdpt` and `pssmlt` accept (bounces). Their per-thread scratch holds
-/// two subpaths and the flat density arrays of max depth + 2 vertices, sized once.
-pub const MAX_DEPTH_BDPT: u32 = 1000;
+pub const MAX_DEPTH: u32 = crate::scene::UNLIMITED_DEPTH;
 
 impl Mode {
     /// The largest `--max-depth` this mode accepts; `None`: no limit (`pt` keeps no
@@ -101,25 +117,25 @@ impl RenderSettings {
                 self.max_depth
             )));
         }
-        let m = &self.mlt;
-        if !(0.0..=1.0).contains(&m.large_step) {
+        if !(0.0..=1.0).contains(&self.pssmlt.large_step) {
             return Err(InputError::new("--large-step must be in [0, 1]"));
         }
+        let m = &self.metropolis;
         if m.bootstrap == 0 || m.chains == 0 {
             return Err(InputError::new(
                 "--bootstrap and --chains must be at least 1",
             ));
         }
-        if self.strategy_images && self.mode != Mode::Bdpt {
+        if self.bdpt.strategy_images && self.mode != Mode::Bdpt {
             return Err(InputError::new("--strategy-images needs --mode bdpt"));
         }
-        if self.strategy_images && self.max_depth > MAX_DEPTH {
+        if self.bdpt.strategy_images && self.max_depth > MAX_DEPTH {
             return Err(InputError::new(format!(
                 "--strategy-images needs --max-depth at most {MAX_DEPTH}, got {}",
                 self.max_depth
             )));
         }
-        if let Some((s, t)) = self.strategy {
+        if let Some((s, t)) = self.bdpt.strategy {
             if self.mode != Mode::Bdpt {
                 return Err(InputError::new("--strategy needs --mode bdpt"));
             }

@@ -14,25 +14,17 @@
 //! [`VeachPath::kept_chroma`] carries.
 
 use crate::color::Rgb;
-use crate::path::contribution::{geometry_geo, path_pdfs, vertex_factor};
+use crate::path::contribution::{geometry_ng, path_pdfs, vertex_factor};
 use crate::path::mis::{Origin, PathPdfs};
 use crate::path::{Vertex, VertexKind, direction};
 use crate::scene::Scene;
 use glam::{DVec3, Vec2};
 
-/// Rgb in f64: the acceptance ratios are products of dozens of factors.
-pub fn d3(c: Rgb) -> DVec3 {
-    DVec3::new(c.r as f64, c.g as f64, c.b as f64)
-}
-
-/// Rec. 709 luminance of an f64 triple (the same weights as [`Rgb::luminance`]).
-pub fn lum(c: DVec3) -> f64 {
-    0.212671 * c.x + 0.715160 * c.y + 0.072169 * c.z
-}
+use crate::color::luminance_f64;
 
 /// `c` scaled to luminance one; `None` when it is not positive and finite.
 pub fn normalized(c: DVec3) -> Option<DVec3> {
-    let l = lum(c);
+    let l = luminance_f64(c);
     (l > 0.0 && l.is_finite() && c.min_element() >= 0.0).then(|| c / l)
 }
 
@@ -118,17 +110,17 @@ impl VeachPath {
         // The mutations draw raster positions over the window (the image widened by the
         // filter radius), not the image: the density of the vertex seen from the lens is
         // pbrt's divided by the window / image area ratio.
-        let area_ratio = crate::mlt::eval::RasterWindow::new(scene, margin).area_ratio as f64;
+        let area_ratio = crate::metropolis::RasterWindow::new(scene, margin).area_ratio as f64;
         for i in 0..n {
             self.p_light[i] = pdfs.p_light[i] as f64;
             self.p_eye[i] = pdfs.p_eye[i] as f64 / if i == n - 2 { area_ratio } else { 1.0 };
             if i + 1 < n {
-                self.g[i] = geometry_geo(&x[i], &x[i + 1]) as f64;
+                self.g[i] = geometry_ng(&x[i], &x[i + 1]) as f64;
             }
             let delta = x[i].bsdf.is_some_and(|b| b.is_delta());
             self.delta[i] = delta;
             if !delta {
-                self.f[i] = d3(vertex_factor(scene, x, i, margin));
+                self.f[i] = vertex_factor(scene, x, i, margin).to_dvec3();
                 continue;
             }
             let b = x[i].bsdf.expect("delta vertex has a BSDF");
@@ -138,7 +130,7 @@ impl VeachPath {
             use crate::bsdf::TransportMode::{Importance, Radiance};
             for (mode, wo) in [(Importance, to_light), (Radiance, to_eye)] {
                 let (v, p) = match b.delta_lobe(wo, reflect, mode) {
-                    Some(s) => (d3(s.f * s.wi.dot(x[i].ns).abs()), s.pdf as f64),
+                    Some(s) => ((s.f * s.wi.dot(x[i].ns).abs()).to_dvec3(), s.pdf as f64),
                     None => (DVec3::ZERO, 0.0),
                 };
                 if mode == Importance {

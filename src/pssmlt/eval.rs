@@ -2,9 +2,11 @@
 //! chain's sampler (pbrt-v4's view: the MLT sampler is just another source of random
 //! numbers) and returns every contribution as a splat, with the scalar target f.
 
+use crate::bdpt::{self, BdptScratch, Strategies};
 use crate::color::Rgb;
-use crate::integrator::bdpt::{self, BdptScratch, Strategies};
-use crate::integrator::{Counters, Record};
+use crate::film::Splat;
+use crate::metropolis::RasterWindow;
+use crate::path::Counters;
 use crate::path::connect;
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::sampler::{Sampler, Stream};
@@ -15,7 +17,7 @@ use glam::Vec2;
 /// luminance of their sum.
 #[derive(Default, Clone)]
 pub struct Contributions {
-    pub records: Vec<Record>,
+    pub records: Vec<Splat>,
     pub f: f32,
     /// The state's camera raster coordinate (for the visit-density debug image).
     pub raster: Vec2,
@@ -43,36 +45,6 @@ impl Contributions {
         if self.f == 0.0 {
             self.records.clear();
         }
-    }
-}
-
-/// Where the chains place raster points: the image widened by the filter radius (so edge
-/// pixels get their whole filter), with the area ratio (window / image) by which the
-/// camera-side contributions are scaled to keep the estimator unbiased.
-#[derive(Clone, Copy, Debug)]
-pub struct RasterWindow {
-    pub margin: f32,
-    pub width: f32,
-    pub height: f32,
-    pub area_ratio: f32,
-}
-
-impl RasterWindow {
-    pub fn new(scene: &Scene, margin: f32) -> Self {
-        let (w, h) = (scene.camera.width as f32, scene.camera.height as f32);
-        let (ww, wh) = (w + 2.0 * margin, h + 2.0 * margin);
-        Self {
-            margin,
-            width: ww,
-            height: wh,
-            area_ratio: ww * wh / (w * h),
-        }
-    }
-    pub fn raster(&self, u: Vec2) -> Vec2 {
-        Vec2::new(
-            u.x * self.width - self.margin,
-            u.y * self.height - self.margin,
-        )
     }
 }
 
@@ -118,7 +90,7 @@ pub fn evaluate<S: Sampler>(
             // Light tracing (t = 1) splats do not depend on the raster sample; the camera-side
             // strategies do, and the window's extra area is theirs alone.
             if !l.is_black() {
-                out.records.push(Record {
+                out.records.push(Splat {
                     layer: 0,
                     raster: Some(raster),
                     pixel: 0,
@@ -174,7 +146,7 @@ pub fn evaluate<S: Sampler>(
                         Some(r) => (r, v),
                         None => (raster, v * window.area_ratio),
                     };
-                    out.records.push(Record {
+                    out.records.push(Splat {
                         layer: 0,
                         raster: Some(r),
                         pixel: 0,

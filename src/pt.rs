@@ -9,13 +9,32 @@
 //! sphere, and seen by every escaping ray, MIS-weighted in solid angle). Russian roulette after the second bounce survives with
 //! probability min(1, max(beta)), dividing beta by it.
 
-use super::Counters;
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
+use crate::driver::snapshot::SnapshotPlan;
+use crate::driver::{Progress, Rendered, Run, passes};
 use crate::geometry::Ray;
+use crate::path::Counters;
 use crate::sampler::Sampler;
 use crate::sampling::power_heuristic;
 use crate::scene::Scene;
+
+/// Render with `--mode pt`: one camera ray per pixel sample, its [`radiance`].
+pub fn render(scene: &Scene, run: &Run, progress: Progress, plan: &mut SnapshotPlan) -> Rendered {
+    let max_depth = run.max_depth;
+    passes::render(
+        scene,
+        run,
+        0,
+        progress,
+        plan,
+        || (),
+        |scene, raster, s, _, c, _| {
+            let ray = scene.camera.generate_ray(raster, s.next_2d());
+            radiance(scene, ray, s, max_depth, c)
+        },
+    )
+}
 
 /// Radiance along `ray` with at most `max_depth` bounces (path edges - 1).
 pub fn radiance<S: Sampler>(

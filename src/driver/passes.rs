@@ -1,0 +1,162 @@
+//! The pass/tile loop shared by the sampling integrators (pt, bdpt, veach's direct pass).
+//!
+//! Work is split into passes of one sample per pixel; a pass runs its tiles in parallel and
+//! their results are merged in tile order, so the image depends on the seed and the sample
+//! count only, never on the thread count. `--time` and Ctrl-C stop between passes (a pass
+//! interrupted by Ctrl-C is discarded), so every pixel has the same number of samples.
+
+use super::snapshot::{SnapshotPlan, State};
+use super::{Progress, Rendered, Run, interrupted};
+use crate::color::Rgb;
+use crate::film::{Film, Splat, Tile, tiles};
+use crate::filter::Filter;
+use crate::path::Counters;
+use crate::sampler::{Independent, Sampler, Stream};
+use crate::scene::Scene;
+use glam::Vec2;
+use rayon::prelude::*;
+use std::time::Instant;
+
+const TILE_SIZE: u32 = 16;
+
+/// What one tile of one pass produced.
+struct TileResult {
+    pixels: Vec<Rgb>,
+    splats: Vec<Splat>,
+    counters: Counters,
+}
+
+fn render_tile<T, F>(
+    scene: &Scene,
+    filter: &Filter,
+    tile: &Tile,
+    pass: u32,
+    seed: u64,
+    scratch: &mut T,
+    f: &F,
+) -> Option<TileResult>
+where
+    F: Fn(&Scene, Vec2, &mut Independent, &mut T, &mut Counters, &mut Vec<Splat>) -> Rgb + Sync,
+{
+    if interrupted() {
+        return None;
+    }
+    let mut c = Counters::default();
+    let mut pixels = Vec::with_capacity(tile.pixel_count());
+    let mut splats = Vec::new();
+    let w = scene.camera.width as u64;
+    for y in tile.y0..tile.y1 {
+        for x in tile.x0..tile.x1 {
+            let mut s = Independent::new(seed, y as u64 * w + x as u64, pass as u64);
+            s.start_stream(Stream::Camera);
+            let (offset, weight) = filter.sample(s.next_2d());
+            let raster = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
+            let first = splats.len();
+            let l = f(scene, raster, &mut s, scratch, &mut c, &mut splats) * weight;
+            // Camera-side layer records belong to this pixel and carry its filter weight.
+            for r in &mut splats[first..] {
+                if r.raster.is_none() {
+                    r.pixel = y * scene.camera.width + x;
+                    r.value *= weight;
+                }
+            }
+            c.samples += 1;
+            if l.is_valid() {
+                pixels.push(l);
+            } else {
+                c.nonfinite += 1;
+                pixels.push(Rgb::ZERO);
+            }
+        }
+    }
+    Some(TileResult {
+        pixels,
+        splats,
+        counters: c,
+    })
+}
+
+/// Render `run.spp` passes (or until `run.time`) of one sample per pixel:
+/// `f(scene, raster, sampler, scratch, counters, splats)` returns the camera sample's
+/// estimate for the pixel (the filter weight is applied here) and may push splats, which
+/// land in the main image or in one of `layers` extra images. `make_scratch` builds the
+/// per-thread buffers once per rayon job.
+pub fn render<T, M, F>(
+    scene: &Scene,
+    run: &Run,
+    layers: usize,
+    progress: Progress,
+    plan: &mut SnapshotPlan,
+    make_scratch: M,
+    f: F,
+) -> Rendered
+where
+    M: Fn() -> T + Sync,
+    F: Fn(&Scene, Vec2, &mut Independent, &mut T, &mut Counters, &mut Vec<Splat>) -> Rgb + Sync,
+{
+    let start = Instant::now();
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let filter = Filter::new(run.filter);
+    let mut film = Film::new(w, h, filter.clone());
+    let mut layer_films: Vec<Film> = (0..layers)
+        .map(|_| Film::new(w, h, filter.clone()))
+        .collect();
+    let tile_list = tiles(w, h, TILE_SIZE);
+    let mut counters = Counters::default();
+    let mut done = 0u32;
+    let mut was_interrupted = false;
+    while done < run.spp {
+        if let Some(budget) = run.time {
+            let elapsed = start.elapsed().as_secs_f64();
+            let per_pass = if done > 0 { elapsed / done as f64 } else { 0.0 };
+            if done > 0 && elapsed + per_pass > budget {
+                break;
+            }
+        }
+        let results: Vec<Option<TileResult>> = tile_list
+            .par_iter()
+            .map_init(&make_scratch, |scratch, t| {
+                render_tile(scene, &filter, t, done, run.seed, scratch, &f)
+            })
+            .collect();
+        if interrupted() || results.iter().any(|r| r.is_none()) {
+            was_interrupted = true;
+            break;
+        }
+        // Merge in tile order: the sums do not depend on which thread rendered what.
+        for (t, r) in tile_list.iter().zip(results) {
+            let r = r.expect("checked above");
+            film.add_tile(t, &r.pixels);
+            for rec in r.splats {
+                let target = if rec.layer == 0 {
+                    &mut film
+                } else {
+                    &mut layer_films[rec.layer as usize - 1]
+                };
+                match rec.raster {
+                    Some(p) => target.splat(p, rec.value),
+                    None => target.add_pixel(rec.pixel, rec.value),
+                }
+            }
+            counters.add(&r.counters);
+        }
+        done += 1;
+        progress(done, run.spp);
+        plan.at_boundary(start.elapsed().as_secs_f64(), || State {
+            pixels: film.image(1.0 / done as f32),
+            samples: counters.samples,
+            rays: counters.rays,
+            shadow_rays: counters.shadow_rays,
+            acceptance: None,
+        });
+    }
+    let scale = if done > 0 { 1.0 / done as f32 } else { 0.0 };
+    Rendered {
+        pixels: film.image(scale),
+        layers: layer_films.iter().map(|f| f.image(scale)).collect(),
+        counters,
+        spp_done: done,
+        render_seconds: start.elapsed().as_secs_f64(),
+        interrupted: was_interrupted,
+    }
+}

@@ -1,0 +1,569 @@
+//! Primary-sample-space MLT (Kelemen et al. 2002) and its multiplexed variant (Hachisuka
+//! et al. 2014): Markov chains over the random numbers that [`crate::bdpt`] reads, run by
+//! the shared Metropolis machinery of [`crate::metropolis`].
+//!
+//! pssmlt's one target is the whole BDPT estimate with MIS; mmlt has one target per path
+//! depth k (its own bootstrap, b_k and chains, in proportion to b_k), whose chains choose the
+//! strategy with one coordinate, and adds the per-depth images.
+//!
+//! - [`eval`]: a state's contributions and target f; [`bootstrap`]: b_k and start states;
+//! - `chain`: the acceptance and expected-value splatting; `refined`: b_k refined by the
+//!   large steps.
+
+pub mod bootstrap;
+mod chain;
+pub mod eval;
+mod refined;
+
+use crate::bdpt::BdptScratch;
+use crate::color::Rgb;
+use crate::driver::snapshot::{SnapshotPlan, State};
+use crate::driver::{Progress, Rendered, Run};
+use crate::film::Film;
+use crate::filter::Filter;
+use crate::metropolis::{
+    DebugImages, GROUPS, MetropolisSettings, MltStats, REGIONS, RasterWindow, SampleSums,
+    TargetStats, effective_sample_size, mutation_scale, mutations_per_chain, rendered, round_state,
+    run_rounds,
+};
+use crate::path::Counters;
+use crate::sampler::{PrimarySample, SmallStep, hash_u64, to_unit_f32};
+use crate::scene::Scene;
+use bootstrap::{Bootstrap, sample_seed};
+use chain::{Chain, Group};
+use eval::{Contributions, Target, evaluate};
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rayon::prelude::*;
+use refined::Refined;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Which primary-sample-space estimator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variant {
+    /// Kelemen 2002: one target, the whole BDPT estimate (`--mode pssmlt`).
+    Kelemen,
+    /// Hachisuka 2014: one target per depth 0..=max_depth (`--mode mmlt`).
+    Multiplexed,
+}
+
+/// pssmlt's and mmlt's own knobs.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct PssmltSettings {
+    /// Probability of a large step (a fresh uniform primary sample).
+    pub large_step: f32,
+    pub small_step: SmallStepKind,
+    /// Kelemen's MIS-like weighting of large steps (Kelemen 2002 eq. 12) instead of plain
+    /// expected values.
+    pub kelemen_weights: bool,
+}
+
+impl Default for PssmltSettings {
+    fn default() -> Self {
+        Self {
+            large_step: 0.3,
+            small_step: SmallStepKind::Kelemen,
+            kelemen_weights: false,
+        }
+    }
+}
+
+/// The small-step kernel named on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SmallStepKind {
+    Kelemen,
+    Gaussian,
+}
+
+impl SmallStepKind {
+    pub fn kernel(self) -> SmallStep {
+        match self {
+            SmallStepKind::Kelemen => SmallStep::KELEMEN,
+            SmallStepKind::Gaussian => SmallStep::GAUSSIAN,
+        }
+    }
+}
+
+/// What a pssmlt or mmlt render hands back.
+pub struct Output {
+    pub rendered: Rendered,
+    pub stats: MltStats,
+    pub debug: Option<DebugImages>,
+}
+
+/// The fixed inputs of one render.
+struct Setup<'a> {
+    scene: &'a Scene,
+    run: &'a Run,
+    ms: &'a MetropolisSettings,
+    ps: &'a PssmltSettings,
+    filter: Filter,
+    window: RasterWindow,
+    wh: (u32, u32),
+}
+
+/// Render with `pssmlt` (`Variant::Kelemen`) or `mmlt` (`Variant::Multiplexed`). Fails only
+/// when the bootstrap finds no light.
+pub fn render(
+    scene: &Scene,
+    run: &Run,
+    ms: &MetropolisSettings,
+    ps: &PssmltSettings,
+    variant: Variant,
+    progress: Progress,
+    plan: &mut SnapshotPlan,
+) -> Result<Output, String> {
+    let start = Instant::now();
+    let filter = Filter::new(run.filter);
+    let setup = Setup {
+        scene,
+        run,
+        ms,
+        ps,
+        window: RasterWindow::new(scene, filter.radius),
+        filter,
+        wh: (scene.camera.width, scene.camera.height),
+    };
+    let mut counters = Counters::default();
+    let targets = targets(variant, run.max_depth);
+    let boots = bootstrap_targets(&setup, &targets, &mut counters);
+    let mut stats = bootstrap_stats(&boots);
+    stats.bootstrap_seconds = start.elapsed().as_secs_f64();
+    if !(stats.b > 0.0) {
+        return Err(format!(
+            "no light-carrying path found in {} bootstrap samples: the image would be black (try more --bootstrap)",
+            boots.iter().map(|b| b.f.len()).sum::<usize>()
+        ));
+    }
+    let alloc = allocate_chains(&boots, ms.chains, ms.keep_groups);
+    let total_chains: usize = alloc.iter().sum();
+    stats.chains = total_chains;
+    let mut groups = start_chains(&setup, &boots, &alloc, &mut counters, &mut stats);
+    warn_about(&stats);
+
+    let per_chain = mutations_per_chain(run, setup.wh, total_chains);
+    let (done, was_interrupted) = run_rounds(
+        per_chain,
+        run,
+        start,
+        progress,
+        &mut groups,
+        |groups, its| {
+            groups
+                .par_iter_mut()
+                .for_each(|g| g.run(scene, &targets, &setup.window, its, ps, run.max_depth))
+        },
+        |groups, done| {
+            plan.at_boundary(start.elapsed().as_secs_f64(), || {
+                snapshot_state(&setup, &boots, groups, &counters, done, total_chains)
+            })
+        },
+    );
+
+    let mutations = done * total_chains as u64;
+    let refined = Refined::new(&boots, &groups, ps, mutations);
+    chain_stats(&mut stats, &groups, &alloc, done, &mut counters);
+    refined_stats(&mut stats, &boots, &alloc, &refined, done);
+    let (pixels, layers, debug) = images(&setup, &groups, &refined, targets.len(), done);
+    Ok(Output {
+        rendered: rendered(
+            pixels,
+            layers,
+            counters,
+            mutations,
+            setup.wh,
+            start,
+            was_interrupted,
+        ),
+        stats,
+        debug,
+    })
+}
+
+/// The image (every group's film times its target's b_k, in group order), the batches of
+/// `keep_groups` and the `--debug-images`, after `done` mutations per chain.
+fn images(
+    setup: &Setup,
+    groups: &[Group],
+    refined: &Refined,
+    n_targets: usize,
+    done: u64,
+) -> (Vec<Rgb>, Vec<Vec<Rgb>>, Option<DebugImages>) {
+    let scale = mutation_scale(setup.wh.0, setup.wh.1, done) as f64;
+    let pixels = merged(groups, &refined.units, setup, None).image_f64(scale);
+    let layers = if setup.ms.keep_groups {
+        // Batch j: the j-th group of every target (each has GROUPS), a full estimate.
+        (0..GROUPS)
+            .map(|j| {
+                merged(groups, &refined.units, setup, Some(j)).image_f64(scale * GROUPS as f64)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let chains: usize = groups.iter().map(|g| g.chains.len()).sum();
+    let debug = setup.ms.debug_images.then(|| {
+        debug_images(
+            setup,
+            groups,
+            refined,
+            n_targets,
+            scale,
+            done * chains as u64,
+        )
+    });
+    (pixels, layers, debug)
+}
+
+/// What the bootstrap and the chains' start found wrong.
+fn warn_about(stats: &MltStats) {
+    if !stats.depths_without_light.is_empty() {
+        log::warn!(
+            "no bootstrap sample carried light at depths {:?}; they are left out (more --bootstrap would find them)",
+            stats.depths_without_light
+        );
+    }
+    if stats.replay_mismatches > 0 {
+        log::warn!(
+            "{} chains did not reproduce their bootstrap value (inconsistent sampler)",
+            stats.replay_mismatches
+        );
+    }
+}
+
+/// The targets: the whole BDPT estimate, or one per depth.
+fn targets(variant: Variant, max_depth: u32) -> Vec<Target> {
+    match variant {
+        Variant::Kelemen => vec![Target::Pssmlt { max_depth }],
+        Variant::Multiplexed => (0..=max_depth)
+            .map(|depth| Target::Mmlt { depth })
+            .collect(),
+    }
+}
+
+/// The path depth a target stands for (pssmlt's: its maximum).
+fn depth_of(t: Target) -> u32 {
+    match t {
+        Target::Pssmlt { max_depth } => max_depth,
+        Target::Mmlt { depth } => depth,
+    }
+}
+
+/// One bootstrap per target, the samples shared out equally.
+fn bootstrap_targets(setup: &Setup, targets: &[Target], counters: &mut Counters) -> Vec<Bootstrap> {
+    let per_target = (setup.ms.bootstrap / targets.len()).max(1);
+    targets
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| {
+            Bootstrap::run(
+                setup.scene,
+                t,
+                i as u64,
+                per_target,
+                setup.run.seed,
+                &setup.window,
+                setup.run.max_depth,
+                counters,
+            )
+        })
+        .collect()
+}
+
+/// The bootstrap's figures: b = sum of b_k with its standard error, the dark depths.
+fn bootstrap_stats(boots: &[Bootstrap]) -> MltStats {
+    MltStats {
+        bootstrap_samples: boots.iter().map(|b| b.f.len()).sum(),
+        depths_without_light: boots
+            .iter()
+            .filter(|b| b.b == 0.0)
+            .map(|b| depth_of(b.target))
+            .collect(),
+        b: boots.iter().map(|x| x.b).sum(),
+        b_se: boots.iter().map(|x| x.b_se * x.b_se).sum::<f64>().sqrt(),
+        ..Default::default()
+    }
+}
+
+/// Chains per target in proportion to b_k, at least one where b_k > 0, the rounding
+/// remainder handed to the largest targets deterministically; with `keep_groups` a
+/// multiple of [`GROUPS`] each.
+fn allocate_chains(boots: &[Bootstrap], chains: usize, keep_groups: bool) -> Vec<usize> {
+    let b: f64 = boots.iter().map(|x| x.b).sum();
+    let live: Vec<usize> = (0..boots.len()).filter(|&i| boots[i].b > 0.0).collect();
+    let n_chains = chains.max(live.len());
+    let mut alloc: Vec<usize> = boots
+        .iter()
+        .map(|x| {
+            if x.b > 0.0 {
+                ((x.b / b) * n_chains as f64).floor() as usize
+            } else {
+                0
+            }
+        })
+        .collect();
+    for &i in &live {
+        alloc[i] = alloc[i].max(1);
+    }
+    let mut order = live.clone();
+    order.sort_by(|&a, &c| boots[c].b.partial_cmp(&boots[a].b).unwrap().then(a.cmp(&c)));
+    let mut k = 0;
+    while alloc.iter().sum::<usize>() < n_chains {
+        alloc[order[k % order.len()]] += 1;
+        k += 1;
+    }
+    if keep_groups {
+        // Every group gets the same share of every target, so each group's image is an
+        // unbiased estimate of the whole (the batches of batch means).
+        for a in alloc.iter_mut() {
+            *a = a.div_ceil(GROUPS) * GROUPS;
+        }
+    }
+    alloc
+}
+
+/// The groups with their chains, each started from a bootstrap sample chosen in proportion
+/// to f and replayed (a replay that does not reproduce its f is counted in `stats`).
+fn start_chains(
+    setup: &Setup,
+    boots: &[Bootstrap],
+    alloc: &[usize],
+    counters: &mut Counters,
+    stats: &mut MltStats,
+) -> Vec<Group> {
+    let (w, h) = setup.wh;
+    let seed = setup.run.seed;
+    let layout = group_layout(alloc, setup.ms.keep_groups);
+    let mut groups: Vec<Group> = layout
+        .iter()
+        .map(|&(target, _)| Group {
+            target,
+            chains: Vec::new(),
+            film: Film::new(w, h, setup.filter.clone()),
+            counters: Counters::default(),
+            large_f: SampleSums::default(),
+            small: (0, 0),
+            large: (0, 0),
+            region_sum: vec![0.0; REGIONS * REGIONS],
+            region_sq: vec![0.0; REGIONS * REGIONS],
+            scratch_region: Vec::new(),
+            visits: setup.ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
+        })
+        .collect();
+    let mut chain_id = 0usize;
+    let mut scratch = BdptScratch::new(setup.run.max_depth);
+    let mut first_group = 0;
+    for (ti, &n) in alloc.iter().enumerate() {
+        let boot = &boots[ti];
+        let gn = layout.iter().filter(|g| g.0 == ti).count();
+        for j in 0..n {
+            let mut rng =
+                Xoshiro256PlusPlus::seed_from_u64(hash_u64(&[seed, 0xC4A1, chain_id as u64]));
+            let idx = boot
+                .choose(to_unit_f32(rng.next_u64()))
+                .expect("target with b > 0 has a start state");
+            let mut sampler = PrimarySample::new(
+                sample_seed(seed, boot.target_id, idx as u64),
+                setup.ps.large_step,
+                setup.ps.small_step.kernel(),
+            );
+            let mut current = Contributions::default();
+            evaluate(
+                setup.scene,
+                boot.target,
+                &setup.window,
+                &mut sampler,
+                &mut scratch,
+                counters,
+                &mut current,
+            );
+            sampler.reseed(hash_u64(&[seed, 0x5EED, chain_id as u64]));
+            let expect = boot.f[idx];
+            if (current.f - expect).abs() > 1e-4 * expect.abs().max(1e-20) {
+                stats.replay_mismatches += 1;
+            }
+            // Deal each target's chains evenly over its groups.
+            groups[first_group + j % gn.max(1)].chains.push(Chain {
+                b: boot.b as f32,
+                inv_chains: 1.0 / n as f32,
+                sampler,
+                rng,
+                current,
+                proposal: Contributions::default(),
+            });
+            chain_id += 1;
+        }
+        first_group += gn;
+    }
+    groups
+}
+
+/// The image and figures after `done` mutations per chain (a `--snapshots` budget passed):
+/// the groups' films merged in order and normalised as at the end (with b_k as refined so
+/// far).
+fn snapshot_state(
+    setup: &Setup,
+    boots: &[Bootstrap],
+    groups: &[Group],
+    counters: &Counters,
+    done: u64,
+    total_chains: usize,
+) -> State {
+    let units = Refined::new(boots, groups, setup.ps, done * total_chains as u64).units;
+    let film = merged(groups, &units, setup, None);
+    let pixels = film.image_f64(mutation_scale(setup.wh.0, setup.wh.1, done) as f64);
+    round_state(pixels, counters, groups, done)
+}
+
+/// The groups' step counts, acceptance and batch-means ESS into `stats`; their counters
+/// into `counters`.
+fn chain_stats(
+    stats: &mut MltStats,
+    groups: &[Group],
+    alloc: &[usize],
+    done: u64,
+    counters: &mut Counters,
+) {
+    let mut rs = vec![0.0f64; REGIONS * REGIONS];
+    let mut rq = vec![0.0f64; REGIONS * REGIONS];
+    let mut region_groups: Vec<(Vec<f64>, u64)> = Vec::new();
+    // The batch-means ESS over the groups of the target with the most chains (exchangeable
+    // batches; for pssmlt, every group).
+    let ess_target = (0..alloc.len()).max_by_key(|&i| (alloc[i], usize::MAX - i));
+    for g in groups {
+        counters.add(&g.counters);
+        stats.small_steps += g.small.0;
+        stats.small_accepted += g.small.1;
+        stats.large_steps += g.large.0;
+        stats.large_accepted += g.large.1;
+        if Some(g.target) == ess_target {
+            for k in 0..rs.len() {
+                rs[k] += g.region_sum[k];
+                rq[k] += g.region_sq[k];
+            }
+            region_groups.push((g.region_sum.clone(), g.chains.len() as u64 * done));
+        }
+    }
+    let ess_mutations = ess_target.map_or(0, |t| alloc[t] as u64 * done);
+    let total_chains: usize = alloc.iter().sum();
+    stats.mutations = done * total_chains as u64;
+    stats.mutations_per_chain = done;
+    stats.acceptance_small = stats.small_accepted as f64 / stats.small_steps.max(1) as f64;
+    stats.acceptance_large = stats.large_accepted as f64 / stats.large_steps.max(1) as f64;
+    let steps = stats.small_steps + stats.large_steps;
+    stats.acceptance = (stats.small_accepted + stats.large_accepted) as f64 / steps.max(1) as f64;
+    stats.effective_sample_size = effective_sample_size(&rs, &rq, &region_groups, ess_mutations);
+}
+
+/// b and b_k as refined by the large steps into `stats` (the bootstrap's kept beside them),
+/// with the per-target figures.
+fn refined_stats(
+    stats: &mut MltStats,
+    boots: &[Bootstrap],
+    alloc: &[usize],
+    refined: &Refined,
+    done: u64,
+) {
+    stats.b_bootstrap = stats.b;
+    stats.b_se_bootstrap = stats.b_se;
+    stats.b = refined.b.iter().sum();
+    stats.b_se = refined.b_se.iter().map(|s| s * s).sum::<f64>().sqrt();
+    stats.b_samples = refined.samples.iter().sum();
+    stats.targets = boots
+        .iter()
+        .zip(alloc)
+        .enumerate()
+        .map(|(i, (bt, &n))| TargetStats {
+            depth: depth_of(bt.target),
+            b: refined.b[i],
+            b_se: refined.b_se[i],
+            b_bootstrap: bt.b,
+            b_se_bootstrap: bt.b_se,
+            b_samples: refined.samples[i],
+            chains: n,
+            mutations: n as u64 * done,
+        })
+        .collect();
+}
+
+/// `--debug-images`: per-target films merged in group order; visits per pixel relative to
+/// the mean (1 = the chains' time spread uniformly).
+fn debug_images(
+    setup: &Setup,
+    groups: &[Group],
+    refined: &Refined,
+    n_targets: usize,
+    scale: f64,
+    mutations: u64,
+) -> DebugImages {
+    let (w, h) = setup.wh;
+    let per_target = (0..n_targets)
+        .map(|t| {
+            let units: Vec<f64> = refined
+                .units
+                .iter()
+                .enumerate()
+                .map(|(i, &u)| if i == t { u } else { 0.0 })
+                .collect();
+            merged(groups, &units, setup, None).image_f64(scale)
+        })
+        .collect();
+    let mut visits = vec![0.0f32; (w * h) as usize];
+    for g in groups {
+        if let Some(v) = &g.visits {
+            for (a, b) in visits.iter_mut().zip(v) {
+                *a += b;
+            }
+        }
+    }
+    let mean_visits = (mutations as f64 / (w as f64 * h as f64)).max(1e-30) as f32;
+    DebugImages {
+        per_target,
+        visits: visits.iter().map(|v| Rgb::splat(v / mean_visits)).collect(),
+        group_visits: Vec::new(),
+    }
+}
+
+/// The groups' films added in group order, each times `units[its target]`; with `batch`,
+/// only the groups that are that batch's (the j-th group of each target).
+fn merged(groups: &[Group], units: &[f64], setup: &Setup, batch: Option<usize>) -> Film {
+    let (w, h) = setup.wh;
+    let mut film = Film::new(w, h, setup.filter.clone());
+    let mut index = vec![0usize; units.len()];
+    for g in groups {
+        let j = index[g.target];
+        index[g.target] += 1;
+        if batch.is_none_or(|b| b == j) && units[g.target] != 0.0 {
+            film.add_film_scaled(&g.film, units[g.target]);
+        }
+    }
+    film
+}
+
+/// The chain groups as (target, chains): each target's chains in groups of their own, about
+/// [`GROUPS`] in all, in proportion to its chains (at least one, at most one per chain);
+/// with `keep_groups` exactly [`GROUPS`] per target (its chains are a multiple of it), so
+/// that the j-th groups of all targets together are the j-th of [`GROUPS`] exchangeable
+/// batches.
+fn group_layout(alloc: &[usize], keep_groups: bool) -> Vec<(usize, usize)> {
+    let total: usize = alloc.iter().sum();
+    let mut out = Vec::new();
+    for (t, &n) in alloc.iter().enumerate() {
+        if n == 0 {
+            continue;
+        }
+        let g = if keep_groups {
+            GROUPS.min(n)
+        } else {
+            ((GROUPS * n) as f64 / total as f64)
+                .round()
+                .clamp(1.0, n as f64) as usize
+        };
+        for j in 0..g {
+            out.push((t, n / g + usize::from(j < n % g)));
+        }
+    }
+    out
+}
