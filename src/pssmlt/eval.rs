@@ -99,64 +99,80 @@ pub fn evaluate<S: Sampler>(
             }
         }
         Target::Mmlt { depth } => {
-            let n_k = depth as usize + 2;
-            smp.start_stream(Stream::Connection);
-            let s = ((smp.next_1d() * n_k as f32) as usize).min(n_k - 1);
-            let t = n_k - s;
-            scratch.cam.clear();
-            scratch.light.clear();
-            if t >= 2 {
-                camera_subpath(
-                    scene,
-                    raster,
-                    smp,
-                    (t - 2) as u32,
-                    false,
-                    &mut scratch.cam,
-                    c,
-                );
-                if scratch.cam.len() != t {
-                    return out.finish(c);
-                }
-            }
-            if s >= 1 {
-                light_subpath(scene, smp, (s - 1) as u32, false, &mut scratch.light, c);
-                if scratch.light.len() != s {
-                    return out.finish(c);
-                }
-            }
-            smp.start_stream(Stream::Connection);
-            // Fixed-length walks: no Russian roulette in the densities.
-            scratch.pdfs.rr = false;
-            if let Some(conn) = connect(
-                scene,
-                &scratch.light,
-                &scratch.cam,
-                s,
-                t,
-                smp,
-                window.margin,
-                true,
-                &mut scratch.pdfs,
-                c,
-            ) {
-                let v = conn.l * (conn.weight * n_k as f32);
-                if v.is_valid() {
-                    let (r, v) = match conn.raster {
-                        Some(r) => (r, v),
-                        None => (raster, v * window.area_ratio),
-                    };
-                    out.records.push(Splat {
-                        layer: 0,
-                        raster: Some(r),
-                        pixel: 0,
-                        value: v,
-                    });
-                } else {
-                    c.nonfinite += 1;
-                }
-            }
+            multiplexed(scene, depth, raster, window, smp, scratch, c, out);
         }
     }
     out.finish(c);
+}
+
+/// Hachisuka 2014's state at `depth`: one strategy (s, t) of the n_k = depth + 2, chosen by
+/// the connection stream's first number, its value n_k w_st C*_st splatted.
+#[allow(clippy::too_many_arguments)]
+fn multiplexed<S: Sampler>(
+    scene: &Scene,
+    depth: u32,
+    raster: Vec2,
+    window: &RasterWindow,
+    smp: &mut S,
+    scratch: &mut BdptScratch,
+    c: &mut Counters,
+    out: &mut Contributions,
+) {
+    let n_k = depth as usize + 2;
+    smp.start_stream(Stream::Connection);
+    let s = ((smp.next_1d() * n_k as f32) as usize).min(n_k - 1);
+    let t = n_k - s;
+    scratch.cam.clear();
+    scratch.light.clear();
+    if t >= 2 {
+        camera_subpath(
+            scene,
+            raster,
+            smp,
+            (t - 2) as u32,
+            false,
+            &mut scratch.cam,
+            c,
+        );
+        if scratch.cam.len() != t {
+            return;
+        }
+    }
+    if s >= 1 {
+        light_subpath(scene, smp, (s - 1) as u32, false, &mut scratch.light, c);
+        if scratch.light.len() != s {
+            return;
+        }
+    }
+    smp.start_stream(Stream::Connection);
+    // Fixed-length walks: no Russian roulette in the densities.
+    scratch.pdfs.rr = false;
+    if let Some(conn) = connect(
+        scene,
+        &scratch.light,
+        &scratch.cam,
+        s,
+        t,
+        smp,
+        window.margin,
+        true,
+        &mut scratch.pdfs,
+        c,
+    ) {
+        let v = conn.l * (conn.weight * n_k as f32);
+        if v.is_valid() {
+            let (r, v) = match conn.raster {
+                Some(r) => (r, v),
+                None => (raster, v * window.area_ratio),
+            };
+            out.records.push(Splat {
+                layer: 0,
+                raster: Some(r),
+                pixel: 0,
+                value: v,
+            });
+        } else {
+            c.nonfinite += 1;
+        }
+    }
 }

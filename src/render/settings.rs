@@ -96,6 +96,24 @@ impl Mode {
     }
 }
 
+impl Mode {
+    /// The depth to render with when the command line gives none: the scene's own default,
+    /// capped at this mode's [`Self::depth_cap`] with a warning (an explicit `--max-depth`
+    /// over the cap stays an error, see [`RenderSettings::validate`]).
+    pub fn scene_depth(self, scene_depth: u32) -> u32 {
+        match self.depth_cap() {
+            Some(cap) if scene_depth > cap => {
+                log::warn!(
+                    "the scene's max depth {scene_depth} exceeds {}'s cap of {cap} bounces: rendering with {cap}",
+                    self.name()
+                );
+                cap
+            }
+            _ => scene_depth,
+        }
+    }
+}
+
 impl RenderSettings {
     pub fn validate(&self) -> InputResult<()> {
         if self.spp == 0 {
