@@ -110,30 +110,7 @@ impl Group {
                     self.large_f.add(fy as f64);
                 }
                 let a = if fx > 0.0 { (fy / fx).min(1.0) } else { 1.0 };
-                // Expected-value splatting in units of b_k (the film is scaled by b_k at the
-                // end), or Kelemen's large-step weighting with the bootstrap's b_k.
-                let (wy, wx) = if ms.kelemen_weights {
-                    let p = ms.large_step as f64;
-                    let (a, b) = (a as f64, ch.b as f64);
-                    let guard = |num: f64, den: f64| if den > 0.0 { num / den } else { 0.0 };
-                    let wy = guard(a + if large { 1.0 } else { 0.0 }, fy as f64 / b + p);
-                    let wx = guard(1.0 - a, fx as f64 / b + p);
-                    let s = ch.inv_chains as f64;
-                    (wy * s, wx * s)
-                } else {
-                    let s = ch.inv_chains as f64;
-                    let wy = if fy > 0.0 {
-                        a as f64 / fy as f64 * s
-                    } else {
-                        0.0
-                    };
-                    let wx = if fx > 0.0 {
-                        (1.0 - a as f64) / fx as f64 * s
-                    } else {
-                        0.0
-                    };
-                    (wy, wx)
-                };
+                let (wy, wx) = splat_weights(ch, a, large, ms);
                 if wy > 0.0 {
                     self.splat(&ch.proposal, wy, wh);
                 }
@@ -168,6 +145,35 @@ impl Group {
             }
         }
         self.chains = chains;
+    }
+}
+
+/// The splat weights (proposal, current state) of one mutation with acceptance `a`:
+/// expected values in units of b_k (the film is scaled by b_k at the end), a / f(y) and
+/// (1 - a) / f(x) (Veach 11.3.2), or Kelemen 2002 eq. 12's large-step weighting with the
+/// bootstrap's b_k; both per chain of the target.
+fn splat_weights(ch: &Chain, a: f32, large: bool, ms: &PssmltSettings) -> (f64, f64) {
+    let (fx, fy) = (ch.current.f, ch.proposal.f);
+    let s = ch.inv_chains as f64;
+    if ms.kelemen_weights {
+        let p = ms.large_step as f64;
+        let (a, b) = (a as f64, ch.b as f64);
+        let guard = |num: f64, den: f64| if den > 0.0 { num / den } else { 0.0 };
+        let wy = guard(a + if large { 1.0 } else { 0.0 }, fy as f64 / b + p);
+        let wx = guard(1.0 - a, fx as f64 / b + p);
+        (wy * s, wx * s)
+    } else {
+        let wy = if fy > 0.0 {
+            a as f64 / fy as f64 * s
+        } else {
+            0.0
+        };
+        let wx = if fx > 0.0 {
+            (1.0 - a as f64) / fx as f64 * s
+        } else {
+            0.0
+        };
+        (wy, wx)
     }
 }
 

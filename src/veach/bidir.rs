@@ -113,46 +113,88 @@ pub fn discrete(ctx: &MutationContext, x: &VeachPath, kd: usize, l: isize, ka: u
     pd1.prob(kd) as f64 * pd2.prob(l) * pa1.prob(ka) as f64
 }
 
+/// The bidirectional mutation's choices: delete x_{l+1}..x_{m-1} (`kd` edges) and add `ka`
+/// edges, `lp` of the new vertices from the light side and `mp` from the eye side, with
+/// the discrete densities of choosing them.
+struct Choice {
+    kd: usize,
+    l: isize,
+    m: isize,
+    ka: usize,
+    lp: usize,
+    mp: usize,
+    /// pd1(kd) pd2(l) pa1(ka): the discrete part of T(x -> y).
+    fwd: f64,
+    /// pa1(ka) alone (the whole-path regeneration's estimate of b divides by it).
+    pa1: f64,
+}
+
+/// Draw the deleted range and the added lengths; `None` when no choice is possible (the
+/// path is too long to delete from, or no length can be added within the limits).
+fn choose(ctx: &mut MutationContext, x: &VeachPath) -> Option<Choice> {
+    let k = x.len() - 1;
+    let pd1 = deletion_lengths(k + 2)?;
+    let kd = pd1.sample(ctx.rng.uniform());
+    let pd2 = StartPmf::new(x, kd)?;
+    let l = pd2.sample(ctx.rng.uniform_f64());
+    let endpoint = touches_end(l, kd, k);
+    let pa1: LengthPmf = addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges, endpoint)?;
+    let ka = pa1.sample(ctx.rng.uniform());
+    let lp = ((ctx.rng.uniform() * ka as f32) as usize).min(ka - 1);
+    Some(Choice {
+        kd,
+        l,
+        m: l + kd as isize,
+        ka,
+        lp,
+        mp: ka - 1 - lp,
+        fwd: pd1.prob(kd) as f64 * pd2.prob(l) * pa1.prob(ka) as f64,
+        pa1: pa1.prob(ka) as f64,
+    })
+}
+
 /// Propose y from x; on [`Outcome::Proposed`] `y` holds the new path.
 pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
-    let n = x.len();
-    let k = n - 1;
-    let Some(pd1) = deletion_lengths(k + 2) else {
+    let k = x.len() - 1;
+    // The draws of `choose` happen in this order whatever the outcome (the chain's random
+    // numbers): kd, l, ka, then the split lp, before the whole-path test below.
+    let Some(c) = choose(ctx, x) else {
         return Outcome::NotApplicable;
     };
-    let kd = pd1.sample(ctx.rng.uniform());
-    let Some(pd2) = StartPmf::new(x, kd) else {
-        return Outcome::NotApplicable;
-    };
-    let l = pd2.sample(ctx.rng.uniform_f64());
-    let m = l + kd as isize;
-    let endpoint = touches_end(l, kd, k);
-    let pa1: LengthPmf = match addition_lengths_for(kd, k, ctx.min_edges, ctx.max_edges, endpoint) {
-        Some(p) => p,
-        None => return Outcome::NotApplicable,
-    };
-    let ka = pa1.sample(ctx.rng.uniform());
     // Deleting every vertex (l = -1, m = k + 1) regenerates y independently of x given ka:
     // an independent sample of b, counted whatever becomes of it (0 if it is lost).
-    let whole = l == -1 && m as usize == k + 1;
+    let whole = c.l == -1 && c.m as usize == k + 1;
     if whole {
         ctx.b_sample = Some(0.0);
     }
-    let lp = ((ctx.rng.uniform() * ka as f32) as usize).min(ka - 1);
-    let mp = ka - 1 - lp;
     // Recorded before the attempt can fail: tests count attempts per parameter set.
     ctx.replaced = Replaced {
-        l,
-        m: m as usize,
-        m_y: (l + ka as isize) as usize,
-        kd,
-        ka,
+        l: c.l,
+        m: c.m as usize,
+        m_y: (c.l + c.ka as isize) as usize,
+        kd: c.kd,
+        ka: c.ka,
     };
+    let outcome = new_vertices(ctx, x, y, &c);
+    let Outcome::Proposed { .. } = outcome else {
+        return outcome;
+    };
+    acceptance(ctx, x, y, &c, whole)
+}
 
+/// Sample the new vertices: lp from the kept light-side prefix x_0..x_l, mp from x_m (or a
+/// new lens point when m = k + 1), and join them ([`assemble`]).
+fn new_vertices(
+    ctx: &mut MutationContext,
+    x: &VeachPath,
+    y: &mut VeachPath,
+    c: &Choice,
+) -> Outcome {
+    let k = x.len() - 1;
     // Light side: the kept prefix x_0..x_l, then l' new vertices.
     y.x.clear();
-    y.x.extend_from_slice(&x.x[..(l + 1) as usize]);
-    for _ in 0..lp {
+    y.x.extend_from_slice(&x.x[..(c.l + 1) as usize]);
+    for _ in 0..c.lp {
         match ctx.extend_light(&y.x) {
             Some(v) => y.x.push(v),
             None => return Outcome::Rejected,
@@ -162,7 +204,7 @@ pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> O
     // or from a new lens point when m = k + 1.
     let mut eye = std::mem::take(ctx.eye);
     eye.clear();
-    let m_us = m as usize;
+    let m_us = c.m as usize;
     if m_us <= k {
         if m_us < k {
             eye.push(x.x[m_us + 1]);
@@ -171,7 +213,7 @@ pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> O
     }
     let seeds = eye.len();
     let mut lost = false;
-    for _ in 0..mp {
+    for _ in 0..c.mp {
         match ctx.extend_eye(&eye) {
             Some(v) => {
                 let env = v.kind == VertexKind::Environment;
@@ -186,30 +228,38 @@ pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> O
             }
         }
     }
-    let outcome = if lost || eye.len() - seeds != mp {
+    let outcome = if lost || eye.len() - seeds != c.mp {
         Outcome::Rejected
     } else {
-        assemble(ctx, x, y, l, lp, &eye, seeds, m_us)
+        assemble(ctx, x, y, c.l, c.lp, &eye, seeds, m_us)
     };
     *ctx.eye = eye;
-    let Outcome::Proposed { .. } = outcome else {
-        return outcome;
-    };
+    outcome
+}
 
-    // Acceptance: Q(y) / Q(x) with the kept factors' colour.
-    let (a_y, b_y) = ((l + 1) as usize, l + ka as isize - 1);
-    let fwd = pd1.prob(kd) as f64 * pd2.prob(l) * pa1.prob(ka) as f64;
-    let Some(qy) = y.q_sampled(a_y, b_y, fwd) else {
+/// The acceptance ratio Q(y) / Q(x) with the kept factors' colour, and y's colour; with
+/// `whole`, the regeneration's estimate of b too.
+fn acceptance(
+    ctx: &mut MutationContext,
+    x: &VeachPath,
+    y: &mut VeachPath,
+    c: &Choice,
+    whole: bool,
+) -> Outcome {
+    let n = x.len();
+    let (l, m) = (c.l, c.m);
+    let (a_y, b_y) = ((l + 1) as usize, l + c.ka as isize - 1);
+    let Some(qy) = y.q_sampled(a_y, b_y, c.fwd) else {
         return Outcome::Rejected;
     };
     if whole {
         // q_sampled is f(y) / (discrete T_splits(y)); conditioned on the deletion (pd1, pd2)
         // only pa1's choice of ka remains: E[lum f(y) / (pa1(ka) T(y | ka)) | x] = sum over
         // the allowed lengths of the integral of f over them = b.
-        ctx.b_sample = Some(luminance_f64(qy) * fwd / pa1.prob(ka) as f64);
+        ctx.b_sample = Some(luminance_f64(qy) * c.fwd / c.pa1);
     }
-    let rev = discrete(ctx, y, ka, l, kd);
-    let kept = x.kept_chroma([0..l.max(0) as usize, (m_us + 1).min(n)..n]);
+    let rev = discrete(ctx, y, c.ka, l, c.kd);
+    let kept = x.kept_chroma([0..l.max(0) as usize, (m as usize + 1).min(n)..n]);
     let Some(color) = normalized(kept * qy) else {
         return Outcome::Rejected;
     };

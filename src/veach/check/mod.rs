@@ -92,8 +92,55 @@ pub fn verify(
         return;
     }
     let (n, ny) = (x.len(), y.len());
-    // (f(x) / T(y -> x), f(y) / T(x -> y)) per channel.
-    let (wx, wy) = match m {
+    let (wx, wy) = f_over_t(ctx, m, x, y);
+    let delta = x.x.iter().chain(&y.x).any(is_delta);
+    let (lx, ly) = (luminance_f64(wx), luminance_f64(wy));
+    // A reverse move of density zero (f(x) / T(y->x) infinite) has acceptance zero.
+    let direct = if lx == f64::INFINITY && ly.is_finite() {
+        0.0
+    } else {
+        (ly / lx).min(1.0)
+    };
+    if !direct.is_finite() || !(lx > 0.0) {
+        c.unchecked += 1;
+        if std::env::var("MLT_CHECK_DEBUG").is_ok() {
+            eprintln!("unchecked {m:?} a={a} wx={wx} wy={wy} n={n} ny={ny} rec={r:?}");
+        }
+        return;
+    }
+    let err = (direct - a).abs() / direct.max(1e-3);
+    // What f32 arithmetic can explain at grazing delta vertices.
+    let cond: f64 = [x, y]
+        .iter()
+        .flat_map(|p| {
+            (1..p.len() - 1)
+                .filter(|&i| is_delta(&p.x[i]))
+                .map(|i| conditioning(&p.x, i))
+        })
+        .sum();
+    c.record(m, delta, err, cond);
+    if err > 1e-3 && std::env::var("MLT_CHECK_DEBUG").is_ok() && c.mismatches < 20 {
+        eprintln!(
+            "check {m:?} a={a} direct={direct} cond={cond:.2e} n={n} ny={ny} rec={r:?} delta x {:?} y {:?}",
+            x.delta, y.delta
+        );
+        dump(x, "x");
+        dump(y, "y");
+    }
+}
+
+/// (f(x) / T(y -> x), f(y) / T(x -> y)) per channel, recomputed from the vertices alone for
+/// mutation `m` (an oracle written apart from the mutations, so it does not share their
+/// interface).
+fn f_over_t(
+    ctx: &mut MutationContext,
+    m: Mutation,
+    x: &VeachPath,
+    y: &VeachPath,
+) -> (DVec3, DVec3) {
+    let r = ctx.replaced;
+    let (n, ny) = (x.len(), y.len());
+    match m {
         Mutation::Bidirectional => (
             bidir_f_over_t(ctx, &y.x, &x.x, r.l, r.ka, r.kd),
             bidir_f_over_t(ctx, &x.x, &y.x, r.l, r.kd, r.ka),
@@ -136,40 +183,6 @@ pub fn verify(
             };
             (w(ctx, &x.x), w(ctx, &y.x))
         }
-    };
-    let delta = x.x.iter().chain(&y.x).any(is_delta);
-    let (lx, ly) = (luminance_f64(wx), luminance_f64(wy));
-    // A reverse move of density zero (f(x) / T(y->x) infinite) has acceptance zero.
-    let direct = if lx == f64::INFINITY && ly.is_finite() {
-        0.0
-    } else {
-        (ly / lx).min(1.0)
-    };
-    if !direct.is_finite() || !(lx > 0.0) {
-        c.unchecked += 1;
-        if std::env::var("MLT_CHECK_DEBUG").is_ok() {
-            eprintln!("unchecked {m:?} a={a} wx={wx} wy={wy} n={n} ny={ny} rec={r:?}");
-        }
-        return;
-    }
-    let err = (direct - a).abs() / direct.max(1e-3);
-    // What f32 arithmetic can explain at grazing delta vertices.
-    let cond: f64 = [x, y]
-        .iter()
-        .flat_map(|p| {
-            (1..p.len() - 1)
-                .filter(|&i| is_delta(&p.x[i]))
-                .map(|i| conditioning(&p.x, i))
-        })
-        .sum();
-    c.record(m, delta, err, cond);
-    if err > 1e-3 && std::env::var("MLT_CHECK_DEBUG").is_ok() && c.mismatches < 20 {
-        eprintln!(
-            "check {m:?} a={a} direct={direct} cond={cond:.2e} n={n} ny={ny} rec={r:?} delta x {:?} y {:?}",
-            x.delta, y.delta
-        );
-        dump(x, "x");
-        dump(y, "y");
     }
 }
 
