@@ -9,15 +9,16 @@
 //! sphere, and seen by every escaping ray, MIS-weighted in solid angle). Russian roulette after the second bounce survives with
 //! probability min(1, max(beta)), dividing beta by it.
 
-use crate::bsdf::TransportMode;
+use crate::bsdf::{SurfaceBsdf, TransportMode};
 use crate::color::Rgb;
 use crate::driver::snapshot::SnapshotPlan;
 use crate::driver::{Progress, Rendered, Run, passes};
-use crate::geometry::Ray;
+use crate::geometry::{Ray, SpawnPoint};
 use crate::path::Counters;
 use crate::sampler::Sampler;
 use crate::sampling::power_heuristic;
-use crate::scene::Scene;
+use crate::scene::{Scene, SurfaceHit};
+use glam::Vec3;
 
 /// Render with `--mode pt`: one camera ray per pixel sample, its [`radiance`].
 pub fn render(scene: &Scene, run: &Run, progress: Progress, plan: &mut SnapshotPlan) -> Rendered {
@@ -81,26 +82,8 @@ pub fn radiance<S: Sampler>(
         }
         let bsdf = scene.bsdf(&hit);
         let here = hit.spawn_point();
-        if !bsdf.is_delta()
-            && let Some(ls) = scene.lights.sample_li(hit.p, s.next_1d(), s.next_2d())
-        {
-            let f = bsdf.f(wo, ls.wi, TransportMode::Radiance) * ls.wi.dot(hit.ns).abs();
-            if !f.is_black() {
-                c.shadow_rays += 1;
-                let visible = match &ls.target {
-                    Some(target) => scene.visible(&here, target),
-                    None => !scene.occluded(&here.spawn(ls.wi)),
-                };
-                if visible {
-                    // A point light is found by this strategy alone.
-                    let w = if ls.delta {
-                        1.0
-                    } else {
-                        power_heuristic(ls.pdf, bsdf.pdf(wo, ls.wi))
-                    };
-                    l += beta * f * ls.li * (w / ls.pdf);
-                }
-            }
+        if !bsdf.is_delta() {
+            l += light_sample(scene, &bsdf, &hit, &here, wo, beta, s, c);
         }
         let Some(bs) = bsdf.sample(wo, s.next_1d(), s.next_2d(), TransportMode::Radiance) else {
             break;
@@ -122,4 +105,42 @@ pub fn radiance<S: Sampler>(
         }
     }
     l
+}
+
+/// Next-event estimation at a non-delta vertex: one light sample, MIS-weighted against
+/// BSDF sampling in solid angle (a point light is found by this strategy alone, weight 1),
+/// times the throughput `beta`; zero when the sample fails or is occluded.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn light_sample<S: Sampler>(
+    scene: &Scene,
+    bsdf: &SurfaceBsdf,
+    hit: &SurfaceHit,
+    here: &SpawnPoint,
+    wo: Vec3,
+    beta: Rgb,
+    s: &mut S,
+    c: &mut Counters,
+) -> Rgb {
+    let Some(ls) = scene.lights.sample_li(hit.p, s.next_1d(), s.next_2d()) else {
+        return Rgb::ZERO;
+    };
+    let f = bsdf.f(wo, ls.wi, TransportMode::Radiance) * ls.wi.dot(hit.ns).abs();
+    if f.is_black() {
+        return Rgb::ZERO;
+    }
+    c.shadow_rays += 1;
+    let visible = match &ls.target {
+        Some(target) => scene.visible(here, target),
+        None => !scene.occluded(&here.spawn(ls.wi)),
+    };
+    if !visible {
+        return Rgb::ZERO;
+    }
+    let w = if ls.delta {
+        1.0
+    } else {
+        power_heuristic(ls.pdf, bsdf.pdf(wo, ls.wi))
+    };
+    beta * f * ls.li * (w / ls.pdf)
 }
