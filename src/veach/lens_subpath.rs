@@ -77,44 +77,7 @@ pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath, u: V
     let Some(e) = form(x) else {
         return Outcome::NotApplicable;
     };
-    let cam = &ctx.scene.camera;
-    let lens = crate::path::Vertex::camera(cam.sample_lens(ctx.rng.next_2d()), cam.frame.n);
-    let mut ray = cam.ray_from_lens(lens.p, ctx.window.raster(u));
-    let mut eye = std::mem::take(ctx.eye);
-    eye.clear();
-    eye.push(lens);
-    let ok = loop {
-        // Stop where the path would exceed its longest length.
-        if e + eye.len() > ctx.max_edges {
-            break false;
-        }
-        let Some(v) = ctx.trace(&ray, e == 0) else {
-            break false;
-        };
-        eye.push(v);
-        match v.bsdf {
-            Some(b) if b.is_delta() => {
-                let wo = -ray.d;
-                match b.sample(
-                    wo,
-                    ctx.rng.uniform(),
-                    ctx.rng.next_2d(),
-                    TransportMode::Radiance,
-                ) {
-                    Some(s) => ray = v.spawn_point().spawn(s.wi),
-                    None => break false,
-                }
-            }
-            _ => break true,
-        }
-    };
-    if ok {
-        y.x.clear();
-        y.x.extend_from_slice(&x.x[..e]);
-        y.x.extend(eye.iter().rev());
-    }
-    *ctx.eye = eye;
-    if !ok {
+    if !new_lens_subpath(ctx, x, y, e, u) {
         return Outcome::Rejected;
     }
     let ny = y.len();
@@ -157,6 +120,56 @@ pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath, u: V
         ka: 0,
     };
     Outcome::Proposed { ratio: a }
+}
+
+/// Cast the new lens subpath through raster point `u` (window coordinates in [0, 1)^2),
+/// following delta bounces to the first non-delta vertex, and put x_0..x_{e-1} and it in
+/// `y`; false when it is lost (escapes, is absorbed, or would make the path too long).
+fn new_lens_subpath(
+    ctx: &mut MutationContext,
+    x: &VeachPath,
+    y: &mut VeachPath,
+    e: usize,
+    u: Vec2,
+) -> bool {
+    let cam = &ctx.scene.camera;
+    let lens = crate::path::Vertex::camera(cam.sample_lens(ctx.rng.next_2d()), cam.frame.n);
+    let mut ray = cam.ray_from_lens(lens.p, ctx.window.raster(u));
+    let mut eye = std::mem::take(ctx.eye);
+    eye.clear();
+    eye.push(lens);
+    let ok = loop {
+        // Stop where the path would exceed its longest length.
+        if e + eye.len() > ctx.max_edges {
+            break false;
+        }
+        let Some(v) = ctx.trace(&ray, e == 0) else {
+            break false;
+        };
+        eye.push(v);
+        match v.bsdf {
+            Some(b) if b.is_delta() => {
+                let wo = -ray.d;
+                match b.sample(
+                    wo,
+                    ctx.rng.uniform(),
+                    ctx.rng.next_2d(),
+                    TransportMode::Radiance,
+                ) {
+                    Some(s) => ray = v.spawn_point().spawn(s.wi),
+                    None => break false,
+                }
+            }
+            _ => break true,
+        }
+    };
+    if ok {
+        y.x.clear();
+        y.x.extend_from_slice(&x.x[..e]);
+        y.x.extend(eye.iter().rev());
+    }
+    *ctx.eye = eye;
+    ok
 }
 
 /// Where one chain's lens subpath mutations take their raster points.
