@@ -8,9 +8,7 @@ use crate::filter::FilterKind;
 use crate::image_io::{self, Image};
 use crate::integrator::{self, INTERRUPTED};
 use crate::mlt::{DirectKind, MltSettings, SmallStepKind};
-use crate::scene::Scene;
-use crate::scene::source::Source;
-use crate::scene::toml::{MAX_RESOLUTION, load_scene, parse_scene};
+use crate::scene::toml::MAX_RESOLUTION;
 use crate::settings::{Mode, RenderSettings};
 use crate::stats::RenderStats;
 use crate::veach::lens_subpath::LensPoints;
@@ -21,21 +19,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-/// The built-in default scene: the Cornell box of `scenes/`.
-pub const DEFAULT_SCENE: &[(&str, &[u8])] = &[
-    (
-        "cornell-box.toml",
-        include_bytes!("../scenes/cornell-box.toml"),
-    ),
-    (
-        "cornell-box.obj",
-        include_bytes!("../scenes/cornell-box.obj"),
-    ),
-    (
-        "cornell-box.mtl",
-        include_bytes!("../scenes/cornell-box.mtl"),
-    ),
-];
+// Re-exported for the benches and tests that load scenes as `mlt::cli::load`.
+use crate::app::load::parse_define;
+pub use crate::app::load::{DEFAULT_SCENE, load, load_with};
 
 #[derive(Parser)]
 #[command(
@@ -177,11 +163,6 @@ fn parse_mutations(v: &str) -> Result<MutationMix, String> {
     MutationMix::parse(v).map_err(|e| e.to_string())
 }
 
-pub(crate) fn parse_define(v: &str) -> Result<(String, String), String> {
-    let (k, val) = v.split_once('=').ok_or("expected NAME=VALUE")?;
-    Ok((k.trim().to_string(), val.trim().to_string()))
-}
-
 fn parse_strategy(v: &str) -> Result<(u32, u32), String> {
     let (a, b) = v.split_once(',').ok_or("expected S,T (for example 1,2)")?;
     let p = |x: &str| {
@@ -218,41 +199,6 @@ impl From<InputError> for Failure {
 
 fn input(msg: impl Into<String>) -> Failure {
     Failure::Input(msg.into())
-}
-
-/// Load the scene named on the command line, or the built-in one.
-pub fn load(path: Option<&Path>) -> Result<Scene, InputError> {
-    load_with(path, &[], true)
-}
-
-/// [`load`] with Mitsuba `-D name=value` overrides; warnings go to stderr unless `quiet`.
-pub fn load_with(
-    path: Option<&Path>,
-    defines: &[(String, String)],
-    quiet: bool,
-) -> Result<Scene, InputError> {
-    match path {
-        Some(p) => {
-            if p.extension().is_some_and(|e| e == "xml") {
-                let (scene, warnings) = crate::scene::mitsuba::load_scene(p, defines)?;
-                if !quiet {
-                    for w in warnings {
-                        eprintln!("{w}");
-                    }
-                }
-                return Ok(scene);
-            }
-            load_scene(p)
-        }
-        None => {
-            let text = std::str::from_utf8(DEFAULT_SCENE[0].1).expect("built-in scene is UTF-8");
-            parse_scene(
-                text,
-                Path::new(DEFAULT_SCENE[0].0),
-                &Source::Embedded(DEFAULT_SCENE),
-            )
-        }
-    }
 }
 
 /// `OUT.snapN.exr` for output `OUT.exr` and a snapshot at `budget` seconds.

@@ -11,6 +11,7 @@
 //!   merged in a fixed order) and holds the estimators (`pt`);
 //! - [`film`] states the single estimator convention shared by camera samples and splats;
 //! - [`image_io`] writes EXR/PNG atomically and compares images.
+//! - [`app`] holds what the command lines share ([`cli`]: render, info, compare; [`bench`]);
 //! - [`bench`] is the time-vs-error harness (`mlt bench`): snapshots at time budgets
 //!   against references, CSV, plots and a report.
 //!
@@ -20,6 +21,7 @@
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod app;
 pub mod bench;
 pub mod bsdf;
 pub mod camera;

@@ -2,7 +2,7 @@
 //! [`BenchConfig`].
 
 use super::{BenchConfig, BenchError, parse_modes};
-use crate::cli::parse_define;
+use crate::app::load::parse_define;
 use crate::scene::toml::MAX_RESOLUTION;
 use clap::Args;
 use std::path::PathBuf;

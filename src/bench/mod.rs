@@ -104,7 +104,7 @@ pub fn scene_label(path: &Path) -> String {
 }
 
 fn load(path: &Path, cfg: &BenchConfig) -> Result<Scene, BenchError> {
-    let mut scene = crate::cli::load_with(Some(path), &[], true)?;
+    let mut scene = crate::app::load::load_with(Some(path), &[], true)?;
     // One side given: the other keeps the scene's aspect ratio.
     let (sw, sh) = (scene.camera.width as f64, scene.camera.height as f64);
     let size = match (cfg.width, cfg.height) {

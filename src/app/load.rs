@@ -1,0 +1,65 @@
+//! Loading the scene a command line names (or the built-in Cornell box), with Mitsuba
+//! `-D name=value` overrides.
+
+use crate::error::InputError;
+use crate::scene::Scene;
+use crate::scene::source::Source;
+use crate::scene::toml::{load_scene, parse_scene};
+use std::path::Path;
+
+/// The built-in default scene: the Cornell box of `scenes/`.
+pub const DEFAULT_SCENE: &[(&str, &[u8])] = &[
+    (
+        "cornell-box.toml",
+        include_bytes!("../../scenes/cornell-box.toml"),
+    ),
+    (
+        "cornell-box.obj",
+        include_bytes!("../../scenes/cornell-box.obj"),
+    ),
+    (
+        "cornell-box.mtl",
+        include_bytes!("../../scenes/cornell-box.mtl"),
+    ),
+];
+
+/// A `-D NAME=VALUE` (or `--reference SCENE=REF`) argument, both sides trimmed.
+pub fn parse_define(v: &str) -> Result<(String, String), String> {
+    let (k, val) = v.split_once('=').ok_or("expected NAME=VALUE")?;
+    Ok((k.trim().to_string(), val.trim().to_string()))
+}
+
+/// Load the scene named on the command line, or the built-in one.
+pub fn load(path: Option<&Path>) -> Result<Scene, InputError> {
+    load_with(path, &[], true)
+}
+
+/// [`load`] with Mitsuba `-D name=value` overrides; warnings go to stderr unless `quiet`.
+pub fn load_with(
+    path: Option<&Path>,
+    defines: &[(String, String)],
+    quiet: bool,
+) -> Result<Scene, InputError> {
+    match path {
+        Some(p) => {
+            if p.extension().is_some_and(|e| e == "xml") {
+                let (scene, warnings) = crate::scene::mitsuba::load_scene(p, defines)?;
+                if !quiet {
+                    for w in warnings {
+                        eprintln!("{w}");
+                    }
+                }
+                return Ok(scene);
+            }
+            load_scene(p)
+        }
+        None => {
+            let text = std::str::from_utf8(DEFAULT_SCENE[0].1).expect("built-in scene is UTF-8");
+            parse_scene(
+                text,
+                Path::new(DEFAULT_SCENE[0].0),
+                &Source::Embedded(DEFAULT_SCENE),
+            )
+        }
+    }
+}
