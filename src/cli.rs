@@ -3,17 +3,12 @@
 //! Exit status: 0 done; 1 a failure while rendering (or `compare --max-relmse` exceeded);
 //! 2 bad input or usage; 130 after Ctrl-C (the image rendered so far is written first).
 
+use crate::app::flags::{self, RenderFlags};
 use crate::error::InputError;
-use crate::filter::FilterKind;
 use crate::image_io::{self, Image};
 use crate::integrator::{self, INTERRUPTED};
-use crate::mlt::{DirectKind, MltSettings, SmallStepKind};
 use crate::scene::toml::MAX_RESOLUTION;
-use crate::settings::{Mode, RenderSettings};
 use crate::stats::RenderStats;
-use crate::veach::lens_subpath::LensPoints;
-use crate::veach::params::MutationMix;
-use crate::veach::select::MutationSelect;
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -61,35 +56,18 @@ struct InfoArgs {
 struct RenderArgs {
     /// Scene file (.toml); omitted: the built-in Cornell box.
     scene: Option<PathBuf>,
-    #[arg(long, value_enum, default_value_t = Mode::Pt)]
-    mode: Mode,
-    /// Samples per pixel (pt, bdpt) or mutations per pixel (MLT); default: the scene's.
-    #[arg(long)]
-    spp: Option<u32>,
-    /// Wall-clock budget in seconds (stops at whichever of --time and --spp comes first).
-    #[arg(long)]
-    time: Option<f64>,
+    #[command(flatten)]
+    flags: RenderFlags,
     /// Budgets in seconds: write the image as it stood at the first pass (pt, bdpt) or round
     /// (MLT) boundary after each as OUT.snapN.exr (sets --time to the largest if absent).
     #[arg(long, value_delimiter = ',')]
     snapshots: Vec<f64>,
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Worker threads (0: one per core).
-    #[arg(long, default_value_t = 0)]
-    threads: usize,
-    /// Maximum number of bounces (path edges - 1); default: the scene's.
-    #[arg(long)]
-    max_depth: Option<u32>,
     /// Image width in pixels (the vertical field of view is kept).
     #[arg(long)]
     width: Option<u32>,
     /// Image height in pixels.
     #[arg(long)]
     height: Option<u32>,
-    /// Reconstruction filter; default: the scene's.
-    #[arg(long, value_enum)]
-    filter: Option<FilterKind>,
     /// Output image, its format by extension: .exr (linear f32 RGB with the settings in the
     /// header), .pfm (linear f32 RGB) or .png (tone-mapped 8-bit sRGB).
     #[arg(short, long, default_value = "render.exr")]
@@ -97,80 +75,19 @@ struct RenderArgs {
     /// Also write a tone-mapped sRGB PNG preview.
     #[arg(long)]
     png: Option<PathBuf>,
-    /// bdpt: render strategy S,T alone without MIS weights (s light vertices, t camera
-    /// vertices, pbrt's numbering).
-    #[arg(long, value_parser = parse_strategy)]
-    strategy: Option<(u32, u32)>,
     /// bdpt: also write the MIS-weighted image of every strategy as DIR/s{S}_t{T}.exr.
-    #[arg(long)]
+    #[arg(long, help_heading = flags::BDPT)]
     strategy_images: Option<PathBuf>,
-    /// MLT: probability of a large step (every coordinate redrawn).
-    #[arg(long, default_value_t = 0.3)]
-    large_step: f32,
-    /// MLT: small-step kernel (Kelemen's exponential s1 = 1/1024, s2 = 1/64, or a Gaussian
-    /// of sigma 0.01).
-    #[arg(long, value_enum, default_value_t = SmallStepKind::Kelemen)]
-    small_step: SmallStepKind,
-    /// MLT: independent samples that estimate the normaliser b (shared among depths in mmlt).
-    #[arg(long, default_value_t = 100_000)]
-    bootstrap: usize,
-    /// MLT: number of Markov chains.
-    #[arg(long, default_value_t = 1024)]
-    chains: usize,
-    /// pssmlt: Kelemen's large-step weighting of contributions instead of plain expected
-    /// values.
-    #[arg(long)]
-    kelemen_weights: bool,
     /// MLT: write DIR/depth{K}.exr (each target's image: one per path depth in mmlt, the
     /// whole image in pssmlt) and DIR/visits.exr (chain visits per pixel relative to the mean).
-    #[arg(long)]
+    #[arg(long, help_heading = flags::MLT)]
     debug_images: Option<PathBuf>,
-    /// veach: the fixed mutation mixture, NAME=WEIGHT,... (normalised; unnamed ones get 0).
-    #[arg(long, value_parser = parse_mutations, default_value = "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1")]
-    mutations: MutationMix,
-    /// veach: how an iteration picks its mutation: `fixed` (the mixture whatever the path; an
-    /// inapplicable choice is a rejection) or `applicable` (among the mutations that apply to
-    /// the current path, in proportion to the mixture, with that choice in the acceptance
-    /// ratio, as Mitsuba's suitability).
-    #[arg(long, value_enum, default_value_t = MutationSelect::Fixed)]
-    mutation_select: MutationSelect,
-    /// veach: raster points of the lens subpath mutation: `stratified` (a lattice across the
-    /// chains with a fresh random shift per proposal: uniform and independent per chain) or
-    /// `uniform` (independent uniform points).
-    #[arg(long, value_enum, default_value_t = LensPoints::Stratified)]
-    lens_subpath_points: LensPoints,
-    /// veach: `separate` renders direct illumination (paths of up to one bounce) with light
-    /// and BSDF sampling and MIS and leaves the chain the rest; `mlt` (default) the chain
-    /// renders everything.
-    #[arg(long, value_enum, default_value_t = DirectKind::Mlt)]
-    direct: DirectKind,
-    /// veach --direct separate: samples per pixel of the direct pass.
-    #[arg(long, default_value_t = 16)]
-    direct_spp: u32,
-    /// veach: verify every proposal (kept vertices untouched, the acceptance ratio recomputed
-    /// the direct way, delta vertices included) and report in the stats; on in debug builds.
-    #[arg(long)]
-    check: bool,
     /// Mitsuba scenes: override a `<default name=... value=...>` (as Mitsuba's -D).
     #[arg(short = 'D', value_parser = parse_define)]
     define: Vec<(String, String)>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
-}
-
-fn parse_mutations(v: &str) -> Result<MutationMix, String> {
-    MutationMix::parse(v).map_err(|e| e.to_string())
-}
-
-fn parse_strategy(v: &str) -> Result<(u32, u32), String> {
-    let (a, b) = v.split_once(',').ok_or("expected S,T (for example 1,2)")?;
-    let p = |x: &str| {
-        x.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("'{x}' is not a count"))
-    };
-    Ok((p(a)?, p(b)?))
 }
 
 #[derive(Args)]
@@ -254,44 +171,16 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         scene.set_resolution(w, h);
     }
     let load_seconds = wall.elapsed().as_secs_f64();
-    let time = snapshot_time(&a.snapshots, a.time)?;
-    let settings = RenderSettings {
-        mode: a.mode,
-        // A budget without --spp means "render for that long", not the scene's spp.
-        spp: a.spp.unwrap_or(if time.is_some() {
-            crate::settings::UNBOUNDED_SPP
-        } else {
-            scene.defaults.spp
-        }),
-        time,
-        seed: a.seed,
-        threads: a.threads,
-        max_depth: a.max_depth.unwrap_or(scene.defaults.max_depth),
-        filter: a.filter.unwrap_or(scene.defaults.filter),
-        strategy: a.strategy,
-        strategy_images: a.strategy_images.is_some(),
-        mlt: MltSettings {
-            large_step: a.large_step,
-            small_step: a.small_step,
-            bootstrap: a.bootstrap,
-            chains: a.chains,
-            kelemen_weights: a.kelemen_weights,
-            keep_groups: false,
-            debug_images: a.debug_images.is_some(),
-            mutations: a.mutations,
-            mutation_select: a.mutation_select,
-            lens_points: a.lens_subpath_points,
-            direct: a.direct,
-            direct_spp: a.direct_spp,
-            check: a.check || cfg!(debug_assertions),
-            keep_inapplicable: false,
-        },
-    };
+    let mut flags = a.flags.clone();
+    flags.time = snapshot_time(&a.snapshots, flags.time)?;
+    let mut settings = flags.to_settings(&scene.defaults);
+    settings.strategy_images = a.strategy_images.is_some();
+    settings.mlt.debug_images = a.debug_images.is_some();
     settings.validate()?;
 
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads)
+        .num_threads(settings.threads)
         .build()
         .map_err(|e| Failure::Render(format!("cannot start threads: {e}")))?;
     let threads = pool.current_num_threads();

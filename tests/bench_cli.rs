@@ -261,6 +261,11 @@ fn bench_bad_input_exits_2() {
             vec![f.as_str(), "--modes", "pssmlt:large-step=2"],
             "large-step",
         ),
+        (
+            vec![f.as_str(), "--modes", "pssmlt:chains=many"],
+            "--chains",
+        ),
+        (vec![f.as_str(), "--modes", "pssmlt:nope=1"], "nope"),
         (vec!["missing.toml", "--modes", "pt"], "missing.toml"),
         (vec![f.as_str(), "--times", "0,1"], "--times"),
         (vec![f.as_str(), "--reference", "other=x.exr"], "other"),

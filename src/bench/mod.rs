@@ -18,16 +18,13 @@ pub mod report;
 use crate::error::InputError;
 use crate::image_io::{self, Image};
 use crate::integrator::{self, snapshot::Snapshot};
-use crate::mlt::MltSettings;
 use crate::scene::Scene;
-use crate::settings::{Mode, RenderSettings};
+use crate::settings::Mode;
 pub use modes::{ModeSpec, parse_modes};
 use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Samples per pixel asked for: large enough that the time budget always ends the render.
-use crate::settings::UNBOUNDED_SPP;
 /// Seed of rendered references: apart from the bench seeds, so their noise is independent.
 const REFERENCE_SEED: u64 = 0x5EF_E7E7CE;
 
@@ -119,25 +116,6 @@ fn load(path: &Path, cfg: &BenchConfig) -> Result<Scene, BenchError> {
     Ok(scene)
 }
 
-/// The settings of one run of `spec` at `seed`, before its parameters.
-fn base_settings(scene: &Scene, cfg: &BenchConfig, seed: u64, time: f64) -> RenderSettings {
-    RenderSettings {
-        mode: Mode::Pt,
-        spp: UNBOUNDED_SPP,
-        time: Some(time),
-        seed,
-        threads: cfg.threads,
-        max_depth: scene.defaults.max_depth,
-        filter: scene.defaults.filter,
-        strategy: None,
-        strategy_images: false,
-        mlt: MltSettings {
-            check: false,
-            ..MltSettings::default()
-        },
-    }
-}
-
 /// Check everything that can be checked before the first render (exit 2 on any of it).
 fn validate(cfg: &BenchConfig) -> Result<Vec<(String, PathBuf, Scene)>, BenchError> {
     let bad = |m: String| Err(BenchError::Input(m));
@@ -168,7 +146,7 @@ fn validate(cfg: &BenchConfig) -> Result<Vec<(String, PathBuf, Scene)>, BenchErr
         let scene = load(p, cfg)?;
         let max = *cfg.times.last().expect("checked");
         for m in &cfg.modes {
-            m.apply(&mut base_settings(&scene, cfg, 0, max))
+            m.settings(&scene.defaults, 0, max, cfg.threads)
                 .map_err(|e| BenchError::Input(format!("{}: {e}", p.display())))?;
         }
         scenes.push((label, p.clone(), scene));
@@ -222,8 +200,7 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
         };
         for spec in &cfg.modes {
             for seed in 0..cfg.seeds {
-                let mut s = base_settings(scene, &cfg, seed, max);
-                spec.apply(&mut s)?;
+                let s = spec.settings(&scene.defaults, seed, max, cfg.threads)?;
                 let out = match pool.install(|| {
                     integrator::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times)
                 }) {
@@ -326,8 +303,12 @@ fn reference(
     }
     eprintln!("{label}: rendering the reference (bdpt, {seconds:.0} s)");
     let t0 = Instant::now();
-    let mut s = base_settings(scene, cfg, REFERENCE_SEED, seconds);
-    s.mode = Mode::Bdpt;
+    let s = ModeSpec::plain(Mode::Bdpt).settings(
+        &scene.defaults,
+        REFERENCE_SEED,
+        seconds,
+        cfg.threads,
+    )?;
     let out = pool
         .install(|| integrator::render(scene, &s, &|_, _| {}))
         .map_err(|e| BenchError::Failed(format!("{label}: reference: {e}")))?;

@@ -2,16 +2,19 @@
 //! `mode[:key=value[;key=value]...]`, for example
 //! `pssmlt,pssmlt:large-step=0.1,veach:mutations=bidir=1;direct=separate`.
 //!
-//! The keys are the render flags of that mode without their dashes: `max-depth`, `filter`
-//! (every mode); `large-step`, `small-step`, `bootstrap`, `chains` (MLT modes);
-//! `kelemen-weights` (pssmlt); `mutations`, `direct`, `direct-spp` (veach). A `--mutations`
-//! value has commas of its own (`bidir=0.5,lens=0.5`): a comma-separated piece that is not a
-//! mode name continues the piece before it.
+//! The keys are the render flags of `mlt render` without their dashes (`max-depth`,
+//! `filter`, `large-step`, `chains`, `mutations`, `direct`, ...: [`RenderFlags`], whose
+//! parsers and defaults apply), each only in the modes it means something to (a flag under
+//! the help heading `veach` only in veach); a switch takes `true` or `false`. `mode`, `spp`,
+//! `time`, `seed` and `threads` are the bench's own. A `--mutations` value has commas of its
+//! own (`bidir=0.5,lens=0.5`): a comma-separated piece that is not a mode name continues the
+//! piece before it.
 
+use crate::app::flags::{self, RenderFlags};
 use crate::error::{InputError, InputResult};
+use crate::scene::RenderDefaults;
 use crate::settings::{Mode, RenderSettings};
-use crate::veach::params::MutationMix;
-use clap::ValueEnum;
+use clap::{CommandFactory, Parser, ValueEnum};
 
 /// One entry of `--modes`.
 #[derive(Clone, Debug, PartialEq)]
@@ -22,6 +25,14 @@ pub struct ModeSpec {
 }
 
 impl ModeSpec {
+    /// `mode` without parameters.
+    pub fn plain(mode: Mode) -> ModeSpec {
+        ModeSpec {
+            mode,
+            params: Vec::new(),
+        }
+    }
+
     /// The entry as written, normalised: `mode` or `mode:key=value;...`.
     pub fn label(&self) -> String {
         if self.params.is_empty() {
@@ -39,76 +50,83 @@ impl ModeSpec {
             .join(";")
     }
 
-    /// Apply the parameters to `s` (whose mode is set to this one) and validate the result.
-    pub fn apply(&self, s: &mut RenderSettings) -> InputResult<()> {
-        s.mode = self.mode;
-        let mlt = matches!(self.mode, Mode::Pssmlt | Mode::Mmlt | Mode::Veach);
+    /// The render flags of one run of this entry: its mode and parameters at `seed`, for
+    /// `time` seconds on `threads` threads. Each `key=value` becomes `--key=value` (a
+    /// switch: `--key` for `true`, nothing for `false`), parsed by [`RenderFlags`] itself.
+    pub fn flags(&self, seed: u64, time: f64, threads: usize) -> InputResult<RenderFlags> {
+        let mut args = vec![
+            "mlt bench --modes".to_string(),
+            format!("--mode={}", self.mode.name()),
+            format!("--seed={seed}"),
+            format!("--time={time}"),
+            format!("--threads={threads}"),
+        ];
+        let command = RenderFlags::command();
         for (k, v) in &self.params {
-            let bad = |what: &str| {
-                InputError::new(format!("--modes {}: {k}={v}: {what}", self.mode.name()))
-            };
-            let needs = |ok: bool, who: &str| {
-                if ok {
-                    Ok(())
-                } else {
-                    Err(bad(&format!("only for {who}")))
-                }
-            };
-            let num = || bad("not a number");
-            match k.as_str() {
-                "max-depth" => s.max_depth = v.parse().map_err(|_| num())?,
-                "filter" => s.filter = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?,
-                "large-step" => {
-                    needs(mlt, "MLT modes")?;
-                    s.mlt.large_step = v.parse().map_err(|_| num())?;
-                }
-                "small-step" => {
-                    needs(mlt, "MLT modes")?;
-                    s.mlt.small_step = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
-                }
-                "bootstrap" => {
-                    needs(mlt, "MLT modes")?;
-                    s.mlt.bootstrap = v.parse().map_err(|_| num())?;
-                }
-                "chains" => {
-                    needs(mlt, "MLT modes")?;
-                    s.mlt.chains = v.parse().map_err(|_| num())?;
-                }
-                "kelemen-weights" => {
-                    needs(self.mode == Mode::Pssmlt, "pssmlt")?;
-                    s.mlt.kelemen_weights = v.parse().map_err(|_| bad("not true or false"))?;
-                }
-                "mutations" => {
-                    needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.mutations = MutationMix::parse(v).map_err(|e| bad(&e.to_string()))?;
-                }
-                "direct" => {
-                    needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.direct = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
-                }
-                "mutation-select" => {
-                    needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.mutation_select = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
-                }
-                "lens-subpath-points" => {
-                    needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.lens_points = ValueEnum::from_str(v, true).map_err(|e| bad(&e))?;
-                }
-                "direct-spp" => {
-                    needs(self.mode == Mode::Veach, "veach")?;
-                    s.mlt.direct_spp = v.parse().map_err(|_| num())?;
-                }
-                _ => {
-                    return Err(bad(
-                        "unknown key (max-depth, filter, large-step, small-step, bootstrap, chains, kelemen-weights, mutations, mutation-select, lens-subpath-points, direct, direct-spp)",
-                    ));
-                }
-            }
+            args.extend(self.flag(&command, k, v)?);
         }
+        RenderFlags::try_parse_from(&args).map_err(|e| {
+            // clap's message, less its "error: " and the usage lines after it.
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or_default();
+            let msg = first.strip_prefix("error: ").unwrap_or(first);
+            InputError::new(format!("--modes {}: {msg}", self.label()))
+        })
+    }
+
+    /// The flag that `key=value` stands for, checked against this mode.
+    fn flag(&self, command: &clap::Command, k: &str, v: &str) -> InputResult<Vec<String>> {
+        let bad =
+            |what: &str| InputError::new(format!("--modes {}: {k}={v}: {what}", self.mode.name()));
+        let keys = || {
+            command
+                .get_arguments()
+                .filter_map(|a| a.get_long())
+                .filter(|l| !SET_BY_BENCH.contains(l))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        if SET_BY_BENCH.contains(&k) {
+            return Err(bad("set by mlt bench itself (--times, --seeds, --threads)"));
+        }
+        let Some(arg) = command.get_arguments().find(|a| a.get_long() == Some(k)) else {
+            return Err(bad(&format!("unknown key ({})", keys())));
+        };
+        let heading = arg.get_help_heading();
+        if !flags::applies(heading, self.mode) {
+            return Err(bad(&format!("only for {}", heading.unwrap_or_default())));
+        }
+        if arg.get_action().takes_values() {
+            return Ok(vec![format!("--{k}={v}")]);
+        }
+        match v {
+            "true" => Ok(vec![format!("--{k}")]),
+            "false" => Ok(Vec::new()),
+            _ => Err(bad("not true or false")),
+        }
+    }
+
+    /// The settings of one run ([`ModeSpec::flags`] over the scene's `defaults`), validated.
+    pub fn settings(
+        &self,
+        defaults: &RenderDefaults,
+        seed: u64,
+        time: f64,
+        threads: usize,
+    ) -> InputResult<RenderSettings> {
+        let flags = self.flags(seed, time, threads)?;
+        let mut s = flags.to_settings(defaults);
+        // The bench times its runs: proposals are verified only when asked, even in debug
+        // builds.
+        s.mlt.check = flags.check;
         s.validate()
-            .map_err(|e| InputError::new(format!("--modes {}: {e}", self.label())))
+            .map_err(|e| InputError::new(format!("--modes {}: {e}", self.label())))?;
+        Ok(s)
     }
 }
+
+/// The render flags the bench sets itself, from its own arguments.
+const SET_BY_BENCH: [&str; 5] = ["mode", "spp", "time", "seed", "threads"];
 
 fn mode_name(s: &str) -> Option<Mode> {
     Mode::from_str(s.trim(), true).ok()
@@ -147,7 +165,10 @@ pub fn parse_modes(text: &str) -> InputResult<Vec<ModeSpec>> {
             })?;
             params.push((k.trim().to_string(), v.trim().to_string()));
         }
-        out.push(ModeSpec { mode, params });
+        let spec = ModeSpec { mode, params };
+        // Bad keys and values fail now, before any scene is loaded.
+        spec.flags(0, 1.0, 0)?;
+        out.push(spec);
     }
     if out.is_empty() {
         return Err(InputError::new("--modes: no mode given"));
@@ -161,4 +182,108 @@ pub fn parse_modes(text: &str) -> InputResult<Vec<ModeSpec>> {
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mlt::MltSettings;
+    use crate::settings::UNBOUNDED_SPP;
+    use crate::veach::params::MutationMix;
+
+    fn json(s: &RenderSettings) -> String {
+        serde_json::to_string(s).unwrap()
+    }
+
+    /// A plain entry gets exactly the settings the bench built by hand before the flags were
+    /// shared (so no bench image changed): the scene's depth and filter, the library's MLT
+    /// defaults, unbounded spp, no verification.
+    #[test]
+    fn plain_entries_keep_the_old_bench_settings() {
+        let d = RenderDefaults::default();
+        for mode in [Mode::Pt, Mode::Bdpt, Mode::Pssmlt, Mode::Mmlt, Mode::Veach] {
+            let old = RenderSettings {
+                mode,
+                spp: UNBOUNDED_SPP,
+                time: Some(2.5),
+                seed: 7,
+                threads: 3,
+                max_depth: d.max_depth,
+                filter: d.filter,
+                strategy: None,
+                strategy_images: false,
+                mlt: MltSettings {
+                    check: false,
+                    ..MltSettings::default()
+                },
+            };
+            let new = ModeSpec::plain(mode).settings(&d, 7, 2.5, 3).unwrap();
+            assert_eq!(json(&new), json(&old), "{mode:?}");
+        }
+    }
+
+    /// `key=value` means what `--key value` means to `mlt render`.
+    #[test]
+    fn parameters_are_the_render_flags() {
+        let spec =
+            &parse_modes("pssmlt:large-step=0.5;chains=256;kelemen-weights=true").unwrap()[0];
+        let bench = spec
+            .settings(&RenderDefaults::default(), 1, 4.0, 2)
+            .unwrap();
+        let render = RenderFlags::try_parse_from([
+            "mlt",
+            "--mode",
+            "pssmlt",
+            "--seed",
+            "1",
+            "--time",
+            "4",
+            "--threads",
+            "2",
+            "--large-step",
+            "0.5",
+            "--chains",
+            "256",
+            "--kelemen-weights",
+        ])
+        .unwrap()
+        .to_settings(&RenderDefaults::default());
+        assert_eq!(bench.mlt.large_step, 0.5);
+        assert_eq!(bench.mlt.chains, 256);
+        assert!(bench.mlt.kelemen_weights);
+        assert_eq!(json(&bench), json(&render));
+        let veach = &parse_modes("veach:mutations=bidir=1,lens=1;direct=separate").unwrap()[0];
+        let s = veach
+            .settings(&RenderDefaults::default(), 0, 1.0, 0)
+            .unwrap();
+        assert_eq!(
+            s.mlt.mutations,
+            MutationMix::parse("bidir=1,lens=1").unwrap()
+        );
+        assert_eq!(s.mlt.direct, crate::mlt::DirectKind::Separate);
+    }
+
+    /// Bad parameters: one line naming the key.
+    #[test]
+    fn bad_parameters_name_the_key() {
+        for (text, needle) in [
+            ("pssmlt:nope=1", "nope=1: unknown key"),
+            ("pssmlt:chains=many", "--chains"),
+            ("pt:chains=4", "chains=4: only for MLT"),
+            (
+                "mmlt:mutations=bidir=1",
+                "mutations=bidir=1: only for veach",
+            ),
+            (
+                "pssmlt:kelemen-weights=yes",
+                "kelemen-weights=yes: not true or false",
+            ),
+            ("bdpt:seed=1", "seed=1: set by mlt bench"),
+            ("pssmlt:chains", "'chains' is not key=value"),
+        ] {
+            let e = parse_modes(text).unwrap_err().to_string();
+            assert!(e.contains(needle), "{text}: '{needle}' in {e}");
+            assert_eq!(e.lines().count(), 1, "{text}: {e}");
+        }
+    }
 }

@@ -1,0 +1,166 @@
+//! The render flags, defined once: `mlt render` flattens [`RenderFlags`] into its
+//! arguments, and `mlt bench --modes` parses its `key=value` parameters with the same
+//! definition ([`RenderFlags::try_parse_from`]), so both share every flag's name, parser
+//! and default. [`RenderFlags::to_settings`] is the one place flags and a scene's defaults
+//! become [`RenderSettings`].
+//!
+//! Each mode-specific flag carries the help heading of the modes it applies to
+//! ([`BDPT`], [`MLT`], [`PSSMLT`], [`VEACH`]): `mlt render --help` groups them so, and
+//! [`applies`] reads the heading back to tell whether a flag means anything in a mode.
+
+use crate::filter::FilterKind;
+use crate::mlt::{DirectKind, MltSettings, SmallStepKind};
+use crate::scene::RenderDefaults;
+use crate::settings::{Mode, RenderSettings, UNBOUNDED_SPP};
+use crate::veach::lens_subpath::LensPoints;
+use crate::veach::params::MutationMix;
+use crate::veach::select::MutationSelect;
+use clap::Parser;
+
+/// Help heading of the flags for `bdpt` alone.
+pub const BDPT: &str = "bdpt";
+/// Help heading of the flags for every MLT mode.
+pub const MLT: &str = "MLT modes (pssmlt, mmlt, veach)";
+/// Help heading of the flags for `pssmlt` alone.
+pub const PSSMLT: &str = "pssmlt";
+/// Help heading of the flags for `veach` alone.
+pub const VEACH: &str = "veach";
+
+/// Every flag that becomes part of [`RenderSettings`], with its default.
+#[derive(Parser, Clone, Debug)]
+pub struct RenderFlags {
+    #[arg(long, value_enum, default_value_t = Mode::Pt)]
+    pub mode: Mode,
+    /// Samples per pixel (pt, bdpt) or mutations per pixel (MLT); default: the scene's.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Wall-clock budget in seconds (stops at whichever of --time and --spp comes first).
+    #[arg(long)]
+    pub time: Option<f64>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Maximum number of bounces (path edges - 1); default: the scene's.
+    #[arg(long)]
+    pub max_depth: Option<u32>,
+    /// Reconstruction filter; default: the scene's.
+    #[arg(long, value_enum)]
+    pub filter: Option<FilterKind>,
+    /// bdpt: render strategy S,T alone without MIS weights (s light vertices, t camera
+    /// vertices, pbrt's numbering).
+    #[arg(long, value_parser = parse_strategy, help_heading = BDPT)]
+    pub strategy: Option<(u32, u32)>,
+    /// MLT: probability of a large step (every coordinate redrawn).
+    #[arg(long, default_value_t = 0.3, help_heading = MLT)]
+    pub large_step: f32,
+    /// MLT: small-step kernel (Kelemen's exponential s1 = 1/1024, s2 = 1/64, or a Gaussian
+    /// of sigma 0.01).
+    #[arg(long, value_enum, default_value_t = SmallStepKind::Kelemen, help_heading = MLT)]
+    pub small_step: SmallStepKind,
+    /// MLT: independent samples that estimate the normaliser b (shared among depths in mmlt).
+    #[arg(long, default_value_t = 100_000, help_heading = MLT)]
+    pub bootstrap: usize,
+    /// MLT: number of Markov chains.
+    #[arg(long, default_value_t = 1024, help_heading = MLT)]
+    pub chains: usize,
+    /// pssmlt: Kelemen's large-step weighting of contributions instead of plain expected
+    /// values.
+    #[arg(long, help_heading = PSSMLT)]
+    pub kelemen_weights: bool,
+    /// veach: the fixed mutation mixture, NAME=WEIGHT,... (normalised; unnamed ones get 0).
+    #[arg(long, value_parser = parse_mutations, help_heading = VEACH,
+        default_value = "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1")]
+    pub mutations: MutationMix,
+    /// veach: how an iteration picks its mutation: `fixed` (the mixture whatever the path; an
+    /// inapplicable choice is a rejection) or `applicable` (among the mutations that apply to
+    /// the current path, in proportion to the mixture, with that choice in the acceptance
+    /// ratio, as Mitsuba's suitability).
+    #[arg(long, value_enum, default_value_t = MutationSelect::Fixed, help_heading = VEACH)]
+    pub mutation_select: MutationSelect,
+    /// veach: raster points of the lens subpath mutation: `stratified` (a lattice across the
+    /// chains with a fresh random shift per proposal: uniform and independent per chain) or
+    /// `uniform` (independent uniform points).
+    #[arg(long, value_enum, default_value_t = LensPoints::Stratified, help_heading = VEACH)]
+    pub lens_subpath_points: LensPoints,
+    /// veach: `separate` renders direct illumination (paths of up to one bounce) with light
+    /// and BSDF sampling and MIS and leaves the chain the rest; `mlt` (default) the chain
+    /// renders everything.
+    #[arg(long, value_enum, default_value_t = DirectKind::Mlt, help_heading = VEACH)]
+    pub direct: DirectKind,
+    /// veach --direct separate: samples per pixel of the direct pass.
+    #[arg(long, default_value_t = 16, help_heading = VEACH)]
+    pub direct_spp: u32,
+    /// veach: verify every proposal (kept vertices untouched, the acceptance ratio recomputed
+    /// the direct way, delta vertices included) and report in the stats; on in debug builds.
+    #[arg(long, help_heading = VEACH)]
+    pub check: bool,
+}
+
+impl RenderFlags {
+    /// The settings these flags ask for, a flag left out taking the scene's default
+    /// (`spp`, `max_depth`, `filter`) or its own. Output-side choices (`strategy_images`,
+    /// `debug_images`) start off; the caller validates.
+    pub fn to_settings(&self, defaults: &RenderDefaults) -> RenderSettings {
+        RenderSettings {
+            mode: self.mode,
+            // A budget without --spp means "render for that long", not the scene's spp.
+            spp: self.spp.unwrap_or(if self.time.is_some() {
+                UNBOUNDED_SPP
+            } else {
+                defaults.spp
+            }),
+            time: self.time,
+            seed: self.seed,
+            threads: self.threads,
+            max_depth: self.max_depth.unwrap_or(defaults.max_depth),
+            filter: self.filter.unwrap_or(defaults.filter),
+            strategy: self.strategy,
+            strategy_images: false,
+            mlt: MltSettings {
+                large_step: self.large_step,
+                small_step: self.small_step,
+                bootstrap: self.bootstrap,
+                chains: self.chains,
+                kelemen_weights: self.kelemen_weights,
+                keep_groups: false,
+                debug_images: false,
+                mutations: self.mutations,
+                mutation_select: self.mutation_select,
+                lens_points: self.lens_subpath_points,
+                direct: self.direct,
+                direct_spp: self.direct_spp,
+                check: self.check || cfg!(debug_assertions),
+                keep_inapplicable: false,
+            },
+        }
+    }
+}
+
+/// Whether the flag of help heading `heading` (`None`: no heading, every mode's) means
+/// anything in `mode`.
+pub fn applies(heading: Option<&str>, mode: Mode) -> bool {
+    match heading {
+        None => true,
+        Some(BDPT) => mode == Mode::Bdpt,
+        Some(MLT) => matches!(mode, Mode::Pssmlt | Mode::Mmlt | Mode::Veach),
+        Some(PSSMLT) => mode == Mode::Pssmlt,
+        Some(VEACH) => mode == Mode::Veach,
+        Some(_) => true,
+    }
+}
+
+fn parse_mutations(v: &str) -> Result<MutationMix, String> {
+    MutationMix::parse(v).map_err(|e| e.to_string())
+}
+
+fn parse_strategy(v: &str) -> Result<(u32, u32), String> {
+    let (a, b) = v.split_once(',').ok_or("expected S,T (for example 1,2)")?;
+    let p = |x: &str| {
+        x.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("'{x}' is not a count"))
+    };
+    Ok((p(a)?, p(b)?))
+}
