@@ -85,7 +85,7 @@ struct RenderArgs {
     /// Mitsuba scenes: override a `<default name=... value=...>` (as Mitsuba's -D).
     #[arg(short = 'D', value_parser = parse_define)]
     define: Vec<(String, String)>,
-    /// No progress bar.
+    /// No progress bar, summary or warnings (errors are still printed).
     #[arg(long)]
     quiet: bool,
 }
@@ -164,7 +164,7 @@ fn render(a: RenderArgs) -> Result<i32, Failure> {
         image_io::check_writable(p)
             .map_err(|e| input(format!("{}: cannot write output: {e}", p.display())))?;
     }
-    let mut scene = load_with(a.scene.as_deref(), &a.define, a.quiet)?;
+    let mut scene = load_with(a.scene.as_deref(), &a.define)?;
     if a.width.is_some() || a.height.is_some() {
         let w = a.width.unwrap_or(scene.camera.width);
         let h = a.height.unwrap_or(scene.camera.height);
@@ -345,7 +345,7 @@ fn bench(a: crate::bench::cli::BenchArgs) -> Result<i32, Failure> {
 }
 
 fn info(a: InfoArgs) -> Result<i32, Failure> {
-    let scene = load_with(a.scene.as_deref(), &a.define, false)?;
+    let scene = load_with(a.scene.as_deref(), &a.define)?;
     print!("{}", crate::info::summary(&scene));
     Ok(0)
 }
@@ -403,6 +403,7 @@ pub fn main() -> i32 {
             return code;
         }
     };
+    crate::app::logger::install(matches!(&cli.command, Command::Render(a) if a.quiet));
     let res = match cli.command {
         Command::Render(a) => render(*a),
         Command::Compare(a) => compare(a),

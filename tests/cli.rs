@@ -459,3 +459,69 @@ fn compare_reports_and_gates() {
     let o = mlt(&["compare", "a.exr", "missing.exr"], &d);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// The library's warnings reach stderr through the log, and `--quiet` silences them: a
+/// Mitsuba scene with an unsupported emitter warns (file, line, "warning") unless quiet.
+#[test]
+fn quiet_silences_scene_warnings() {
+    let d = temp_dir("quiet-warnings");
+    write(
+        &d,
+        "m.xml",
+        r#"<scene version="3.0.0">
+  <sensor type="perspective"><float name="fov" value="40"/>
+    <transform name="to_world"><lookat origin="0,0,3" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
+  </sensor>
+  <emitter type="envmap"><string name="filename" value="sky.exr"/></emitter>
+  <shape type="rectangle"><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+</scene>
+"#,
+    );
+    let loud = mlt(&["render", "m.xml", "--spp", "1"], &d);
+    assert_eq!(loud.status.code(), Some(0), "{}", stderr(&loud));
+    let e = stderr(&loud);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("m.xml:6: warning: emitter")),
+        "the warning, worded once: {e}"
+    );
+    let quiet = mlt(&["render", "m.xml", "--spp", "1", "--quiet"], &d);
+    assert_eq!(quiet.status.code(), Some(0), "{}", stderr(&quiet));
+    assert_eq!(stderr(&quiet), "", "--quiet prints nothing");
+}
+
+/// veach switching off a mutation that cannot apply to the scene (the furnace: multichain)
+/// says so, but not under `--quiet`. Passes once src/veach
+/// reports it through `log::warn!` instead of `eprintln!`.
+#[test]
+#[ignore = "TODO(merge): passes once src/veach warns through log::warn!; remove this line then"]
+fn quiet_silences_veach_warnings() {
+    let d = temp_dir("quiet-veach");
+    let f = scenes_dir().join("furnace.toml");
+    let f = f.to_str().unwrap();
+    let args = [
+        "render",
+        f,
+        "--mode",
+        "veach",
+        "--spp",
+        "1",
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--bootstrap",
+        "1000",
+        "--chains",
+        "8",
+    ];
+    let loud = mlt(&args, &d);
+    assert_eq!(loud.status.code(), Some(0), "{}", stderr(&loud));
+    assert!(stderr(&loud).contains("switched off"), "{}", stderr(&loud));
+    let mut quiet = args.to_vec();
+    quiet.push("--quiet");
+    let o = mlt(&quiet, &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "", "--quiet prints nothing");
+}

@@ -1,6 +1,7 @@
 //! Loading the scene a command line names (or the built-in Cornell box), with Mitsuba
 //! `-D name=value` overrides.
 
+use super::logger::LOCATED;
 use crate::error::InputError;
 use crate::scene::Scene;
 use crate::scene::source::Source;
@@ -31,23 +32,18 @@ pub fn parse_define(v: &str) -> Result<(String, String), String> {
 
 /// Load the scene named on the command line, or the built-in one.
 pub fn load(path: Option<&Path>) -> Result<Scene, InputError> {
-    load_with(path, &[], true)
+    load_with(path, &[])
 }
 
-/// [`load`] with Mitsuba `-D name=value` overrides; warnings go to stderr unless `quiet`.
-pub fn load_with(
-    path: Option<&Path>,
-    defines: &[(String, String)],
-    quiet: bool,
-) -> Result<Scene, InputError> {
+/// [`load`] with Mitsuba `-D name=value` overrides; the loader's warnings go to the log
+/// (`log::warn!`, which `mlt render --quiet` silences).
+pub fn load_with(path: Option<&Path>, defines: &[(String, String)]) -> Result<Scene, InputError> {
     match path {
         Some(p) => {
             if p.extension().is_some_and(|e| e == "xml") {
                 let (scene, warnings) = crate::scene::mitsuba::load_scene(p, defines)?;
-                if !quiet {
-                    for w in warnings {
-                        eprintln!("{w}");
-                    }
+                for w in warnings {
+                    log::warn!(target: LOCATED, "{w}");
                 }
                 return Ok(scene);
             }

@@ -1,6 +1,8 @@
 //! What the command lines (`mlt render`, `info`, `compare` in [`crate::cli`] and `mlt bench`
 //! in [`crate::bench`]) share, so that neither imports the other: scene loading with
-//! Mitsuba `-D` overrides ([`load`]) and the render flags ([`flags`]).
+//! Mitsuba `-D` overrides ([`load`]), the render flags ([`flags`]) and the logger that
+//! prints the library's warnings ([`logger`]).
 
 pub mod flags;
 pub mod load;
+pub mod logger;

@@ -101,7 +101,7 @@ pub fn scene_label(path: &Path) -> String {
 }
 
 fn load(path: &Path, cfg: &BenchConfig) -> Result<Scene, BenchError> {
-    let mut scene = crate::app::load::load_with(Some(path), &[], true)?;
+    let mut scene = crate::app::load::load(Some(path))?;
     // One side given: the other keeps the scene's aspect ratio.
     let (sw, sh) = (scene.camera.width as f64, scene.camera.height as f64);
     let size = match (cfg.width, cfg.height) {
@@ -206,7 +206,7 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
                 }) {
                     Ok(o) => o,
                     Err(e) => {
-                        eprintln!("{label} {} seed {seed}: failed: {e}", spec.label());
+                        log::warn!("{label} {} seed {seed}: failed: {e}", spec.label());
                         res.failures.push((spec.label(), seed, e));
                         continue;
                     }
