@@ -11,46 +11,69 @@ use std::fmt::Write as _;
 /// The header of `results.csv`.
 pub const CSV_HEADER: &str = "scene,mode,parameters,seed,budget,seconds,samples,spp,rays,shadow_rays,mean_r,mean_g,mean_b,rmse_r,rmse_g,rmse_b,relmse,acceptance";
 
-/// A CSV field, quoted when it holds a comma or a quote.
-fn field(s: &str) -> String {
-    if s.contains([',', '"']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
+/// One line of `results.csv`; the field names are the header ([`CSV_HEADER`]). Numbers are
+/// written at the precision the report shows, so they go in as formatted text.
+#[derive(serde::Serialize)]
+struct CsvRow<'a> {
+    scene: &'a str,
+    mode: &'static str,
+    parameters: String,
+    seed: u64,
+    budget: String,
+    seconds: String,
+    samples: u64,
+    spp: String,
+    rays: u64,
+    shadow_rays: u64,
+    mean_r: String,
+    mean_g: String,
+    mean_b: String,
+    rmse_r: String,
+    rmse_g: String,
+    rmse_b: String,
+    relmse: String,
+    /// Empty for pt and bdpt.
+    acceptance: String,
+}
+
+impl<'a> CsvRow<'a> {
+    fn new(r: &'a Row) -> Self {
+        let (s, c) = (&r.snapshot, &r.comparison);
+        let f6 = |v: f64| format!("{v:.6}");
+        CsvRow {
+            scene: &r.scene,
+            mode: r.mode.mode.name(),
+            parameters: r.mode.parameters(),
+            seed: r.seed,
+            budget: s.budget.to_string(),
+            seconds: format!("{:.4}", s.seconds),
+            samples: s.samples,
+            spp: format!("{:.3}", s.spp),
+            rays: s.rays,
+            shadow_rays: s.shadow_rays,
+            mean_r: f6(c.mean[0]),
+            mean_g: f6(c.mean[1]),
+            mean_b: f6(c.mean[2]),
+            rmse_r: f6(c.rmse[0]),
+            rmse_g: f6(c.rmse[1]),
+            rmse_b: f6(c.rmse[2]),
+            relmse: format!("{:.6e}", c.relmse),
+            acceptance: s.acceptance.map(|a| format!("{a:.4}")).unwrap_or_default(),
+        }
     }
 }
 
-/// `results.csv`.
-pub fn csv(rows: &[Row]) -> String {
-    let mut out = String::from(CSV_HEADER);
-    out.push('\n');
-    for r in rows {
-        let (s, c) = (&r.snapshot, &r.comparison);
-        let acc = s.acceptance.map(|a| format!("{a:.4}")).unwrap_or_default();
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{:.4},{},{:.3},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{}",
-            field(&r.scene),
-            r.mode.mode.name(),
-            field(&r.mode.parameters()),
-            r.seed,
-            s.budget,
-            s.seconds,
-            s.samples,
-            s.spp,
-            s.rays,
-            s.shadow_rays,
-            c.mean[0],
-            c.mean[1],
-            c.mean[2],
-            c.rmse[0],
-            c.rmse[1],
-            c.rmse[2],
-            c.relmse,
-            acc
-        );
+/// `results.csv`: [`CSV_HEADER`], then one line per row.
+pub fn csv(rows: &[Row]) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    if rows.is_empty() {
+        // Serde writes the header with the first record; without one, write it alone.
+        w.write_record(CSV_HEADER.split(','))?;
     }
-    out
+    for r in rows {
+        w.serialize(CsvRow::new(r))?;
+    }
+    Ok(String::from_utf8(w.into_inner()?)?)
 }
 
 /// The seeds of one (scene, mode, budget), summarised.
@@ -144,7 +167,7 @@ fn fmt_e(v: f64) -> String {
 /// Write `results.csv`, the pictures and `report.md` into the bench's folder.
 pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<()> {
     let dir = &cfg.out;
-    let text = csv(rows);
+    let text = csv(rows)?;
     write_atomically(&dir.join("results.csv"), |t| Ok(std::fs::write(t, &text)?))?;
     let mut md = String::new();
     let threads = if cfg.threads == 0 {
@@ -278,4 +301,64 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
         );
     }
     write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::ModeSpec;
+    use crate::image_io::Comparison;
+    use crate::integrator::snapshot::Snapshot;
+    use crate::settings::Mode;
+
+    fn row(scene: &str, mode: ModeSpec, acceptance: Option<f64>) -> Row {
+        Row {
+            scene: scene.into(),
+            mode,
+            seed: 2,
+            snapshot: Snapshot {
+                budget: 5.0,
+                seconds: 5.123456,
+                samples: 1234,
+                spp: 1.23456,
+                rays: 99,
+                shadow_rays: 77,
+                acceptance,
+                pixels: Vec::new(),
+            },
+            comparison: Comparison {
+                mean: [0.1, 0.2, 0.3],
+                reference_mean: [0.0; 3],
+                rmse: [0.01, 0.02, 0.03],
+                relmse: 1.5e-3,
+                max_abs_diff: 0.0,
+            },
+        }
+    }
+
+    /// The header is [`CSV_HEADER`] with or without rows, numbers keep their precision, and
+    /// a field with a comma or a quote is quoted (a `--mutations` parameter has commas).
+    #[test]
+    fn csv_keeps_the_header_and_quotes_what_needs_it() {
+        assert_eq!(csv(&[]).unwrap(), format!("{CSV_HEADER}\n"));
+        let veach = ModeSpec {
+            mode: Mode::Veach,
+            params: vec![("mutations".into(), "bidir=1,lens=1".into())],
+        };
+        let text = csv(&[
+            row("a\"b", ModeSpec::plain(Mode::Pt), None),
+            row("c", veach, Some(0.25)),
+        ])
+        .unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], CSV_HEADER);
+        assert_eq!(
+            lines[1],
+            "\"a\"\"b\",pt,,2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,"
+        );
+        assert_eq!(
+            lines[2],
+            "c,veach,\"mutations=bidir=1,lens=1\",2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,0.2500"
+        );
+    }
 }
