@@ -3,7 +3,7 @@
 
 use crate::color::{Rgb, linear_to_srgb};
 use anyhow::{Context, Result, bail};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// A linear RGB image, row-major, top row first.
 #[derive(Clone, Debug)]
@@ -57,32 +57,45 @@ impl Image {
     }
 }
 
-/// A temporary sibling of `path`, renamed over it once complete.
-fn temp_path(path: &Path) -> PathBuf {
+/// A new, empty temporary file beside `path` (same folder, so that persisting it is a
+/// rename), named `.NAME.XXXXXX.tmp`. Its mode is 0666 less the umask, as `File::create`
+/// would give: tempfile's default, 0600, would carry over to the output when persisted.
+fn temp_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp{}", std::process::id()))
+    let prefix = format!(".{name}.");
+    let mut b = tempfile::Builder::new();
+    b.prefix(&prefix).suffix(".tmp");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(dir)
 }
 
-/// Write `path` whole or not at all: `write` fills a temporary file that is then renamed.
+/// Write `path` whole or not at all: `write` fills a temporary file beside it, which is
+/// then renamed over it (and removed if `write` fails). Every file the renderer and the
+/// bench write goes through here.
 pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let tmp = temp_path(path);
-    let res = write(&tmp).and_then(|_| {
-        std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))
-    });
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    res
+    let tmp = temp_beside(path).with_context(|| format!("{}: cannot write", path.display()))?;
+    write(tmp.path())?;
+    tmp.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    Ok(())
 }
 
 /// Check now that `path` can be written (so a bad `-o` fails before a long render).
 pub fn check_writable(path: &Path) -> std::io::Result<()> {
-    let tmp = temp_path(path);
-    std::fs::File::create(&tmp)?;
-    std::fs::remove_file(&tmp)
+    // Dropping the temporary file removes it.
+    temp_beside(path).map(drop)
 }
 
 /// Write linear f32 RGB EXR with `attributes` as text header fields.
@@ -299,4 +312,40 @@ pub fn heatmap(img: &Image, reference: &Image) -> image::RgbImage {
         *px = image::Rgb([c[0], c[1], c[2]]);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A successful write replaces the file with the mode a plain create gives; a failed one
+    /// leaves the old file and no temporary behind.
+    #[test]
+    fn writes_are_atomic_and_keep_the_usual_mode() {
+        let dir = std::env::temp_dir().join(format!("mlt-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("out.txt");
+        write_atomically(&path, |t| Ok(std::fs::write(t, "one")?)).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "one");
+        let failed = write_atomically(&path, |t| {
+            std::fs::write(t, "half")?;
+            bail!("stopped")
+        });
+        assert!(failed.is_err());
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "one");
+        let names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["out.txt"], "no temporary left");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let plain = dir.join("plain.txt");
+            std::fs::write(&plain, "x").unwrap();
+            let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode(&path), mode(&plain), "the umask's mode, not 0600");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
