@@ -7,9 +7,10 @@
 //! scene by efficiency 1 / (relMSE x time) at each budget.
 //!
 //! References: `--reference SCENE=REF.exr`, or rendered by `bdpt` for a multiple of the
-//! largest budget and cached in `DIR/cache/` under a hash of the scene file's content, the
-//! resolution, the maximum depth and the reference's time.
+//! largest budget and cached in `DIR/cache/` under a hash of the files the scene read, the
+//! renderer's version, the resolution and the reference's settings ([`cache::key`]).
 
+pub mod cache;
 pub mod cli;
 pub mod modes;
 pub mod plot;
@@ -21,7 +22,6 @@ use crate::integrator::{self, snapshot::Snapshot};
 use crate::scene::Scene;
 use crate::settings::Mode;
 pub use modes::{ModeSpec, parse_modes};
-use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -254,18 +254,6 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
     report::write_all(&cfg, &rows, &results).map_err(|e| BenchError::Failed(format!("{e:#}")))
 }
 
-/// The cache key of a rendered reference.
-fn cache_key(path: &Path, scene: &Scene, seconds: f64) -> Result<String, BenchError> {
-    let text = std::fs::read(path)
-        .map_err(|e| BenchError::Input(format!("{}: cannot read: {e}", path.display())))?;
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    text.hash(&mut h);
-    (scene.camera.width, scene.camera.height).hash(&mut h);
-    scene.defaults.max_depth.hash(&mut h);
-    seconds.to_bits().hash(&mut h);
-    Ok(format!("{:016x}", h.finish()))
-}
-
 /// The scene's reference at its (bench) resolution, and a note on where it came from.
 fn reference(
     cfg: &BenchConfig,
@@ -286,7 +274,16 @@ fn reference(
         return Ok((img, format!("given: `{}`", r.display())));
     }
     let seconds = cfg.reference_factor * cfg.times.last().expect("validated");
-    let key = cache_key(path, scene, seconds)?;
+    let s = ModeSpec::plain(Mode::Bdpt).settings(
+        &scene.defaults,
+        REFERENCE_SEED,
+        seconds,
+        cfg.threads,
+    )?;
+    // TODO(merge): scene.inputs (every file the loader read), not the scene file alone.
+    let inputs = [path.to_path_buf()];
+    let key = cache::key(&inputs, &s, scene.camera.width, scene.camera.height)
+        .map_err(|e| BenchError::Input(e.to_string()))?;
     let file = cfg.out.join("cache").join(format!("{label}-{key}.exr"));
     let note = format!(
         "rendered by bdpt for {seconds:.0} s ({}x the largest budget, seed {REFERENCE_SEED:#x}) at {w}x{h}, max depth {}",
@@ -303,12 +300,6 @@ fn reference(
     }
     eprintln!("{label}: rendering the reference (bdpt, {seconds:.0} s)");
     let t0 = Instant::now();
-    let s = ModeSpec::plain(Mode::Bdpt).settings(
-        &scene.defaults,
-        REFERENCE_SEED,
-        seconds,
-        cfg.threads,
-    )?;
     let out = pool
         .install(|| integrator::render(scene, &s, &|_, _| {}))
         .map_err(|e| BenchError::Failed(format!("{label}: reference: {e}")))?;
