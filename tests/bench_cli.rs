@@ -169,7 +169,8 @@ fn snapshots_leave_the_final_image_unchanged() {
 
 /// A tiny bench: one scene, two modes (one with parameters), budgets 0.4 and 0.8 s, one
 /// seed, 16x16, with a given 32x32 reference (averaged down): the CSV has one row per mode
-/// and budget with every column, the report names the modes and its plot, the pictures exist.
+/// and budget with every column, the report names the modes and its plot, the plot is
+/// labelled, the crops exist.
 #[test]
 fn bench_writes_results_report_and_plot() {
     let d = temp_dir("bench");
@@ -234,15 +235,27 @@ fn bench_writes_results_report_and_plot() {
     assert_eq!(rows[2][col("parameters")], "bootstrap=2000;chains=32");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [
-        "furnace.relmse.png",
+        "furnace.relmse.svg",
         "furnace.crops.png",
         "| pt |",
         "pssmlt:bootstrap",
     ] {
         assert!(report.contains(needle), "{needle} in:\n{report}");
     }
-    let plot = image::open(out.join("furnace.relmse.png")).expect("plot is a PNG");
-    assert_eq!((plot.width(), plot.height()), (640, 440));
+    // The plot is SVG with its words as text: title, axis names, tick labels, legend.
+    let plot = std::fs::read_to_string(out.join("furnace.relmse.svg")).unwrap();
+    assert!(plot.starts_with("<svg ") && plot.trim_end().ends_with("</svg>"));
+    for needle in [
+        ">furnace: relMSE against time</text>",
+        ">time (s)</text>",
+        ">relMSE</text>",
+        ">0.5</text>",
+        ">pt</text>",
+        ">pssmlt:bootstrap=2000;chains=32</text>",
+    ] {
+        assert!(plot.contains(needle), "{needle} in:\n{plot}");
+    }
+    assert_eq!(plot.matches("<polyline").count(), 2, "a curve per mode");
     assert!(image::open(out.join("furnace.crops.png")).is_ok());
 }
 

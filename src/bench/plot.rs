@@ -1,13 +1,10 @@
-//! The bench's pictures: a log-log plot of relMSE against time per scene (plotters, bitmap
-//! backend) and a sheet of image crops with their error heatmaps.
-//!
-//! The plot carries no text: plotters' text needs system fonts (or a bundled font file), so
-//! the axes' ranges, the gridlines and the colour of each mode are stated in the report.
+//! The bench's pictures: a labelled log-log plot of relMSE against time per scene (SVG,
+//! [`svg`]) and a sheet of image crops with their error heatmaps (PNG).
 
 use super::SceneResult;
 use crate::image_io;
-use anyhow::{Result, anyhow};
-use plotters::prelude::*;
+use anyhow::Result;
+use std::fmt::Write as _;
 use std::path::Path;
 
 /// Line colours, one per mode in `--modes` order (matplotlib's tab10), with their names.
@@ -24,8 +21,9 @@ pub const PALETTE: [(&str, (u8, u8, u8)); 10] = [
     ("cyan", (23, 190, 207)),
 ];
 
-/// One mode's curve: (seconds, mean, min, max relMSE) per budget.
+/// One mode's curve: its label, and (seconds, mean, min, max relMSE) per budget.
 pub struct Curve {
+    pub label: String,
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
@@ -63,82 +61,218 @@ impl Axes {
     }
 }
 
-/// Draw `curves` (log-log, relMSE against seconds) as a 640 x 440 PNG at `path`: a line
-/// through the means with a vertical bar from min to max at each budget, light grey lines
-/// at every decade and at 2x and 5x.
-pub fn plot(path: &Path, curves: &[Curve], axes: &Axes) -> Result<()> {
-    let (w, h) = (640u32, 440u32);
-    let mut buf = vec![0u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        let e = |e: DrawingAreaErrorKind<_>| anyhow!("plot: {e:?}");
-        root.fill(&WHITE).map_err(e)?;
-        let mut chart = ChartBuilder::on(&root)
-            .margin(16)
-            .build_cartesian_2d(
-                (axes.x.0..axes.x.1).log_scale(),
-                (axes.y.0..axes.y.1).log_scale(),
-            )
-            .map_err(e)?;
-        let grid = RGBColor(225, 225, 225);
-        let major = RGBColor(180, 180, 180);
-        for (lo, hi, vertical) in [(axes.x.0, axes.x.1, true), (axes.y.0, axes.y.1, false)] {
-            let mut d = 10f64.powf(lo.log10().floor());
-            while d <= hi * 1.0001 {
-                for (m, colour) in [(1.0, major), (2.0, grid), (5.0, grid)] {
-                    let v = d * m;
-                    if v < lo * 0.9999 || v > hi * 1.0001 {
-                        continue;
-                    }
-                    let line = if vertical {
-                        vec![(v, axes.y.0), (v, axes.y.1)]
-                    } else {
-                        vec![(axes.x.0, v), (axes.x.1, v)]
-                    };
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(line, colour)))
-                        .map_err(e)?;
-                }
-                d *= 10.0;
-            }
-        }
-        for (i, c) in curves.iter().enumerate() {
-            let (r, g, b) = PALETTE[i % PALETTE.len()].1;
-            let colour = RGBColor(r, g, b);
-            let style = ShapeStyle::from(&colour).stroke_width(2);
-            chart
-                .draw_series(LineSeries::new(
-                    c.points.iter().map(|&(t, m, _, _)| (t, m)),
-                    style,
-                ))
-                .map_err(e)?;
-            for &(t, m, lo, hi) in &c.points {
-                chart
-                    .draw_series([
-                        PathElement::new(vec![(t, lo), (t, hi)], style),
-                        PathElement::new(vec![(t * 0.97, lo), (t * 1.03, lo)], style),
-                        PathElement::new(vec![(t * 0.97, hi), (t * 1.03, hi)], style),
-                    ])
-                    .map_err(e)?;
-                chart
-                    .draw_series(std::iter::once(Circle::new((t, m), 3, colour.filled())))
-                    .map_err(e)?;
-            }
-        }
-        let frame = [
-            (axes.x.0, axes.y.0),
-            (axes.x.1, axes.y.0),
-            (axes.x.1, axes.y.1),
-            (axes.x.0, axes.y.1),
-            (axes.x.0, axes.y.0),
-        ];
-        chart
-            .draw_series(std::iter::once(PathElement::new(frame.to_vec(), BLACK)))
-            .map_err(e)?;
-        root.present().map_err(e)?;
+/// The frame's size in pixels, and its margins: left (tick labels and the y label), right
+/// (the legend, at least: wider for long labels), top (the title), bottom (tick labels and
+/// the x label).
+const FRAME: (f64, f64) = (520.0, 352.0);
+const MARGIN: (f64, f64, f64, f64) = (72.0, 180.0, 36.0, 52.0);
+
+/// Where values land in the frame (both axes logarithmic).
+struct Frame<'a> {
+    axes: &'a Axes,
+    left: f64,
+    right: f64,
+    top: f64,
+    bottom: f64,
+}
+
+impl Frame<'_> {
+    fn x(&self, t: f64) -> f64 {
+        let (a, b) = (self.axes.x.0.ln(), self.axes.x.1.ln());
+        self.left + (t.max(1e-300).ln() - a) / (b - a) * (self.right - self.left)
     }
-    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| anyhow!("plot buffer"))?;
-    write_png_small(path, &img)
+    fn y(&self, v: f64) -> f64 {
+        let (a, b) = (self.axes.y.0.ln(), self.axes.y.1.ln());
+        self.bottom - (v.max(1e-300).ln() - a) / (b - a) * (self.bottom - self.top)
+    }
+}
+
+/// The gridlines within `lo..=hi`: every decade (major) and 2x and 5x it (minor).
+fn gridlines(lo: f64, hi: f64) -> Vec<(f64, bool)> {
+    let mut out = Vec::new();
+    let mut d = 10f64.powf(lo.log10().floor());
+    while d <= hi * 1.0001 {
+        for (m, major) in [(1.0, true), (2.0, false), (5.0, false)] {
+            let v = d * m;
+            if v >= lo * 0.9999 && v <= hi * 1.0001 {
+                out.push((v, major));
+            }
+        }
+        d *= 10.0;
+    }
+    out
+}
+
+/// A tick label: plain decimals from 0.001 to 99999 for time, `2e-5` style for relMSE and
+/// beyond that range.
+fn tick(v: f64, decimal: bool) -> String {
+    let e = (v.log10() + 1e-9).floor() as i32;
+    if decimal && (-3..5).contains(&e) {
+        let decimals = (-e).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        let m = (v / 10f64.powi(e)).round();
+        format!("{m}e{e}")
+    }
+}
+
+/// `text` with XML's special characters escaped.
+fn xml(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The plot as SVG text: `title` above, time (s) against relMSE, both logarithmic, with
+/// gridlines at every decade (darker, labelled) and at 2x and 5x (lighter; labelled on the
+/// time axis), a line through each curve's means with a bar from min to max at each budget,
+/// and a legend of the curves' labels in their colours ([`PALETTE`], in order). Hand-written
+/// rather than drawn by plotters, whose text needs system fonts: this has `<text>` elements
+/// that any viewer draws with its own fonts.
+pub fn svg(title: &str, curves: &[Curve], axes: &Axes) -> String {
+    // About 7 px a character at 12 px sans-serif.
+    let longest = curves.iter().map(|c| c.label.chars().count()).max();
+    let legend = MARGIN.1.max(48.0 + 7.0 * longest.unwrap_or(0) as f64);
+    let (w, h) = (MARGIN.0 + FRAME.0 + legend, MARGIN.2 + FRAME.1 + MARGIN.3);
+    let f = Frame {
+        axes,
+        left: MARGIN.0,
+        right: MARGIN.0 + FRAME.0,
+        top: MARGIN.2,
+        bottom: MARGIN.2 + FRAME.1,
+    };
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(o, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
+    let _ = writeln!(
+        o,
+        r#"<text x="{:.1}" y="22" text-anchor="middle" font-size="15">{}</text>"#,
+        (f.left + f.right) / 2.0,
+        xml(title)
+    );
+    grid(&mut o, &f);
+    for (i, c) in curves.iter().enumerate() {
+        curve(&mut o, &f, c, i);
+    }
+    let _ = writeln!(
+        o,
+        r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="black"/>"#,
+        f.left,
+        f.top,
+        f.right - f.left,
+        f.bottom - f.top
+    );
+    let _ = writeln!(
+        o,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">time (s)</text>"#,
+        (f.left + f.right) / 2.0,
+        h - 12.0
+    );
+    let my = (f.top + f.bottom) / 2.0;
+    let _ = writeln!(
+        o,
+        r#"<text x="16" y="{my:.1}" text-anchor="middle" transform="rotate(-90 16 {my:.1})">relMSE</text>"#
+    );
+    for (i, c) in curves.iter().enumerate() {
+        let (r, g, b) = PALETTE[i % PALETTE.len()].1;
+        let y = f.top + 8.0 + 20.0 * i as f64;
+        let x = f.right + 16.0;
+        let _ = writeln!(
+            o,
+            r#"<line x1="{x:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="rgb({r},{g},{b})" stroke-width="2"/><text x="{:.1}" y="{:.1}">{}</text>"#,
+            x + 22.0,
+            x + 28.0,
+            y + 4.0,
+            xml(&c.label)
+        );
+    }
+    o.push_str("</svg>\n");
+    o
+}
+
+/// The gridlines and their tick labels.
+fn grid(o: &mut String, f: &Frame) {
+    let colour = |major: bool| if major { "#b4b4b4" } else { "#e1e1e1" };
+    let xs = gridlines(f.axes.x.0, f.axes.x.1);
+    for &(v, major) in &xs {
+        let x = f.x(v);
+        let _ = writeln!(
+            o,
+            r#"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="{}"/>"#,
+            f.top,
+            f.bottom,
+            colour(major)
+        );
+    }
+    // Time is labelled at 1x, 2x and 5x; a range narrower than those at its two ends.
+    let mut labels: Vec<f64> = xs.iter().map(|&(v, _)| v).collect();
+    if labels.is_empty() {
+        labels = vec![f.axes.x.0, f.axes.x.1];
+    }
+    for v in labels {
+        let _ = writeln!(
+            o,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            f.x(v),
+            f.bottom + 16.0,
+            tick(v, true)
+        );
+    }
+    for (v, major) in gridlines(f.axes.y.0, f.axes.y.1) {
+        let y = f.y(v);
+        let _ = writeln!(
+            o,
+            r#"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="{}"/>"#,
+            f.left,
+            f.right,
+            colour(major)
+        );
+        if major {
+            let _ = writeln!(
+                o,
+                r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
+                f.left - 6.0,
+                y + 4.0,
+                tick(v, false)
+            );
+        }
+    }
+}
+
+/// One curve: the line through the means, a dot at each, a capped bar from min to max.
+fn curve(o: &mut String, f: &Frame, c: &Curve, i: usize) {
+    let (r, g, b) = PALETTE[i % PALETTE.len()].1;
+    let stroke = format!(r#"stroke="rgb({r},{g},{b})" stroke-width="2""#);
+    let points: Vec<String> = c
+        .points
+        .iter()
+        .map(|&(t, m, _, _)| format!("{:.1},{:.1}", f.x(t), f.y(m)))
+        .collect();
+    let _ = writeln!(
+        o,
+        r#"<polyline points="{}" fill="none" {stroke}/>"#,
+        points.join(" ")
+    );
+    for &(t, m, lo, hi) in &c.points {
+        let (x, ylo, yhi) = (f.x(t), f.y(lo), f.y(hi));
+        let _ = writeln!(
+            o,
+            r#"<path d="M{x:.1},{ylo:.1}V{yhi:.1}M{:.1},{ylo:.1}h8M{:.1},{yhi:.1}h8" fill="none" {stroke}/><circle cx="{x:.1}" cy="{:.1}" r="3" fill="rgb({r},{g},{b})"/>"#,
+            x - 4.0,
+            x - 4.0,
+            f.y(m)
+        );
+    }
+}
+
+/// Write [`svg`] to `path`, atomically.
+pub fn plot(path: &Path, title: &str, curves: &[Curve], axes: &Axes) -> Result<()> {
+    let text = svg(title, curves, axes);
+    image_io::write_atomically(path, |t| Ok(std::fs::write(t, text)?))
 }
 
 /// The size of the crops (central; the whole image when smaller): small, so that the sheets
@@ -201,4 +335,19 @@ fn write_png_small(path: &Path, img: &image::RgbImage) -> Result<()> {
             )?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_read_as_numbers() {
+        let t = |v: f64| (tick(v, true), tick(v, false));
+        assert_eq!(t(0.5), ("0.5".into(), "5e-1".into()));
+        assert_eq!(t(20.0), ("20".into(), "2e1".into()));
+        assert_eq!(t(1e-3), ("0.001".into(), "1e-3".into()));
+        assert_eq!(t(1e-5), ("1e-5".into(), "1e-5".into()));
+        assert_eq!(xml("a<b & \"c\">"), "a&lt;b &amp; &quot;c&quot;&gt;");
+    }
 }

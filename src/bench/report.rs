@@ -2,7 +2,7 @@
 //! crop sheets, and `report.md` (the machine, the command, the references, a table per
 //! scene and the ranking of the modes by efficiency 1 / (relMSE x time) at each budget).
 
-use super::plot::{self, Axes, Curve, PALETTE};
+use super::plot::{self, Axes, Curve};
 use super::{BenchConfig, Row, SceneResult};
 use crate::image_io::write_atomically;
 use anyhow::Result;
@@ -169,6 +169,29 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
     let dir = &cfg.out;
     let text = csv(rows)?;
     write_atomically(&dir.join("results.csv"), |t| Ok(std::fs::write(t, &text)?))?;
+    let all: Vec<_> = scenes
+        .iter()
+        .map(|s| (s, summarise(cfg, rows, &s.label)))
+        .collect();
+    let mut md = introduction(cfg, &all);
+    for (s, sum) in &all {
+        md.push_str(&scene_section(cfg, s, sum)?);
+    }
+    if scenes
+        .iter()
+        .any(|s| s.reference_note.starts_with("rendered"))
+    {
+        let _ = writeln!(
+            md,
+            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds about the same amount to every mode's expected relMSE: where it dominates (look at the reference column of the crop sheets) the differences between modes are compressed, and the lowest errors are upper bounds."
+        );
+    }
+    write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))
+}
+
+/// The report's opening: the command, the machine and the method, the headline table (the
+/// three most efficient modes per scene at the largest budget), and how to read the pictures.
+fn introduction(cfg: &BenchConfig, all: &[(&SceneResult, Vec<Vec<Summary>>)]) -> String {
     let mut md = String::new();
     let threads = if cfg.threads == 0 {
         "one per core".to_string()
@@ -187,11 +210,7 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
     let last = *cfg.times.last().unwrap_or(&0.0);
     let _ = writeln!(md, "## Headline: the most efficient mode at {last} s\n");
     let _ = writeln!(md, "| scene | 1st | 2nd | 3rd |\n|---|---|---|---|");
-    let all: Vec<_> = scenes
-        .iter()
-        .map(|s| (s, summarise(cfg, rows, &s.label)))
-        .collect();
-    for (s, sum) in &all {
+    for (s, sum) in all {
         let r = ranking(sum, last);
         let cell = |i: usize| {
             r.get(i)
@@ -207,100 +226,84 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
             cell(2)
         );
     }
-    let legend: Vec<String> = cfg
-        .modes
-        .iter()
-        .enumerate()
-        .map(|(i, m)| format!("{} = {}", PALETTE[i % PALETTE.len()].0, m.label()))
-        .collect();
     let _ = writeln!(
         md,
-        "\nPlots: relMSE against seconds, both logarithmic, no text in the image: dark grey lines at each power of ten, light grey at 2 and 5 times it; the frame spans the ranges given under each plot (time: 0.8x the first point to 1.25x the last; relMSE: whole decades). A line joins the means over seeds, the bars span min to max. Colours: {}.\n",
-        legend.join(", ")
+        "\nPlots (SVG): relMSE against seconds, both logarithmic, one colour per mode as the legend says; gridlines at each power of ten (labelled) and at 2 and 5 times it. A line joins the means over seeds, the bars span min to max.\n"
     );
     let _ = writeln!(
         md,
         "Crop sheets: columns the reference, then each mode in order (seed 0); rows the image and its relative-squared-error heatmap (log scale, 1e-4 black to 1 white, as `mlt compare --heatmap`) at {} s, then the same at {last} s.\n",
         cfg.times.first().unwrap_or(&0.0)
     );
-    for (s, sum) in &all {
-        let curves: Vec<Curve> = sum
-            .iter()
-            .map(|m| Curve {
-                points: m
-                    .iter()
-                    .map(|x| (x.seconds, x.relmse, x.relmse_min, x.relmse_max))
-                    .collect(),
-            })
-            .collect();
-        let axes = Axes::around(&curves);
-        let plot_name = format!("{}.relmse.png", s.label);
-        plot::plot(&dir.join(&plot_name), &curves, &axes)?;
-        let crops_name = format!("{}.crops.png", s.label);
-        plot::crops(&dir.join(&crops_name), s)?;
-        let _ = writeln!(md, "## {}\n", s.label);
-        let _ = writeln!(
-            md,
-            "`{}` at {}x{}, max depth {}. Reference: {}.\n",
-            s.path.display(),
-            s.width,
-            s.height,
-            s.max_depth,
-            s.reference_note
-        );
-        let _ = writeln!(
-            md,
-            "![relMSE against time]({plot_name})\n\nx: {:.2} to {:.2} s; y: relMSE {} to {}.\n",
-            axes.x.0,
-            axes.x.1,
-            fmt_e(axes.y.0),
-            fmt_e(axes.y.1)
-        );
-        let _ = writeln!(
-            md,
-            "| mode | budget s | time s | spp | relMSE mean | min | max | acceptance | efficiency | rank |\n|---|---|---|---|---|---|---|---|---|---|"
-        );
-        for m in sum {
-            for x in m {
-                let rank = ranking(sum, x.budget)
-                    .iter()
-                    .position(|y| y.mode == x.mode)
-                    .map_or(0, |p| p + 1);
-                let acc = x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default();
-                let _ = writeln!(
-                    md,
-                    "| {} | {} | {:.2} | {:.1} | {} | {} | {} | {acc} | {:.3} | {rank} |",
-                    x.mode,
-                    x.budget,
-                    x.seconds,
-                    x.spp,
-                    fmt_e(x.relmse),
-                    fmt_e(x.relmse_min),
-                    fmt_e(x.relmse_max),
-                    x.efficiency,
-                );
-            }
-        }
-        let _ = writeln!(md, "\nRanking by efficiency:\n");
-        for &b in &cfg.times {
-            let r: Vec<String> = ranking(sum, b).iter().map(|x| x.mode.clone()).collect();
-            let _ = writeln!(md, "- {b} s: {}", r.join(" > "));
-        }
-        let _ = writeln!(md, "\n![crops]({crops_name})\n");
-        for (m, seed, e) in &s.failures {
-            let _ = writeln!(md, "- failed: {m} seed {seed}: {e}");
-        }
-    }
-    if scenes
+    md
+}
+
+/// One scene's section: its plot and crop sheet (written beside the report), the table of
+/// every mode at every budget, the ranking at each budget and the runs that failed.
+fn scene_section(cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>]) -> Result<String> {
+    let mut md = String::new();
+    let curves: Vec<Curve> = cfg
+        .modes
         .iter()
-        .any(|s| s.reference_note.starts_with("rendered"))
-    {
+        .zip(sum)
+        .map(|(spec, m)| Curve {
+            label: spec.label(),
+            points: m
+                .iter()
+                .map(|x| (x.seconds, x.relmse, x.relmse_min, x.relmse_max))
+                .collect(),
+        })
+        .collect();
+    let axes = Axes::around(&curves);
+    let plot_name = format!("{}.relmse.svg", s.label);
+    let title = format!("{}: relMSE against time", s.label);
+    plot::plot(&cfg.out.join(&plot_name), &title, &curves, &axes)?;
+    let crops_name = format!("{}.crops.png", s.label);
+    plot::crops(&cfg.out.join(&crops_name), s)?;
+    let _ = writeln!(md, "## {}\n", s.label);
+    let _ = writeln!(
+        md,
+        "`{}` at {}x{}, max depth {}. Reference: {}.\n",
+        s.path.display(),
+        s.width,
+        s.height,
+        s.max_depth,
+        s.reference_note
+    );
+    let _ = writeln!(md, "![relMSE against time]({plot_name})\n");
+    let _ = writeln!(
+        md,
+        "| mode | budget s | time s | spp | relMSE mean | min | max | acceptance | efficiency | rank |\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for x in sum.iter().flatten() {
+        let rank = ranking(sum, x.budget)
+            .iter()
+            .position(|y| y.mode == x.mode)
+            .map_or(0, |p| p + 1);
+        let acc = x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default();
         let _ = writeln!(
             md,
-            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds about the same amount to every mode's expected relMSE: where it dominates (look at the reference column of the crop sheets) the differences between modes are compressed, and the lowest errors are upper bounds."
+            "| {} | {} | {:.2} | {:.1} | {} | {} | {} | {acc} | {:.3} | {rank} |",
+            x.mode,
+            x.budget,
+            x.seconds,
+            x.spp,
+            fmt_e(x.relmse),
+            fmt_e(x.relmse_min),
+            fmt_e(x.relmse_max),
+            x.efficiency,
         );
     }
-    write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))
+    let _ = writeln!(md, "\nRanking by efficiency:\n");
+    for &b in &cfg.times {
+        let r: Vec<String> = ranking(sum, b).iter().map(|x| x.mode.clone()).collect();
+        let _ = writeln!(md, "- {b} s: {}", r.join(" > "));
+    }
+    let _ = writeln!(md, "\n![crops]({crops_name})\n");
+    for (m, seed, e) in &s.failures {
+        let _ = writeln!(md, "- failed: {m} seed {seed}: {e}");
+    }
+    Ok(md)
 }
 
 #[cfg(test)]
