@@ -239,6 +239,13 @@ pub fn fit_reference(width: usize, height: usize, reference: Image) -> Result<Im
     )
 }
 
+/// The relative squared error of value `x` against reference value `r`,
+/// (x - r)^2 / (r^2 + 0.01): relMSE is its mean, the heatmap shows it per pixel. The 0.01
+/// keeps black reference pixels from dominating.
+pub fn rel_sq_err(x: f64, r: f64) -> f64 {
+    (x - r) * (x - r) / (r * r + 0.01)
+}
+
 /// Error metrics of an image against a reference (`mlt compare`).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Comparison {
@@ -269,7 +276,7 @@ pub fn compare(img: &Image, reference: &Image) -> Result<Comparison> {
             mean[c] += x;
             rmean[c] += y;
             se[c] += (x - y) * (x - y);
-            rel += (x - y) * (x - y) / (y * y + 0.01);
+            rel += rel_sq_err(x, y);
             max_abs = max_abs.max((x - y).abs());
         }
     }
@@ -287,13 +294,13 @@ pub fn heatmap(img: &Image, reference: &Image) -> image::RgbImage {
     let mut out = image::RgbImage::new(img.width as u32, img.height as u32);
     for (i, px) in out.pixels_mut().enumerate() {
         let (a, r) = (img.pixels[i], reference.pixels[i]);
-        let e: f32 = a
+        let e = (a
             .to_array()
             .iter()
             .zip(r.to_array())
-            .map(|(x, y)| (x - y) * (x - y) / (y * y + 0.01))
-            .sum::<f32>()
-            / 3.0;
+            .map(|(&x, y)| rel_sq_err(x as f64, y as f64))
+            .sum::<f64>()
+            / 3.0) as f32;
         let t = ((e.max(1e-4).log10() + 4.0) / 4.0).clamp(0.0, 1.0);
         // Black -> blue -> red -> yellow -> white.
         let ramp = [

@@ -525,3 +525,71 @@ fn quiet_silences_veach_warnings() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(stderr(&o), "", "--quiet prints nothing");
 }
+
+/// The summary after an MLT render names its acceptance as the mode has it: pssmlt small and
+/// large steps; veach, which has no large steps, one overall acceptance and no "large".
+#[test]
+fn mlt_summary_names_the_acceptance_the_mode_has() {
+    let d = temp_dir("summary");
+    let f = scenes_dir().join("furnace.toml");
+    let f = f.to_str().unwrap();
+    for (mode, want, unwanted) in [
+        ("pssmlt", "acceptance small ", None),
+        ("veach", "acceptance ", Some("large")),
+    ] {
+        let o = mlt(
+            &[
+                "render",
+                f,
+                "--mode",
+                mode,
+                "--spp",
+                "1",
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--bootstrap",
+                "1000",
+                "--chains",
+                "8",
+            ],
+            &d,
+        );
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(0), "{e}");
+        let line = e.lines().find(|l| l.starts_with("mlt: b = ")).expect(&e);
+        assert!(line.contains(want), "{mode}: '{want}' in {line}");
+        if let Some(u) = unwanted {
+            assert!(!line.contains(u), "{mode}: no '{u}' in {line}");
+        }
+    }
+}
+
+/// `mlt compare` averages a reference of an integer multiple of the image's size down to it
+/// (and says so); another size is bad input, one line naming the reference.
+#[test]
+fn compare_fits_the_reference() {
+    let d = temp_dir("compare-fit");
+    for (name, size) in [("a.exr", "8"), ("b.exr", "16"), ("c.exr", "12")] {
+        let o = mlt(
+            &[
+                "render", "--quiet", "--spp", "1", "--width", size, "--height", size, "-o", name,
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let o = mlt(&["compare", "a.exr", "b.exr"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("averaged down 2x2 to 8x8"),
+        "{}",
+        stderr(&o)
+    );
+    let o = mlt(&["compare", "a.exr", "c.exr"], &d);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("c.exr") && e.contains("12x12"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+}
