@@ -293,3 +293,44 @@ fn bench_bad_input_exits_2() {
         assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
     }
 }
+
+/// Without `--reference` the bench renders one with bdpt and caches it under a key of its
+/// inputs and settings: a second run reads it back, a different budget renders a new one.
+#[test]
+fn bench_caches_rendered_references() {
+    let d = temp_dir("bench-cache");
+    let f = furnace();
+    let run = |times: &str| {
+        let o = mlt(
+            &[
+                "bench",
+                &f,
+                "--modes",
+                "pt",
+                "--times",
+                times,
+                "--seeds",
+                "1",
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--reference-factor",
+                "1",
+                "--out",
+                "out",
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        std::fs::read_to_string(d.join("out/report.md")).unwrap()
+    };
+    let cached = |report: &str| report.contains("; cached in `cache/furnace-");
+    let cache_files = || std::fs::read_dir(d.join("out/cache")).unwrap().count();
+    assert!(!cached(&run("0.2")), "first run renders");
+    assert_eq!(cache_files(), 1);
+    assert!(cached(&run("0.2")), "second run reads the cache");
+    assert_eq!(cache_files(), 1);
+    assert!(!cached(&run("0.3")), "another budget, another reference");
+    assert_eq!(cache_files(), 2);
+}

@@ -12,9 +12,9 @@ pub struct BenchArgs {
     /// Scene files (.toml or .xml).
     #[arg(required = true)]
     pub scenes: Vec<PathBuf>,
-    /// Modes with optional parameters: mode[:key=value[;key=value]],... (keys: the mode's
-    /// render flags, e.g. large-step, small-step, bootstrap, chains, mutations, direct,
-    /// max-depth).
+    /// Modes with optional parameters: mode[:key=value[;key=value]],... (keys: the render
+    /// flags of `mlt render` that apply to the mode, without dashes, e.g. max-depth, filter,
+    /// large-step, small-step, bootstrap, chains, kelemen-weights=true, mutations, direct).
     #[arg(long, default_value = "pt,bdpt,pssmlt,mmlt,veach")]
     pub modes: String,
     /// Time budgets in seconds.
