@@ -491,6 +491,15 @@ fn quiet_silences_scene_warnings() {
     assert_eq!(stderr(&quiet), "", "--quiet prints nothing");
 }
 
+/// `mlt render` of the furnace in MLT `mode` at 8x8 with a small bootstrap and few chains.
+fn tiny_mlt_render(mode: &str) -> Vec<String> {
+    let f = scenes_dir().join("furnace.toml");
+    let mut args = vec!["render".to_string(), f.to_string_lossy().into_owned()];
+    let rest = format!("--mode {mode} --spp 1 --width 8 --height 8 --bootstrap 1000 --chains 8");
+    args.extend(rest.split(' ').map(String::from));
+    args
+}
+
 /// veach switching off a mutation that cannot apply to the scene (the furnace: multichain)
 /// says so, but not under `--quiet`. Passes once src/veach
 /// reports it through `log::warn!` instead of `eprintln!`.
@@ -498,24 +507,8 @@ fn quiet_silences_scene_warnings() {
 #[ignore = "TODO(merge): passes once src/veach warns through log::warn!; remove this line then"]
 fn quiet_silences_veach_warnings() {
     let d = temp_dir("quiet-veach");
-    let f = scenes_dir().join("furnace.toml");
-    let f = f.to_str().unwrap();
-    let args = [
-        "render",
-        f,
-        "--mode",
-        "veach",
-        "--spp",
-        "1",
-        "--width",
-        "8",
-        "--height",
-        "8",
-        "--bootstrap",
-        "1000",
-        "--chains",
-        "8",
-    ];
+    let args = tiny_mlt_render("veach");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let loud = mlt(&args, &d);
     assert_eq!(loud.status.code(), Some(0), "{}", stderr(&loud));
     assert!(stderr(&loud).contains("switched off"), "{}", stderr(&loud));
@@ -531,31 +524,12 @@ fn quiet_silences_veach_warnings() {
 #[test]
 fn mlt_summary_names_the_acceptance_the_mode_has() {
     let d = temp_dir("summary");
-    let f = scenes_dir().join("furnace.toml");
-    let f = f.to_str().unwrap();
     for (mode, want, unwanted) in [
         ("pssmlt", "acceptance small ", None),
         ("veach", "acceptance ", Some("large")),
     ] {
-        let o = mlt(
-            &[
-                "render",
-                f,
-                "--mode",
-                mode,
-                "--spp",
-                "1",
-                "--width",
-                "8",
-                "--height",
-                "8",
-                "--bootstrap",
-                "1000",
-                "--chains",
-                "8",
-            ],
-            &d,
-        );
+        let args = tiny_mlt_render(mode);
+        let o = mlt(&args.iter().map(String::as_str).collect::<Vec<_>>(), &d);
         let e = stderr(&o);
         assert_eq!(o.status.code(), Some(0), "{e}");
         let line = e.lines().find(|l| l.starts_with("mlt: b = ")).expect(&e);
