@@ -14,7 +14,8 @@
 //!   (path-space MLT), the two Metropolis spaces over the shared [`metropolis`] machinery
 //!   (bootstrap samples, chain groups, rounds, film scale, statistics);
 //! - [`render`]: the only place that names every mode; its settings and output;
-//! - above the library: [`stats`] (the stats file), [`info`], [`image_io`], [`bench`] (the
+//! - above the library: [`stats`] (the stats file), [`info`], [`image_io`], [`app`] (what
+//!   the command lines share: scene loading, the render flags, the logger), [`bench`] (the
 //!   time-vs-error harness) and [`cli`].
 //!
 //! Data flow: CLI -> [`render::RenderSettings`] -> scene load -> BVH -> algorithm -> film
@@ -23,6 +24,7 @@
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod app;
 pub mod bdpt;
 pub mod bench;
 pub mod bsdf;

@@ -169,7 +169,8 @@ fn snapshots_leave_the_final_image_unchanged() {
 
 /// A tiny bench: one scene, two modes (one with parameters), budgets 0.4 and 0.8 s, one
 /// seed, 16x16, with a given 32x32 reference (averaged down): the CSV has one row per mode
-/// and budget with every column, the report names the modes and its plot, the pictures exist.
+/// and budget with every column, the report names the modes and its plot, the plot is
+/// labelled, the crops exist.
 #[test]
 fn bench_writes_results_report_and_plot() {
     let d = temp_dir("bench");
@@ -234,15 +235,27 @@ fn bench_writes_results_report_and_plot() {
     assert_eq!(rows[2][col("parameters")], "bootstrap=2000;chains=32");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [
-        "furnace.relmse.png",
+        "furnace.relmse.svg",
         "furnace.crops.png",
         "| pt |",
         "pssmlt:bootstrap",
     ] {
         assert!(report.contains(needle), "{needle} in:\n{report}");
     }
-    let plot = image::open(out.join("furnace.relmse.png")).expect("plot is a PNG");
-    assert_eq!((plot.width(), plot.height()), (640, 440));
+    // The plot is SVG with its words as text: title, axis names, tick labels, legend.
+    let plot = std::fs::read_to_string(out.join("furnace.relmse.svg")).unwrap();
+    assert!(plot.starts_with("<svg ") && plot.trim_end().ends_with("</svg>"));
+    for needle in [
+        ">furnace: relMSE against time</text>",
+        ">time (s)</text>",
+        ">relMSE</text>",
+        ">0.5</text>",
+        ">pt</text>",
+        ">pssmlt:bootstrap=2000;chains=32</text>",
+    ] {
+        assert!(plot.contains(needle), "{needle} in:\n{plot}");
+    }
+    assert_eq!(plot.matches("<polyline").count(), 2, "a curve per mode");
     assert!(image::open(out.join("furnace.crops.png")).is_ok());
 }
 
@@ -261,6 +274,11 @@ fn bench_bad_input_exits_2() {
             vec![f.as_str(), "--modes", "pssmlt:large-step=2"],
             "large-step",
         ),
+        (
+            vec![f.as_str(), "--modes", "pssmlt:chains=many"],
+            "--chains",
+        ),
+        (vec![f.as_str(), "--modes", "pssmlt:nope=1"], "nope"),
         (vec!["missing.toml", "--modes", "pt"], "missing.toml"),
         (vec![f.as_str(), "--times", "0,1"], "--times"),
         (vec![f.as_str(), "--reference", "other=x.exr"], "other"),
@@ -274,4 +292,45 @@ fn bench_bad_input_exits_2() {
         assert!(!e.contains("panicked"), "{e}");
         assert_eq!(e.trim().lines().count(), 1, "one line: {e}");
     }
+}
+
+/// Without `--reference` the bench renders one with bdpt and caches it under a key of its
+/// inputs and settings: a second run reads it back, a different budget renders a new one.
+#[test]
+fn bench_caches_rendered_references() {
+    let d = temp_dir("bench-cache");
+    let f = furnace();
+    let run = |times: &str| {
+        let o = mlt(
+            &[
+                "bench",
+                &f,
+                "--modes",
+                "pt",
+                "--times",
+                times,
+                "--seeds",
+                "1",
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--reference-factor",
+                "1",
+                "--out",
+                "out",
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        std::fs::read_to_string(d.join("out/report.md")).unwrap()
+    };
+    let cached = |report: &str| report.contains("; cached in `cache/furnace-");
+    let cache_files = || std::fs::read_dir(d.join("out/cache")).unwrap().count();
+    assert!(!cached(&run("0.2")), "first run renders");
+    assert_eq!(cache_files(), 1);
+    assert!(cached(&run("0.2")), "second run reads the cache");
+    assert_eq!(cache_files(), 1);
+    assert!(!cached(&run("0.3")), "another budget, another reference");
+    assert_eq!(cache_files(), 2);
 }

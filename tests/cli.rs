@@ -459,3 +459,110 @@ fn compare_reports_and_gates() {
     let o = mlt(&["compare", "a.exr", "missing.exr"], &d);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// The library's warnings reach stderr through the log, and `--quiet` silences them: a
+/// Mitsuba scene with an unsupported emitter warns (file, line, "warning") unless quiet.
+#[test]
+fn quiet_silences_scene_warnings() {
+    let d = temp_dir("quiet-warnings");
+    write(
+        &d,
+        "m.xml",
+        r#"<scene version="3.0.0">
+  <sensor type="perspective"><float name="fov" value="40"/>
+    <transform name="to_world"><lookat origin="0,0,3" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
+  </sensor>
+  <emitter type="envmap"><string name="filename" value="sky.exr"/></emitter>
+  <shape type="rectangle"><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+</scene>
+"#,
+    );
+    let loud = mlt(&["render", "m.xml", "--spp", "1"], &d);
+    assert_eq!(loud.status.code(), Some(0), "{}", stderr(&loud));
+    let e = stderr(&loud);
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("m.xml:6: warning: emitter")),
+        "the warning, worded once: {e}"
+    );
+    let quiet = mlt(&["render", "m.xml", "--spp", "1", "--quiet"], &d);
+    assert_eq!(quiet.status.code(), Some(0), "{}", stderr(&quiet));
+    assert_eq!(stderr(&quiet), "", "--quiet prints nothing");
+}
+
+/// `mlt render` of the furnace in MLT `mode` at 8x8 with a small bootstrap and few chains.
+fn tiny_mlt_render(mode: &str) -> Vec<String> {
+    let f = scenes_dir().join("furnace.toml");
+    let mut args = vec!["render".to_string(), f.to_string_lossy().into_owned()];
+    let rest = format!("--mode {mode} --spp 1 --width 8 --height 8 --bootstrap 1000 --chains 8");
+    args.extend(rest.split(' ').map(String::from));
+    args
+}
+
+/// veach switching off a mutation that cannot apply to the scene (the furnace: multichain)
+/// says so, but not under `--quiet`. Passes once src/veach
+/// reports it through `log::warn!` instead of `eprintln!`.
+#[test]
+fn quiet_silences_veach_warnings() {
+    let d = temp_dir("quiet-veach");
+    let args = tiny_mlt_render("veach");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let loud = mlt(&args, &d);
+    assert_eq!(loud.status.code(), Some(0), "{}", stderr(&loud));
+    assert!(stderr(&loud).contains("switched off"), "{}", stderr(&loud));
+    let mut quiet = args.to_vec();
+    quiet.push("--quiet");
+    let o = mlt(&quiet, &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(stderr(&o), "", "--quiet prints nothing");
+}
+
+/// The summary after an MLT render names its acceptance as the mode has it: pssmlt small and
+/// large steps; veach, which has no large steps, one overall acceptance and no "large".
+#[test]
+fn mlt_summary_names_the_acceptance_the_mode_has() {
+    let d = temp_dir("summary");
+    for (mode, want, unwanted) in [
+        ("pssmlt", "acceptance small ", None),
+        ("veach", "acceptance ", Some("large")),
+    ] {
+        let args = tiny_mlt_render(mode);
+        let o = mlt(&args.iter().map(String::as_str).collect::<Vec<_>>(), &d);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(0), "{e}");
+        let line = e.lines().find(|l| l.starts_with("mlt: b = ")).expect(&e);
+        assert!(line.contains(want), "{mode}: '{want}' in {line}");
+        if let Some(u) = unwanted {
+            assert!(!line.contains(u), "{mode}: no '{u}' in {line}");
+        }
+    }
+}
+
+/// `mlt compare` averages a reference of an integer multiple of the image's size down to it
+/// (and says so); another size is bad input, one line naming the reference.
+#[test]
+fn compare_fits_the_reference() {
+    let d = temp_dir("compare-fit");
+    for (name, size) in [("a.exr", "8"), ("b.exr", "16"), ("c.exr", "12")] {
+        let o = mlt(
+            &[
+                "render", "--quiet", "--spp", "1", "--width", size, "--height", size, "-o", name,
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let o = mlt(&["compare", "a.exr", "b.exr"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("averaged down 2x2 to 8x8"),
+        "{}",
+        stderr(&o)
+    );
+    let o = mlt(&["compare", "a.exr", "c.exr"], &d);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("c.exr") && e.contains("12x12"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+}

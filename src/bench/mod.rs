@@ -7,9 +7,10 @@
 //! scene by efficiency 1 / (relMSE x time) at each budget.
 //!
 //! References: `--reference SCENE=REF.exr`, or rendered by `bdpt` for a multiple of the
-//! largest budget and cached in `DIR/cache/` under a hash of the scene file's content, the
-//! resolution, the maximum depth and the reference's time.
+//! largest budget and cached in `DIR/cache/` under a hash of the files the scene read, the
+//! renderer's version, the resolution and the reference's settings ([`cache::key`]).
 
+pub mod cache;
 pub mod cli;
 pub mod modes;
 pub mod plot;
@@ -19,15 +20,12 @@ use crate::driver::snapshot::Snapshot;
 use crate::error::InputError;
 use crate::image_io::{self, Image};
 use crate::render;
-use crate::render::{Mode, RenderSettings};
+use crate::render::Mode;
 use crate::scene::Scene;
 pub use modes::{ModeSpec, parse_modes};
-use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Samples per pixel asked for: large enough that the time budget always ends the render.
-use crate::render::UNBOUNDED_SPP;
 /// Seed of rendered references: apart from the bench seeds, so their noise is independent.
 const REFERENCE_SEED: u64 = 0x5EF_E7E7CE;
 
@@ -104,7 +102,7 @@ pub fn scene_label(path: &Path) -> String {
 }
 
 fn load(path: &Path, cfg: &BenchConfig) -> Result<Scene, BenchError> {
-    let mut scene = crate::cli::load_with(Some(path), &[], true)?;
+    let mut scene = crate::app::load::load(Some(path))?;
     // One side given: the other keeps the scene's aspect ratio.
     let (sw, sh) = (scene.camera.width as f64, scene.camera.height as f64);
     let size = match (cfg.width, cfg.height) {
@@ -117,26 +115,6 @@ fn load(path: &Path, cfg: &BenchConfig) -> Result<Scene, BenchError> {
         scene.set_resolution(w, h);
     }
     Ok(scene)
-}
-
-/// The settings of one run of `spec` at `seed`, before its parameters.
-fn base_settings(scene: &Scene, cfg: &BenchConfig, seed: u64, time: f64) -> RenderSettings {
-    RenderSettings {
-        mode: Mode::Pt,
-        spp: UNBOUNDED_SPP,
-        time: Some(time),
-        seed,
-        threads: cfg.threads,
-        max_depth: scene.defaults.max_depth,
-        filter: scene.defaults.filter,
-        bdpt: Default::default(),
-        metropolis: Default::default(),
-        pssmlt: Default::default(),
-        veach: crate::veach::VeachSettings {
-            check: false,
-            ..Default::default()
-        },
-    }
 }
 
 /// Check everything that can be checked before the first render (exit 2 on any of it).
@@ -169,7 +147,7 @@ fn validate(cfg: &BenchConfig) -> Result<Vec<(String, PathBuf, Scene)>, BenchErr
         let scene = load(p, cfg)?;
         let max = *cfg.times.last().expect("checked");
         for m in &cfg.modes {
-            m.apply(&mut base_settings(&scene, cfg, 0, max))
+            m.settings(&scene.defaults, 0, max, cfg.threads)
                 .map_err(|e| BenchError::Input(format!("{}: {e}", p.display())))?;
         }
         scenes.push((label, p.clone(), scene));
@@ -223,14 +201,13 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
         };
         for spec in &cfg.modes {
             for seed in 0..cfg.seeds {
-                let mut s = base_settings(scene, &cfg, seed, max);
-                spec.apply(&mut s)?;
+                let s = spec.settings(&scene.defaults, seed, max, cfg.threads)?;
                 let out = match pool
                     .install(|| render::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times))
                 {
                     Ok(o) => o,
                     Err(e) => {
-                        eprintln!("{label} {} seed {seed}: failed: {e}", spec.label());
+                        log::warn!("{label} {} seed {seed}: failed: {e}", spec.label());
                         res.failures.push((spec.label(), seed, e));
                         continue;
                     }
@@ -278,18 +255,6 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
     report::write_all(&cfg, &rows, &results).map_err(|e| BenchError::Failed(format!("{e:#}")))
 }
 
-/// The cache key of a rendered reference.
-fn cache_key(path: &Path, scene: &Scene, seconds: f64) -> Result<String, BenchError> {
-    let text = std::fs::read(path)
-        .map_err(|e| BenchError::Input(format!("{}: cannot read: {e}", path.display())))?;
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    text.hash(&mut h);
-    (scene.camera.width, scene.camera.height).hash(&mut h);
-    scene.defaults.max_depth.hash(&mut h);
-    seconds.to_bits().hash(&mut h);
-    Ok(format!("{:016x}", h.finish()))
-}
-
 /// The scene's reference at its (bench) resolution, and a note on where it came from.
 fn reference(
     cfg: &BenchConfig,
@@ -310,7 +275,16 @@ fn reference(
         return Ok((img, format!("given: `{}`", r.display())));
     }
     let seconds = cfg.reference_factor * cfg.times.last().expect("validated");
-    let key = cache_key(path, scene, seconds)?;
+    let s = ModeSpec::plain(Mode::Bdpt).settings(
+        &scene.defaults,
+        REFERENCE_SEED,
+        seconds,
+        cfg.threads,
+    )?;
+    // TODO(merge): scene.inputs (every file the loader read), not the scene file alone.
+    let inputs = [path.to_path_buf()];
+    let key = cache::key(&inputs, &s, scene.camera.width, scene.camera.height)
+        .map_err(|e| BenchError::Input(e.to_string()))?;
     let file = cfg.out.join("cache").join(format!("{label}-{key}.exr"));
     let note = format!(
         "rendered by bdpt for {seconds:.0} s ({}x the largest budget, seed {REFERENCE_SEED:#x}) at {w}x{h}, max depth {}",
@@ -327,8 +301,6 @@ fn reference(
     }
     eprintln!("{label}: rendering the reference (bdpt, {seconds:.0} s)");
     let t0 = Instant::now();
-    let mut s = base_settings(scene, cfg, REFERENCE_SEED, seconds);
-    s.mode = Mode::Bdpt;
     let out = pool
         .install(|| render::render(scene, &s, &|_, _| {}))
         .map_err(|e| BenchError::Failed(format!("{label}: reference: {e}")))?;

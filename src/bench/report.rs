@@ -2,7 +2,7 @@
 //! crop sheets, and `report.md` (the machine, the command, the references, a table per
 //! scene and the ranking of the modes by efficiency 1 / (relMSE x time) at each budget).
 
-use super::plot::{self, Axes, Curve, PALETTE};
+use super::plot::{self, Axes, Curve};
 use super::{BenchConfig, Row, SceneResult};
 use crate::image_io::write_atomically;
 use anyhow::Result;
@@ -11,46 +11,69 @@ use std::fmt::Write as _;
 /// The header of `results.csv`.
 pub const CSV_HEADER: &str = "scene,mode,parameters,seed,budget,seconds,samples,spp,rays,shadow_rays,mean_r,mean_g,mean_b,rmse_r,rmse_g,rmse_b,relmse,acceptance";
 
-/// A CSV field, quoted when it holds a comma or a quote.
-fn field(s: &str) -> String {
-    if s.contains([',', '"']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
+/// One line of `results.csv`; the field names are the header ([`CSV_HEADER`]). Numbers are
+/// written at the precision the report shows, so they go in as formatted text.
+#[derive(serde::Serialize)]
+struct CsvRow<'a> {
+    scene: &'a str,
+    mode: &'static str,
+    parameters: String,
+    seed: u64,
+    budget: String,
+    seconds: String,
+    samples: u64,
+    spp: String,
+    rays: u64,
+    shadow_rays: u64,
+    mean_r: String,
+    mean_g: String,
+    mean_b: String,
+    rmse_r: String,
+    rmse_g: String,
+    rmse_b: String,
+    relmse: String,
+    /// Empty for pt and bdpt.
+    acceptance: String,
+}
+
+impl<'a> CsvRow<'a> {
+    fn new(r: &'a Row) -> Self {
+        let (s, c) = (&r.snapshot, &r.comparison);
+        let f6 = |v: f64| format!("{v:.6}");
+        CsvRow {
+            scene: &r.scene,
+            mode: r.mode.mode.name(),
+            parameters: r.mode.parameters(),
+            seed: r.seed,
+            budget: s.budget.to_string(),
+            seconds: format!("{:.4}", s.seconds),
+            samples: s.samples,
+            spp: format!("{:.3}", s.spp),
+            rays: s.rays,
+            shadow_rays: s.shadow_rays,
+            mean_r: f6(c.mean[0]),
+            mean_g: f6(c.mean[1]),
+            mean_b: f6(c.mean[2]),
+            rmse_r: f6(c.rmse[0]),
+            rmse_g: f6(c.rmse[1]),
+            rmse_b: f6(c.rmse[2]),
+            relmse: format!("{:.6e}", c.relmse),
+            acceptance: s.acceptance.map(|a| format!("{a:.4}")).unwrap_or_default(),
+        }
     }
 }
 
-/// `results.csv`.
-pub fn csv(rows: &[Row]) -> String {
-    let mut out = String::from(CSV_HEADER);
-    out.push('\n');
-    for r in rows {
-        let (s, c) = (&r.snapshot, &r.comparison);
-        let acc = s.acceptance.map(|a| format!("{a:.4}")).unwrap_or_default();
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{:.4},{},{:.3},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{}",
-            field(&r.scene),
-            r.mode.mode.name(),
-            field(&r.mode.parameters()),
-            r.seed,
-            s.budget,
-            s.seconds,
-            s.samples,
-            s.spp,
-            s.rays,
-            s.shadow_rays,
-            c.mean[0],
-            c.mean[1],
-            c.mean[2],
-            c.rmse[0],
-            c.rmse[1],
-            c.rmse[2],
-            c.relmse,
-            acc
-        );
+/// `results.csv`: [`CSV_HEADER`], then one line per row.
+pub fn csv(rows: &[Row]) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    if rows.is_empty() {
+        // Serde writes the header with the first record; without one, write it alone.
+        w.write_record(CSV_HEADER.split(','))?;
     }
-    out
+    for r in rows {
+        w.serialize(CsvRow::new(r))?;
+    }
+    Ok(String::from_utf8(w.into_inner()?)?)
 }
 
 /// The seeds of one (scene, mode, budget), summarised.
@@ -144,8 +167,31 @@ fn fmt_e(v: f64) -> String {
 /// Write `results.csv`, the pictures and `report.md` into the bench's folder.
 pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<()> {
     let dir = &cfg.out;
-    let text = csv(rows);
+    let text = csv(rows)?;
     write_atomically(&dir.join("results.csv"), |t| Ok(std::fs::write(t, &text)?))?;
+    let all: Vec<_> = scenes
+        .iter()
+        .map(|s| (s, summarise(cfg, rows, &s.label)))
+        .collect();
+    let mut md = introduction(cfg, &all);
+    for (s, sum) in &all {
+        md.push_str(&scene_section(cfg, s, sum)?);
+    }
+    if scenes
+        .iter()
+        .any(|s| s.reference_note.starts_with("rendered"))
+    {
+        let _ = writeln!(
+            md,
+            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds about the same amount to every mode's expected relMSE: where it dominates (look at the reference column of the crop sheets) the differences between modes are compressed, and the lowest errors are upper bounds."
+        );
+    }
+    write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))
+}
+
+/// The report's opening: the command, the machine and the method, the headline table (the
+/// three most efficient modes per scene at the largest budget), and how to read the pictures.
+fn introduction(cfg: &BenchConfig, all: &[(&SceneResult, Vec<Vec<Summary>>)]) -> String {
     let mut md = String::new();
     let threads = if cfg.threads == 0 {
         "one per core".to_string()
@@ -164,11 +210,7 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
     let last = *cfg.times.last().unwrap_or(&0.0);
     let _ = writeln!(md, "## Headline: the most efficient mode at {last} s\n");
     let _ = writeln!(md, "| scene | 1st | 2nd | 3rd |\n|---|---|---|---|");
-    let all: Vec<_> = scenes
-        .iter()
-        .map(|s| (s, summarise(cfg, rows, &s.label)))
-        .collect();
-    for (s, sum) in &all {
+    for (s, sum) in all {
         let r = ranking(sum, last);
         let cell = |i: usize| {
             r.get(i)
@@ -184,98 +226,142 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
             cell(2)
         );
     }
-    let legend: Vec<String> = cfg
-        .modes
-        .iter()
-        .enumerate()
-        .map(|(i, m)| format!("{} = {}", PALETTE[i % PALETTE.len()].0, m.label()))
-        .collect();
     let _ = writeln!(
         md,
-        "\nPlots: relMSE against seconds, both logarithmic, no text in the image: dark grey lines at each power of ten, light grey at 2 and 5 times it; the frame spans the ranges given under each plot (time: 0.8x the first point to 1.25x the last; relMSE: whole decades). A line joins the means over seeds, the bars span min to max. Colours: {}.\n",
-        legend.join(", ")
+        "\nPlots (SVG): relMSE against seconds, both logarithmic, one colour per mode as the legend says; gridlines at each power of ten (labelled) and at 2 and 5 times it. A line joins the means over seeds, the bars span min to max.\n"
     );
     let _ = writeln!(
         md,
         "Crop sheets: columns the reference, then each mode in order (seed 0); rows the image and its relative-squared-error heatmap (log scale, 1e-4 black to 1 white, as `mlt compare --heatmap`) at {} s, then the same at {last} s.\n",
         cfg.times.first().unwrap_or(&0.0)
     );
-    for (s, sum) in &all {
-        let curves: Vec<Curve> = sum
-            .iter()
-            .map(|m| Curve {
-                points: m
-                    .iter()
-                    .map(|x| (x.seconds, x.relmse, x.relmse_min, x.relmse_max))
-                    .collect(),
-            })
-            .collect();
-        let axes = Axes::around(&curves);
-        let plot_name = format!("{}.relmse.png", s.label);
-        plot::plot(&dir.join(&plot_name), &curves, &axes)?;
-        let crops_name = format!("{}.crops.png", s.label);
-        plot::crops(&dir.join(&crops_name), s)?;
-        let _ = writeln!(md, "## {}\n", s.label);
-        let _ = writeln!(
-            md,
-            "`{}` at {}x{}, max depth {}. Reference: {}.\n",
-            s.path.display(),
-            s.width,
-            s.height,
-            s.max_depth,
-            s.reference_note
-        );
-        let _ = writeln!(
-            md,
-            "![relMSE against time]({plot_name})\n\nx: {:.2} to {:.2} s; y: relMSE {} to {}.\n",
-            axes.x.0,
-            axes.x.1,
-            fmt_e(axes.y.0),
-            fmt_e(axes.y.1)
-        );
-        let _ = writeln!(
-            md,
-            "| mode | budget s | time s | spp | relMSE mean | min | max | acceptance | efficiency | rank |\n|---|---|---|---|---|---|---|---|---|---|"
-        );
-        for m in sum {
-            for x in m {
-                let rank = ranking(sum, x.budget)
-                    .iter()
-                    .position(|y| y.mode == x.mode)
-                    .map_or(0, |p| p + 1);
-                let acc = x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default();
-                let _ = writeln!(
-                    md,
-                    "| {} | {} | {:.2} | {:.1} | {} | {} | {} | {acc} | {:.3} | {rank} |",
-                    x.mode,
-                    x.budget,
-                    x.seconds,
-                    x.spp,
-                    fmt_e(x.relmse),
-                    fmt_e(x.relmse_min),
-                    fmt_e(x.relmse_max),
-                    x.efficiency,
-                );
-            }
-        }
-        let _ = writeln!(md, "\nRanking by efficiency:\n");
-        for &b in &cfg.times {
-            let r: Vec<String> = ranking(sum, b).iter().map(|x| x.mode.clone()).collect();
-            let _ = writeln!(md, "- {b} s: {}", r.join(" > "));
-        }
-        let _ = writeln!(md, "\n![crops]({crops_name})\n");
-        for (m, seed, e) in &s.failures {
-            let _ = writeln!(md, "- failed: {m} seed {seed}: {e}");
-        }
-    }
-    if scenes
+    md
+}
+
+/// One scene's section: its plot and crop sheet (written beside the report), the table of
+/// every mode at every budget, the ranking at each budget and the runs that failed.
+fn scene_section(cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>]) -> Result<String> {
+    let mut md = String::new();
+    let curves: Vec<Curve> = cfg
+        .modes
         .iter()
-        .any(|s| s.reference_note.starts_with("rendered"))
-    {
+        .zip(sum)
+        .map(|(spec, m)| Curve {
+            label: spec.label(),
+            points: m
+                .iter()
+                .map(|x| (x.seconds, x.relmse, x.relmse_min, x.relmse_max))
+                .collect(),
+        })
+        .collect();
+    let axes = Axes::around(&curves);
+    let plot_name = format!("{}.relmse.svg", s.label);
+    let title = format!("{}: relMSE against time", s.label);
+    plot::plot(&cfg.out.join(&plot_name), &title, &curves, &axes)?;
+    let crops_name = format!("{}.crops.png", s.label);
+    plot::crops(&cfg.out.join(&crops_name), s)?;
+    let _ = writeln!(md, "## {}\n", s.label);
+    let _ = writeln!(
+        md,
+        "`{}` at {}x{}, max depth {}. Reference: {}.\n",
+        s.path.display(),
+        s.width,
+        s.height,
+        s.max_depth,
+        s.reference_note
+    );
+    let _ = writeln!(md, "![relMSE against time]({plot_name})\n");
+    let _ = writeln!(
+        md,
+        "| mode | budget s | time s | spp | relMSE mean | min | max | acceptance | efficiency | rank |\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for x in sum.iter().flatten() {
+        let rank = ranking(sum, x.budget)
+            .iter()
+            .position(|y| y.mode == x.mode)
+            .map_or(0, |p| p + 1);
+        let acc = x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default();
         let _ = writeln!(
             md,
-            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds about the same amount to every mode's expected relMSE: where it dominates (look at the reference column of the crop sheets) the differences between modes are compressed, and the lowest errors are upper bounds."
+            "| {} | {} | {:.2} | {:.1} | {} | {} | {} | {acc} | {:.3} | {rank} |",
+            x.mode,
+            x.budget,
+            x.seconds,
+            x.spp,
+            fmt_e(x.relmse),
+            fmt_e(x.relmse_min),
+            fmt_e(x.relmse_max),
+            x.efficiency,
         );
     }
-    write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))
+    let _ = writeln!(md, "\nRanking by efficiency:\n");
+    for &b in &cfg.times {
+        let r: Vec<String> = ranking(sum, b).iter().map(|x| x.mode.clone()).collect();
+        let _ = writeln!(md, "- {b} s: {}", r.join(" > "));
+    }
+    let _ = writeln!(md, "\n![crops]({crops_name})\n");
+    for (m, seed, e) in &s.failures {
+        let _ = writeln!(md, "- failed: {m} seed {seed}: {e}");
+    }
+    Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::ModeSpec;
+    use crate::driver::snapshot::Snapshot;
+    use crate::image_io::Comparison;
+    use crate::render::Mode;
+
+    fn row(scene: &str, mode: ModeSpec, acceptance: Option<f64>) -> Row {
+        Row {
+            scene: scene.into(),
+            mode,
+            seed: 2,
+            snapshot: Snapshot {
+                budget: 5.0,
+                seconds: 5.123456,
+                samples: 1234,
+                spp: 1.23456,
+                rays: 99,
+                shadow_rays: 77,
+                acceptance,
+                pixels: Vec::new(),
+            },
+            comparison: Comparison {
+                mean: [0.1, 0.2, 0.3],
+                reference_mean: [0.0; 3],
+                rmse: [0.01, 0.02, 0.03],
+                relmse: 1.5e-3,
+                max_abs_diff: 0.0,
+            },
+        }
+    }
+
+    /// The header is [`CSV_HEADER`] with or without rows, numbers keep their precision, and
+    /// a field with a comma or a quote is quoted (a `--mutations` parameter has commas).
+    #[test]
+    fn csv_keeps_the_header_and_quotes_what_needs_it() {
+        assert_eq!(csv(&[]).unwrap(), format!("{CSV_HEADER}\n"));
+        let veach = ModeSpec {
+            mode: Mode::Veach,
+            params: vec![("mutations".into(), "bidir=1,lens=1".into())],
+        };
+        let text = csv(&[
+            row("a\"b", ModeSpec::plain(Mode::Pt), None),
+            row("c", veach, Some(0.25)),
+        ])
+        .unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], CSV_HEADER);
+        assert_eq!(
+            lines[1],
+            "\"a\"\"b\",pt,,2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,"
+        );
+        assert_eq!(
+            lines[2],
+            "c,veach,\"mutations=bidir=1,lens=1\",2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,0.2500"
+        );
+    }
 }
