@@ -1,5 +1,5 @@
 //! What both Metropolis spaces share, whatever their chain's state (a primary sample vector
-//! in [`crate::pssmlt`], an explicit path in [`crate::veach`]): the bootstrap's samples of b,
+//! in `pssmlt`, an explicit path in `veach`, both above this module): the bootstrap's samples of b,
 //! chains dealt into a fixed number of groups, rounds of mutations, the film's scale, the
 //! snapshots and the statistics.
 //!
