@@ -4,8 +4,10 @@
 
 pub mod builder;
 pub mod bvh;
+pub mod mesh;
 pub mod mitsuba;
 mod obj;
+mod ply;
 pub mod source;
 pub mod toml;
 

@@ -1,6 +1,7 @@
 //! OBJ/MTL loading through tobj, with line numbers in every error (tobj reports none).
 
 use super::builder::SceneBuilder;
+use super::mesh::{MeshOptions, flip_winding};
 use super::source::Source;
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
@@ -189,17 +190,6 @@ fn convert_material(
     })
 }
 
-/// How to read an OBJ's attributes (Mitsuba's `face_normals` and `flip_tex_coords`).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct ObjOptions {
-    /// Ignore vertex normals (flat shading).
-    pub face_normals: bool,
-    /// v -> 1 - v.
-    pub flip_v: bool,
-    /// Reverse every triangle's winding (Mitsuba's `flip_normals`).
-    pub flip_winding: bool,
-}
-
 /// Load the OBJ at `path` into `builder`, transformed by `xf`, its attributes read as `opts`
 /// says. Faces use `material` when given, else their MTL material (a grey diffuse where they
 /// have none). `referrer` is the scene file and line that named the OBJ.
@@ -211,7 +201,7 @@ pub fn load_obj(
     builder: &mut SceneBuilder,
     material: Option<u32>,
     xf: &Mat4,
-    opts: ObjOptions,
+    opts: MeshOptions,
 ) -> InputResult<()> {
     let data = src.read(path, Some(referrer))?;
     let newlines = Cell::new(0);
@@ -323,13 +313,7 @@ pub fn load_obj(
             });
             let mut tri = ([p(idx[0]), p(idx[1]), p(idx[2])], normals, uvs, mat);
             if opts.flip_winding {
-                tri.0.swap(1, 2);
-                if let Some(n) = tri.1.as_mut() {
-                    n.swap(1, 2);
-                }
-                if let Some(t) = tri.2.as_mut() {
-                    t.swap(1, 2);
-                }
+                flip_winding(&mut tri);
             }
             tri
         });

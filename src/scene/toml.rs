@@ -1,8 +1,8 @@
-//! The native scene format: a TOML file naming OBJ/MTL meshes, with optional point and
+//! The native scene format: a TOML file naming OBJ/MTL or PLY meshes, with optional point and
 //! environment lights (documented in the README).
 
 use super::builder::SceneBuilder;
-use super::obj::{ObjOptions, load_obj};
+use super::mesh::{MeshOptions, load_mesh};
 use super::source::Source;
 use super::{RenderDefaults, Scene};
 use crate::bsdf::{ConductorFresnel, Distribution, Microfacet};
@@ -99,6 +99,8 @@ struct MaterialToml {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ShapeToml {
+    /// The mesh file: PLY when its name ends in `.ply`, else OBJ (`mesh` is a synonym).
+    #[serde(alias = "mesh")]
     obj: Spanned<String>,
     material: Option<Spanned<String>>,
     transform: Option<Spanned<TransformToml>>,
@@ -422,14 +424,14 @@ pub fn parse_scene(text: &str, path: &Path, src: &Source) -> InputResult<Scene> 
         };
         let obj_path = src.resolve(path, s.obj.get_ref());
         let line = line_of(text, s.obj.span().start);
-        load_obj(
+        load_mesh(
             src,
             &obj_path,
             (path, line),
             &mut b,
             material,
             &xf,
-            ObjOptions::default(),
+            MeshOptions::default(),
         )?;
     }
     for light in &doc.light {

@@ -3,7 +3,7 @@
 //! Supported: `<default>` with `$name` substitution (and `-D name=value` overrides), `<ref>`,
 //! `twosided`, sensors `perspective` / `thinlens` (`fov`, `fov_axis`, `to_world` as
 //! `matrix` / `lookat` / `translate` / `rotate` / `scale`, film `width`/`height`, `rfilter`
-//! box / tent / gaussian), shapes `obj`, `rectangle`, `cube`, `sphere`, `disk` (`to_world`,
+//! box / tent / gaussian), shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`, `disk` (`to_world`,
 //! `flip_normals`, `face_normals`, `flip_tex_coords`), BSDFs `diffuse` (rgb reflectance),
 //! `dielectric` (`int_ior` / `ext_ior`), `conductor` (as a mirror of its
 //! `specular_reflectance`), `area` emitters on shapes, and top-level `point` and `constant`
@@ -21,7 +21,9 @@ use crate::error::{InputError, InputResult};
 use crate::filter::FilterKind;
 use crate::material::Material;
 use crate::scene::builder::SceneBuilder;
-use crate::scene::obj::{ObjOptions, load_obj};
+use crate::scene::mesh::{MeshOptions, flip_winding};
+use crate::scene::obj::load_obj;
+use crate::scene::ply::load_ply;
 use crate::scene::source::Source;
 use crate::scene::{RenderDefaults, Scene};
 use crate::settings::MAX_DEPTH;
@@ -214,18 +216,25 @@ pub fn parse_scene(
                 let m = cx.to_world(n)?;
                 let flip = cx.boolean(n, "flip_normals", false);
                 match kind.as_str() {
-                    "obj" => {
+                    "obj" | "ply" => {
                         let file = cx
                             .prop(n, "filename")
                             .and_then(|p| cx.attr(p, "value"))
-                            .ok_or_else(|| cx.err(n, "obj shape needs a filename"))?;
-                        let opts = ObjOptions {
+                            .ok_or_else(|| cx.err(n, format!("{kind} shape needs a filename")))?;
+                        let opts = MeshOptions {
                             face_normals: cx.boolean(n, "face_normals", false),
-                            flip_v: cx.boolean(n, "flip_tex_coords", true),
+                            // flip_tex_coords is the OBJ plugin's alone (Mitsuba addresses
+                            // bitmaps v down, as PLY exporters write them).
+                            flip_v: kind == "obj" && cx.boolean(n, "flip_tex_coords", true),
                             flip_winding: flip,
                         };
                         let p = src.resolve(path, &file);
-                        load_obj(src, &p, (path, cx.line(n)), &mut b, Some(mid), &m, opts)?;
+                        let referrer = (path, cx.line(n));
+                        if kind == "obj" {
+                            load_obj(src, &p, referrer, &mut b, Some(mid), &m, opts)?;
+                        } else {
+                            load_ply(src, &p, referrer, &mut b, Some(mid), &m, opts)?;
+                        }
                     }
                     "rectangle" | "cube" | "disk" | "sphere" => {
                         let (center, radius) = if kind == "sphere" {
@@ -239,15 +248,7 @@ pub fn parse_scene(
                         };
                         let mut tris = builtin(&kind, mid, center, radius);
                         if flip {
-                            for t in &mut tris {
-                                t.0.swap(1, 2);
-                                if let Some(nn) = t.1.as_mut() {
-                                    nn.swap(1, 2);
-                                }
-                                if let Some(uv) = t.2.as_mut() {
-                                    uv.swap(1, 2);
-                                }
-                            }
+                            tris.iter_mut().for_each(flip_winding);
                         }
                         if kind != "sphere" {
                             // Flat shapes shade with their geometric normal.

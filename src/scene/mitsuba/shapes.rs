@@ -1,11 +1,9 @@
 //! Mitsuba's built-in shapes (`rectangle`, `cube`, `disk`, `sphere`) as triangles in object
 //! space, front faces counter-clockwise.
 
+use crate::scene::mesh::Tri;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
-
-/// A triangle as the scene builder takes it: positions, normals, uvs, material.
-pub type Tri = ([Vec3; 3], Option<[Vec3; 3]>, Option<[Vec2; 3]>, u32);
 
 fn quad(p: [Vec3; 4], n: Vec3, mat: u32, out: &mut Vec<Tri>) {
     let uv = [
