@@ -71,6 +71,15 @@ pub fn summary(scene: &Scene) -> String {
             .map(|n| format!(": {n}"))
             .unwrap_or_default()
     ));
+    line(format!(
+        "integrator   {}",
+        match (scene.integrator, &scene.integrator_name) {
+            (Some(i), Some(n)) => format!("{} (the scene's {n})", i.mode_name()),
+            (Some(i), None) => format!("{} (the scene's)", i.mode_name()),
+            (None, Some(n)) => format!("none (the scene's {n} is not one of ours)"),
+            (None, None) => "none (the scene names none)".to_string(),
+        }
+    ));
     line(format!("spp          {}", d.spp));
     line(format!("filter       {:?}", d.filter).to_lowercase());
     let f = &scene.features;

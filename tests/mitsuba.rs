@@ -5,6 +5,7 @@ mod common;
 
 use common::*;
 use mlt::filter::FilterKind;
+use mlt::scene::SceneIntegrator;
 use mlt::scene::mitsuba::{load_scene as load_xml, parse_scene};
 use mlt::scene::source::Source;
 use mlt::scene::toml::load_scene;
@@ -137,4 +138,101 @@ fn one_sided_bsdf_is_black_from_behind() {
         r#"<bsdf type="twosided">{diffuse}</bsdf>"#
     )));
     assert!(two > 0.01, "twosided: {two}");
+}
+
+/// A small lit scene with `integrator` (an `<integrator>` element, or nothing) at its top.
+fn integrator_scene(integrator: &str) -> mlt::scene::Scene {
+    let text = format!(
+        r#"<scene version="3.0.0">
+  {integrator}
+  <sensor type="perspective">
+    <transform name="to_world"><lookat origin="0, 0, 3" target="0, 0, 0" up="0, 1, 0"/></transform>
+  </sensor>
+  <shape type="rectangle">
+    <emitter type="area"><rgb name="radiance" value="1"/></emitter>
+  </shape>
+</scene>"#
+    );
+    let (scene, warnings) =
+        parse_scene(&text, &scenes_dir().join("i.xml"), &Source::Disk, &[]).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    scene
+}
+
+/// Mitsuba's integrator types map to our modes by what they compute; another type requests
+/// none, without a warning, and the scene still says what it named; the depth is read as
+/// before whichever it is.
+#[test]
+fn the_scene_requests_its_integrator() {
+    for (kind, mode) in [
+        ("path", Some("pt")),
+        ("volpath", Some("pt")),
+        ("volpath_simple", Some("pt")),
+        ("bdpt", Some("bdpt")),
+        ("pssmlt", Some("pssmlt")),
+        ("mlt", Some("veach")),
+        ("direct", None),
+        ("path_guiding_integrator", None),
+    ] {
+        let s = integrator_scene(&format!(
+            r#"<integrator type="{kind}"><integer name="max_depth" value="5"/></integrator>"#
+        ));
+        assert_eq!(s.integrator.map(SceneIntegrator::mode_name), mode, "{kind}");
+        assert_eq!(s.integrator_name.as_deref(), Some(kind));
+        assert_eq!(s.defaults.max_depth, 4, "{kind}");
+        let info = mlt::info::summary(&s);
+        let expect = match mode {
+            Some(m) => format!("integrator   {m} (the scene's {kind})\n"),
+            None => format!("integrator   none (the scene's {kind} is not one of ours)\n"),
+        };
+        assert!(info.contains(&expect), "{info}");
+    }
+    let s = integrator_scene("");
+    assert_eq!((s.integrator, s.integrator_name), (None, None));
+    // The classic scenes name their authors' integrator through a default, which -D changes.
+    let xml = classic_scenes().join("cornell-box/scene.xml");
+    let (s, _) = load_xml(&xml, &[]).unwrap();
+    assert_eq!(s.integrator, None);
+    assert_eq!(
+        s.integrator_name.as_deref(),
+        Some("path_guiding_integrator")
+    );
+    let d = [("integrator".to_string(), "bdpt".to_string())];
+    let (s, _) = load_xml(&xml, &d).unwrap();
+    assert_eq!(s.integrator, Some(SceneIntegrator::Bdpt));
+}
+
+/// A native scene names its integrator by our mode name in `[render]`; another name is an
+/// error naming the file and line.
+#[test]
+fn a_native_scene_requests_its_integrator() {
+    let text = |name: &str| {
+        POINT_LIGHT_PLANE.replace(
+            "[materials.grey]",
+            &format!("[render]\nintegrator = \"{name}\"\n\n[materials.grey]"),
+        )
+    };
+    for i in SceneIntegrator::ALL {
+        let s = scene_from_text("i.toml", &text(i.mode_name()));
+        assert_eq!(s.integrator, Some(i));
+        assert_eq!(s.integrator_name, None);
+        let info = mlt::info::summary(&s);
+        assert!(
+            info.contains(&format!("integrator   {} (the scene's)\n", i.mode_name())),
+            "{info}"
+        );
+    }
+    assert_eq!(
+        scene_from_text("i.toml", POINT_LIGHT_PLANE).integrator,
+        None
+    );
+    let p = scenes_dir().join("i.toml");
+    let e = mlt::scene::toml::parse_scene(&text("path"), &p, &Source::Disk)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("i.toml:11: render integrator 'path' (expected pt, bdpt, pssmlt, veach)"),
+        "{e}"
+    );
 }

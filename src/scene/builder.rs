@@ -1,6 +1,6 @@
 //! Assembles a [`Scene`] from loaded meshes: canonical scaling, light table, BVH.
 
-use super::{Features, RenderDefaults, Scene, TriangleAttr, bvh::Bvh};
+use super::{Features, RenderDefaults, Scene, SceneIntegrator, TriangleAttr, bvh::Bvh};
 use crate::camera::{Camera, CameraDesc};
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
@@ -26,6 +26,9 @@ pub struct SceneBuilder {
     pub point_lights: Vec<(Vec3, Rgb)>,
     /// Radiance of the constant environment (the sum of all given), if any.
     pub environment: Option<Rgb>,
+    /// What [`Scene::integrator`] and [`Scene::integrator_name`] report.
+    pub integrator: Option<SceneIntegrator>,
+    pub integrator_name: Option<String>,
 }
 
 impl SceneBuilder {
@@ -200,6 +203,8 @@ impl SceneBuilder {
             features,
             scale,
             name: name.to_string(),
+            integrator: self.integrator,
+            integrator_name: self.integrator_name,
         })
     }
 }

@@ -53,6 +53,56 @@ impl Default for RenderDefaults {
     }
 }
 
+/// The integrator a scene file asks for, as one of our render modes. The command line's
+/// mode overrides it.
+///
+/// Mitsuba's integrator types map by what they compute on surfaces: `path`, and `volpath` /
+/// `volpath_simple` (which are `path` where there is no participating medium, and we have
+/// none) -> [`Pt`](Self::Pt); `bdpt` -> [`Bdpt`](Self::Bdpt); `pssmlt` (Mitsuba 0.6) ->
+/// [`Pssmlt`](Self::Pssmlt); `mlt` (Mitsuba 0.6's Veach-Guibas MLT) -> [`Veach`](Self::Veach).
+/// Any other type (`direct`, `aov`, a plugin such as `path_guiding_integrator`) computes
+/// something none of our modes does: the scene then requests none, without a warning (a
+/// research scene often names an integrator of its own experiment), and
+/// [`Scene::integrator_name`] still says what it named.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum SceneIntegrator {
+    Pt,
+    Bdpt,
+    Pssmlt,
+    Veach,
+}
+
+impl SceneIntegrator {
+    /// Every integrator, in the order of [`SceneIntegrator::mode_name`]'s names in messages.
+    pub const ALL: [SceneIntegrator; 4] = [Self::Pt, Self::Bdpt, Self::Pssmlt, Self::Veach];
+
+    /// Our render mode's name: "pt", "bdpt", "pssmlt" or "veach".
+    pub fn mode_name(self) -> &'static str {
+        match self {
+            Self::Pt => "pt",
+            Self::Bdpt => "bdpt",
+            Self::Pssmlt => "pssmlt",
+            Self::Veach => "veach",
+        }
+    }
+
+    /// The integrator of mode name `name` (as [`SceneIntegrator::mode_name`] gives them).
+    pub fn from_mode_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|i| i.mode_name() == name)
+    }
+
+    /// The counterpart of Mitsuba integrator type `kind` (see the type's documentation).
+    pub fn from_mitsuba(kind: &str) -> Option<Self> {
+        match kind {
+            "path" | "volpath" | "volpath_simple" => Some(Self::Pt),
+            "bdpt" => Some(Self::Bdpt),
+            "pssmlt" => Some(Self::Pssmlt),
+            "mlt" => Some(Self::Veach),
+            _ => None,
+        }
+    }
+}
+
 /// What a scene contains, so that integrators skip what it lacks.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Features {
@@ -106,6 +156,11 @@ pub struct Scene {
     pub scale: f32,
     /// Where the scene came from (a path, or "built-in").
     pub name: String,
+    /// The integrator the scene file asks for, if it names one of ours.
+    pub integrator: Option<SceneIntegrator>,
+    /// The scene's own name for its integrator where that is not our mode name (a Mitsuba
+    /// integrator type), also when it maps to none of ours.
+    pub integrator_name: Option<String>,
 }
 
 impl Scene {

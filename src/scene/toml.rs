@@ -4,7 +4,7 @@
 use super::builder::SceneBuilder;
 use super::mesh::{MeshOptions, load_mesh};
 use super::source::Source;
-use super::{RenderDefaults, Scene};
+use super::{RenderDefaults, Scene, SceneIntegrator};
 use crate::bsdf::{ConductorFresnel, Distribution, Microfacet};
 use crate::camera::CameraDesc;
 use crate::color::Rgb;
@@ -61,6 +61,8 @@ fn one() -> f32 {
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct RenderToml {
+    /// The mode the scene asks for: "pt", "bdpt", "pssmlt" or "veach".
+    integrator: Option<Spanned<String>>,
     max_depth: Option<u32>,
     spp: Option<u32>,
     filter: Option<FilterKind>,
@@ -248,6 +250,21 @@ pub fn parse_scene(text: &str, path: &Path, src: &Source) -> InputResult<Scene> 
         filter: doc.render.filter.unwrap_or(d.filter),
         max_depth_note: None,
     };
+    if let Some(name) = &doc.render.integrator {
+        b.integrator = Some(
+            SceneIntegrator::from_mode_name(name.get_ref()).ok_or_else(|| {
+                let names: Vec<&str> = SceneIntegrator::ALL.iter().map(|i| i.mode_name()).collect();
+                at(
+                    name.span().start,
+                    format!(
+                        "render integrator '{}' (expected {})",
+                        name.get_ref(),
+                        names.join(", ")
+                    ),
+                )
+            })?,
+        );
+    }
 
     let mut names: HashMap<String, u32> = HashMap::new();
     for (name, m) in &doc.materials {

@@ -1,6 +1,7 @@
 //! Mitsuba 3 XML scenes (and 0.6 where it differs only in names): a first subset.
 //!
 //! Supported: `<default>` with `$name` substitution (and `-D name=value` overrides), `<ref>`,
+//! `<integrator>` (its type as [`SceneIntegrator`], its `max_depth`),
 //! `twosided`, sensors `perspective` / `thinlens` (`fov`, `fov_axis`, `to_world` as
 //! `matrix` / `lookat` / `translate` / `rotate` / `scale`, film `width`/`height`, `rfilter`
 //! box / tent / gaussian), shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`, `disk` (`to_world`,
@@ -25,7 +26,7 @@ use crate::scene::mesh::{MeshOptions, flip_winding};
 use crate::scene::obj::load_obj;
 use crate::scene::ply::load_ply;
 use crate::scene::source::Source;
-use crate::scene::{RenderDefaults, Scene};
+use crate::scene::{RenderDefaults, Scene, SceneIntegrator};
 use crate::settings::MAX_DEPTH;
 use glam::Vec3;
 use roxmltree::Document;
@@ -88,6 +89,9 @@ pub fn parse_scene(
             "default" | "bsdf" | "texture" => {}
             "integrator" => {
                 integrator = true;
+                let kind = cx.attr(n, "type").unwrap_or_default();
+                b.integrator = SceneIntegrator::from_mitsuba(&kind);
+                b.integrator_name = Some(kind);
                 let edges = cx.int(n, "max_depth", -1)?;
                 defaults.max_depth = mitsuba_depth(edges);
                 defaults.max_depth_note = Some(depth_note(edges, "the integrator's max_depth"));
