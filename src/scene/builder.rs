@@ -1,5 +1,6 @@
 //! Assembles a [`Scene`] from loaded meshes: canonical scaling, light table, BVH.
 
+use super::source::Source;
 use super::{Features, RenderDefaults, Scene, SceneIntegrator, TriangleAttr, bvh::Bvh};
 use crate::camera::{Camera, CameraDesc};
 use crate::color::Rgb;
@@ -8,6 +9,7 @@ use crate::light::{AreaLight, ConstantLight, Light, LightSet, PointLight};
 use crate::material::Material;
 use crate::texture::Bitmap;
 use glam::{Mat4, Vec2, Vec3};
+use std::path::{Path, PathBuf};
 
 /// Largest internal coordinate lies in [2^11, 2^12): far above obvhs's fixed 1e-4 node
 /// cull distance and far below f32 overflow, for any input scale.
@@ -29,9 +31,31 @@ pub struct SceneBuilder {
     /// What [`Scene::integrator`] and [`Scene::integrator_name`] report.
     pub integrator: Option<SceneIntegrator>,
     pub integrator_name: Option<String>,
+    /// Every file read so far, in the order read (what [`Scene::inputs`] reports).
+    pub inputs: Vec<PathBuf>,
 }
 
 impl SceneBuilder {
+    /// Read a whole file through `src` and note it in [`SceneBuilder::inputs`]; `referrer`
+    /// names the file (and line) that asked for it.
+    pub fn read(
+        &mut self,
+        src: &Source,
+        path: &Path,
+        referrer: Option<(&Path, usize)>,
+    ) -> InputResult<Vec<u8>> {
+        self.note_input(path);
+        src.read(path, referrer)
+    }
+
+    /// Note in [`SceneBuilder::inputs`] a file read otherwise (the scene file, whose text
+    /// the parser is given; an MTL file tobj asked for), unless it is there already.
+    pub fn note_input(&mut self, path: &Path) {
+        if !self.inputs.iter().any(|p| p == path) {
+            self.inputs.push(path.to_path_buf());
+        }
+    }
+
     pub fn add_material(&mut self, m: Material) -> u32 {
         self.materials.push(m);
         (self.materials.len() - 1) as u32
@@ -108,7 +132,7 @@ impl SceneBuilder {
     }
 
     /// [`SceneBuilder::build`] for a scene read from `path`: errors without a file name it.
-    pub fn build_file(self, path: &std::path::Path) -> InputResult<Scene> {
+    pub fn build_file(self, path: &Path) -> InputResult<Scene> {
         self.build(&path.display().to_string())
             .map_err(|e| match e.file {
                 None => InputError {
@@ -205,6 +229,7 @@ impl SceneBuilder {
             name: name.to_string(),
             integrator: self.integrator,
             integrator_name: self.integrator_name,
+            inputs: self.inputs,
         })
     }
 }

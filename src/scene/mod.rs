@@ -161,6 +161,10 @@ pub struct Scene {
     /// The scene's own name for its integrator where that is not our mode name (a Mitsuba
     /// integrator type), also when it maps to none of ours.
     pub integrator_name: Option<String>,
+    /// Every file the loader read (the scene file, meshes, MTL files, textures), in the
+    /// order read, each once, as the scene file named it: what the scene depends on, for a
+    /// cache key. A scene from built-in files lists their names.
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 impl Scene {

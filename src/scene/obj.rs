@@ -153,7 +153,7 @@ fn convert_material(
                     let id = match texture_cache.get(&p) {
                         Some(&id) => id,
                         None => {
-                            let bytes = src.read(&p, Some((mtl_path, 0)))?;
+                            let bytes = builder.read(src, &p, Some((mtl_path, 0)))?;
                             let id = builder.add_texture(Bitmap::decode(&bytes, false, &p)?);
                             texture_cache.insert(p, id);
                             id
@@ -203,7 +203,7 @@ pub fn load_obj(
     xf: &Mat4,
     opts: MeshOptions,
 ) -> InputResult<()> {
-    let data = src.read(path, Some(referrer))?;
+    let data = builder.read(src, path, Some(referrer))?;
     let newlines = Cell::new(0);
     let mut reader = LineCounter {
         data: &data,
@@ -212,6 +212,8 @@ pub fn load_obj(
     };
     let mtl_error: RefCell<Option<InputError>> = RefCell::new(None);
     let mtl_path: RefCell<PathBuf> = RefCell::new(PathBuf::new());
+    // tobj's material callback cannot reach the builder: the MTL files it reads wait here.
+    let mtl_reads: RefCell<Vec<PathBuf>> = RefCell::new(Vec::new());
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -221,6 +223,7 @@ pub fn load_obj(
     let loaded = tobj::load_obj_buf(&mut reader, &options, |p| {
         let full = src.resolve(path, &p.to_string_lossy());
         *mtl_path.borrow_mut() = full.clone();
+        mtl_reads.borrow_mut().push(full.clone());
         let bytes = match src.read(&full, Some((path, 0))) {
             Ok(b) => b,
             Err(e) => {
@@ -244,6 +247,9 @@ pub fn load_obj(
         }
         res
     });
+    for p in mtl_reads.take() {
+        builder.note_input(&p);
+    }
     let pos = reader.pos;
     let (models, materials) =
         loaded.map_err(|e| tobj_error(path, &data, pos, newlines.get(), e))?;

@@ -173,7 +173,7 @@ pub fn load_ply(
     xf: &Mat4,
     opts: MeshOptions,
 ) -> InputResult<()> {
-    let data = src.read(path, Some(referrer))?;
+    let data = builder.read(src, path, Some(referrer))?;
     let ply = parse(path, &data)?;
     let v = vertices(path, &ply)?;
     let faces = faces(path, &ply, v.positions.len())?;

@@ -195,6 +195,7 @@ pub fn parse_scene(text: &str, path: &Path, src: &Source) -> InputResult<Scene> 
         InputError::at_line(path, line, e.message().trim().replace('\n', " "))
     })?;
     let mut b = SceneBuilder::default();
+    b.note_input(path);
 
     let cam = &doc.camera;
     for (v, name) in [(&cam.width, "width"), (&cam.height, "height")] {
@@ -299,7 +300,7 @@ pub fn parse_scene(text: &str, path: &Path, src: &Source) -> InputResult<Scene> 
                 }
                 (Some(t), None) => {
                     let p = src.resolve(path, t);
-                    let bytes = src.read(&p, Some((path, line_of(text, span))))?;
+                    let bytes = b.read(src, &p, Some((path, line_of(text, span))))?;
                     Texture::bitmap(b.add_texture(Bitmap::decode(&bytes, m.raw, &p)?))
                 }
                 (None, Some([c0, c1])) => {

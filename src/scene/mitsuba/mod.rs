@@ -81,6 +81,7 @@ pub fn parse_scene(
         cx.defaults.insert(k.clone(), v.clone());
     }
     let mut b = SceneBuilder::default();
+    b.note_input(path);
     let mut defaults = RenderDefaults::default();
     let mut bitmaps = HashMap::new();
     let mut integrator = false;

@@ -77,7 +77,11 @@ impl<'a> Ctx<'a> {
                 let index = match sink.cache.get(&(path.clone(), raw)) {
                     Some(&i) => i,
                     None => {
-                        let bytes = sink.src.read(&path, Some((self.path, self.line(tex))))?;
+                        let bytes = sink.builder.read(
+                            sink.src,
+                            &path,
+                            Some((self.path, self.line(tex))),
+                        )?;
                         let i = sink
                             .builder
                             .add_texture(Bitmap::decode(&bytes, raw, &path)?);
