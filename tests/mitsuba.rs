@@ -236,3 +236,18 @@ fn a_native_scene_requests_its_integrator() {
         "{e}"
     );
 }
+
+/// Mitsuba's unlimited depth imports as the scene module's cap, which is the settings'
+/// default cap (the scene module does not import the settings, so this keeps them one).
+#[test]
+fn unlimited_depth_is_the_settings_cap() {
+    assert_eq!(mlt::scene::UNLIMITED_DEPTH, mlt::settings::MAX_DEPTH);
+    let s = integrator_scene(
+        r#"<integrator type="path"><integer name="max_depth" value="-1"/></integrator>"#,
+    );
+    assert_eq!(s.defaults.max_depth, mlt::scene::UNLIMITED_DEPTH);
+    let s = integrator_scene(
+        r#"<integrator type="path"><integer name="max_depth" value="1000"/></integrator>"#,
+    );
+    assert_eq!(s.defaults.max_depth, mlt::scene::UNLIMITED_DEPTH);
+}

@@ -21,6 +21,13 @@ use crate::texture::Bitmap;
 use bvh::{Bvh, Hit};
 use glam::{Vec2, Vec3};
 
+/// The bounce cap that stands for "unlimited": Mitsuba's `max_depth` -1 (unlimited path
+/// edges) imports as this many bounces, and deeper Mitsuba depths are capped at it. Paths of
+/// 64 bounces carry no visible energy in any scene we render, and the modes that allocate
+/// per depth (`mmlt`, bdpt's strategy images) stay bounded; the settings' default cap is the
+/// same number.
+pub const UNLIMITED_DEPTH: u32 = 64;
+
 /// Shading attributes of one triangle.
 #[derive(Clone, Copy, Debug)]
 pub struct TriangleAttr {

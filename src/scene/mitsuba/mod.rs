@@ -26,8 +26,7 @@ use crate::scene::mesh::{MeshOptions, flip_winding};
 use crate::scene::obj::load_obj;
 use crate::scene::ply::load_ply;
 use crate::scene::source::Source;
-use crate::scene::{RenderDefaults, Scene, SceneIntegrator};
-use crate::settings::MAX_DEPTH;
+use crate::scene::{RenderDefaults, Scene, SceneIntegrator, UNLIMITED_DEPTH};
 use glam::Vec3;
 use roxmltree::Document;
 use std::collections::HashMap;
@@ -319,12 +318,12 @@ fn emitter<'a>(
 }
 
 /// Mitsuba's `max_depth` counts path edges (-1: unlimited); ours counts bounces = edges - 1,
-/// capped at [`MAX_DEPTH`].
+/// capped at [`UNLIMITED_DEPTH`].
 fn mitsuba_depth(edges: i64) -> u32 {
     if edges < 0 {
-        MAX_DEPTH
+        UNLIMITED_DEPTH
     } else {
-        (edges - 1).clamp(0, i64::from(MAX_DEPTH)) as u32
+        (edges - 1).clamp(0, i64::from(UNLIMITED_DEPTH)) as u32
     }
 }
 
