@@ -131,6 +131,33 @@ impl SceneBuilder {
         Ok(2.0f64.powi(CANONICAL_EXPONENT - e) as f32)
     }
 
+    /// An area light for every emissive triangle of positive area (at the internal scale),
+    /// its index noted in the triangle's attributes.
+    fn area_lights(&mut self) -> Vec<Light> {
+        let mut lights = Vec::new();
+        for (i, (p, a)) in self.positions.iter().zip(self.attrs.iter_mut()).enumerate() {
+            let mat = &self.materials[a.material as usize];
+            if !mat.is_emissive() {
+                continue;
+            }
+            let c = (p[1] - p[0]).cross(p[2] - p[0]);
+            let area = 0.5 * c.length();
+            if !(area > 0.0) || !area.is_finite() {
+                continue;
+            }
+            a.light = lights.len() as u32;
+            lights.push(Light::Area(AreaLight {
+                tri: i as u32,
+                p: *p,
+                n: c.normalize(),
+                area,
+                le: mat.emission,
+                two_sided: mat.emit_both_sides,
+            }));
+        }
+        lights
+    }
+
     /// [`SceneBuilder::build`] for a scene read from `path`: errors without a file name it.
     pub fn build_file(self, path: &Path) -> InputResult<Scene> {
         self.build(&path.display().to_string())
@@ -158,27 +185,7 @@ impl SceneBuilder {
         for p in self.positions.iter_mut().flatten() {
             *p *= scale;
         }
-        let mut lights = Vec::new();
-        for (i, (p, a)) in self.positions.iter().zip(self.attrs.iter_mut()).enumerate() {
-            let mat = &self.materials[a.material as usize];
-            if !mat.is_emissive() {
-                continue;
-            }
-            let c = (p[1] - p[0]).cross(p[2] - p[0]);
-            let area = 0.5 * c.length();
-            if !(area > 0.0) || !area.is_finite() {
-                continue;
-            }
-            a.light = lights.len() as u32;
-            lights.push(Light::Area(AreaLight {
-                tri: i as u32,
-                p: *p,
-                n: c.normalize(),
-                area,
-                le: mat.emission,
-                two_sided: mat.emit_both_sides,
-            }));
-        }
+        let mut lights = self.area_lights();
         for &(p, intensity) in &self.point_lights {
             // Irradiance I cos / r^2 is unchanged when lengths scale by c and I by c^2.
             let light = PointLight {

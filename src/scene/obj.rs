@@ -1,7 +1,7 @@
 //! OBJ/MTL loading through tobj, with line numbers in every error (tobj reports none).
 
 use super::builder::SceneBuilder;
-use super::mesh::{MeshOptions, flip_winding};
+use super::mesh::{MeshOptions, Tri, flip_winding};
 use super::source::Source;
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
@@ -190,23 +190,26 @@ fn convert_material(
     })
 }
 
-/// Load the OBJ at `path` into `builder`, transformed by `xf`, its attributes read as `opts`
-/// says. Faces use `material` when given, else their MTL material (a grey diffuse where they
-/// have none). `referrer` is the scene file and line that named the OBJ.
-#[allow(clippy::too_many_arguments)]
-pub fn load_obj(
+/// What tobj made of an OBJ file: its models, its materials (or why not), the MTL file it
+/// read last and our error for a bad MTL.
+struct Parsed {
+    models: Vec<tobj::Model>,
+    materials: Result<Vec<tobj::Material>, tobj::LoadError>,
+    mtl_path: PathBuf,
+    mtl_error: Option<InputError>,
+}
+
+/// Parse the OBJ text `data` of `path`, reading its MTL files through `src` (noted in
+/// `builder`'s inputs).
+fn parse_obj(
     src: &Source,
     path: &Path,
-    referrer: (&Path, usize),
+    data: &[u8],
     builder: &mut SceneBuilder,
-    material: Option<u32>,
-    xf: &Mat4,
-    opts: MeshOptions,
-) -> InputResult<()> {
-    let data = builder.read(src, path, Some(referrer))?;
+) -> InputResult<Parsed> {
     let newlines = Cell::new(0);
     let mut reader = LineCounter {
-        data: &data,
+        data,
         pos: 0,
         newlines: &newlines,
     };
@@ -251,63 +254,71 @@ pub fn load_obj(
         builder.note_input(&p);
     }
     let pos = reader.pos;
-    let (models, materials) =
-        loaded.map_err(|e| tobj_error(path, &data, pos, newlines.get(), e))?;
-    let mut mat_ids: Vec<u32> = Vec::new();
-    if material.is_none() {
-        match materials {
-            Ok(ms) => {
-                let mtl_file = mtl_path.borrow().clone();
-                let dir = mtl_file.parent().map(Path::to_path_buf).unwrap_or_default();
-                let mut cache = HashMap::new();
-                for m in &ms {
-                    let mat = convert_material(m, &dir, src, &mtl_file, builder, &mut cache)?;
-                    mat_ids.push(builder.add_material(mat));
-                }
+    let (models, materials) = loaded.map_err(|e| tobj_error(path, data, pos, newlines.get(), e))?;
+    Ok(Parsed {
+        models,
+        materials,
+        mtl_path: mtl_path.take(),
+        mtl_error: mtl_error.take(),
+    })
+}
+
+/// The OBJ's MTL materials converted and added to `builder`, their ids in MTL order.
+fn mtl_materials(
+    parsed: &mut Parsed,
+    src: &Source,
+    path: &Path,
+    builder: &mut SceneBuilder,
+) -> InputResult<Vec<u32>> {
+    match &parsed.materials {
+        Ok(ms) => {
+            let mtl_file = &parsed.mtl_path;
+            let dir = mtl_file.parent().map(Path::to_path_buf).unwrap_or_default();
+            let mut cache = HashMap::new();
+            let mut ids = Vec::with_capacity(ms.len());
+            for m in ms {
+                let mat = convert_material(m, &dir, src, mtl_file, builder, &mut cache)?;
+                ids.push(builder.add_material(mat));
             }
-            Err(e) => {
-                if let Some(err) = mtl_error.borrow_mut().take() {
-                    return Err(err);
-                }
-                return Err(InputError::in_file(
-                    path,
-                    format!("cannot load its materials: {e}"),
-                ));
-            }
+            Ok(ids)
         }
+        Err(e) => Err(parsed.mtl_error.take().unwrap_or_else(|| {
+            InputError::in_file(path, format!("cannot load its materials: {e}"))
+        })),
     }
-    let mut default_mat = None;
-    for model in &models {
-        let mesh = &model.mesh;
-        let mat = match (material, mesh.material_id) {
-            (Some(m), _) => m,
-            (None, Some(id)) if id < mat_ids.len() => mat_ids[id],
-            _ => *default_mat.get_or_insert_with(|| {
-                builder.add_material(Material::diffuse("default", Rgb::splat(0.5)))
-            }),
-        };
-        let p = |i: u32| {
-            let i = i as usize * 3;
-            Vec3::new(
-                mesh.positions[i],
-                mesh.positions[i + 1],
-                mesh.positions[i + 2],
-            )
-        };
-        let n = |i: u32| {
-            let i = i as usize * 3;
-            Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2])
-        };
-        let t = |i: u32| {
-            let i = i as usize * 2;
-            let v = mesh.texcoords[i + 1];
-            Vec2::new(mesh.texcoords[i], if opts.flip_v { 1.0 - v } else { v })
-        };
-        let has_n = !opts.face_normals
-            && !mesh.normals.is_empty()
-            && mesh.normal_indices.len() == mesh.indices.len();
-        let has_t = !mesh.texcoords.is_empty() && mesh.texcoord_indices.len() == mesh.indices.len();
-        let tris = mesh.indices.chunks_exact(3).enumerate().map(|(f, idx)| {
+}
+
+/// The triangles of one tobj mesh, in material `mat`, attributes read as `opts` says.
+fn mesh_triangles(
+    mesh: &tobj::Mesh,
+    mat: u32,
+    opts: MeshOptions,
+) -> impl Iterator<Item = Tri> + '_ {
+    let p = |i: u32| {
+        let i = i as usize * 3;
+        Vec3::new(
+            mesh.positions[i],
+            mesh.positions[i + 1],
+            mesh.positions[i + 2],
+        )
+    };
+    let n = |i: u32| {
+        let i = i as usize * 3;
+        Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2])
+    };
+    let t = move |i: u32| {
+        let i = i as usize * 2;
+        let v = mesh.texcoords[i + 1];
+        Vec2::new(mesh.texcoords[i], if opts.flip_v { 1.0 - v } else { v })
+    };
+    let has_n = !opts.face_normals
+        && !mesh.normals.is_empty()
+        && mesh.normal_indices.len() == mesh.indices.len();
+    let has_t = !mesh.texcoords.is_empty() && mesh.texcoord_indices.len() == mesh.indices.len();
+    mesh.indices
+        .chunks_exact(3)
+        .enumerate()
+        .map(move |(f, idx)| {
             let k = f * 3;
             let normals = has_n.then(|| {
                 let ni = &mesh.normal_indices[k..k + 3];
@@ -322,8 +333,39 @@ pub fn load_obj(
                 flip_winding(&mut tri);
             }
             tri
-        });
-        builder.add_mesh(xf, tris);
+        })
+}
+
+/// Load the OBJ at `path` into `builder`, transformed by `xf`, its attributes read as `opts`
+/// says. Faces use `material` when given, else their MTL material (a grey diffuse where they
+/// have none). `referrer` is the scene file and line that named the OBJ.
+#[allow(clippy::too_many_arguments)]
+pub fn load_obj(
+    src: &Source,
+    path: &Path,
+    referrer: (&Path, usize),
+    builder: &mut SceneBuilder,
+    material: Option<u32>,
+    xf: &Mat4,
+    opts: MeshOptions,
+) -> InputResult<()> {
+    let data = builder.read(src, path, Some(referrer))?;
+    let mut parsed = parse_obj(src, path, &data, builder)?;
+    let mat_ids = match material {
+        Some(_) => Vec::new(),
+        None => mtl_materials(&mut parsed, src, path, builder)?,
+    };
+    let mut default_mat = None;
+    for model in &parsed.models {
+        let mesh = &model.mesh;
+        let mat = match (material, mesh.material_id) {
+            (Some(m), _) => m,
+            (None, Some(id)) if id < mat_ids.len() => mat_ids[id],
+            _ => *default_mat.get_or_insert_with(|| {
+                builder.add_material(Material::diffuse("default", Rgb::splat(0.5)))
+            }),
+        };
+        builder.add_mesh(xf, mesh_triangles(mesh, mat, opts));
     }
     Ok(())
 }

@@ -156,30 +156,7 @@ impl<'a> Ctx<'a> {
                     Mat4::from_cols_array(&v.try_into().expect("16")).transpose()
                 }
                 "translate" => Mat4::from_translation(self.point(c)?),
-                "scale" => {
-                    let s = match self.attr(c, "value") {
-                        Some(v) => {
-                            let x = self.numbers(c, &v)?;
-                            match x.len() {
-                                1 => Vec3::splat(x[0]),
-                                3 => Vec3::new(x[0], x[1], x[2]),
-                                _ => return Err(self.err(c, "scale needs 1 or 3 numbers")),
-                            }
-                        }
-                        None => {
-                            let k = |key: &str| -> InputResult<f32> {
-                                match self.attr(c, key) {
-                                    Some(v) => v.trim().parse().map_err(|_| {
-                                        self.err(c, format!("scale '{key}': not a number"))
-                                    }),
-                                    None => Ok(1.0),
-                                }
-                            };
-                            Vec3::new(k("x")?, k("y")?, k("z")?)
-                        }
-                    };
-                    Mat4::from_scale(s)
-                }
+                "scale" => Mat4::from_scale(self.scale(c)?),
                 "rotate" => {
                     let axis = self.point(c)?;
                     let angle: f32 = self
@@ -191,33 +168,7 @@ impl<'a> Ctx<'a> {
                     }
                     Mat4::from_axis_angle(axis.normalize(), angle.to_radians())
                 }
-                "lookat" | "lookAt" => {
-                    let get = |k: &str| -> InputResult<Vec3> {
-                        let v = self
-                            .attr(c, k)
-                            .ok_or_else(|| self.err(c, format!("lookat needs '{k}'")))?;
-                        let x = self.numbers(c, &v)?;
-                        if x.len() != 3 {
-                            return Err(self.err(c, format!("lookat '{k}' needs 3 numbers")));
-                        }
-                        Ok(Vec3::new(x[0], x[1], x[2]))
-                    };
-                    let (o, target) = (get("origin")?, get("target")?);
-                    let up = if c.attribute("up").is_some() {
-                        get("up")?
-                    } else {
-                        Vec3::Y
-                    };
-                    let dir = (target - o).normalize();
-                    let left = up.normalize().cross(dir).normalize();
-                    let new_up = dir.cross(left);
-                    Mat4::from_cols(
-                        left.extend(0.0),
-                        new_up.extend(0.0),
-                        dir.extend(0.0),
-                        o.extend(1.0),
-                    )
-                }
+                "lookat" | "lookAt" => self.look_at(c)?,
                 other => {
                     return Err(self.err(c, format!("unsupported transform element <{other}>")));
                 }
@@ -228,6 +179,62 @@ impl<'a> Ctx<'a> {
             return Err(self.err(t, "transform is singular or not finite"));
         }
         Ok(m)
+    }
+
+    /// A `<scale>`: `value` (one number or three), or `x` / `y` / `z` (1 where absent).
+    fn scale(&self, c: Node) -> InputResult<Vec3> {
+        match self.attr(c, "value") {
+            Some(v) => {
+                let x = self.numbers(c, &v)?;
+                match x.len() {
+                    1 => Ok(Vec3::splat(x[0])),
+                    3 => Ok(Vec3::new(x[0], x[1], x[2])),
+                    _ => Err(self.err(c, "scale needs 1 or 3 numbers")),
+                }
+            }
+            None => {
+                let k = |key: &str| -> InputResult<f32> {
+                    match self.attr(c, key) {
+                        Some(v) => v
+                            .trim()
+                            .parse()
+                            .map_err(|_| self.err(c, format!("scale '{key}': not a number"))),
+                        None => Ok(1.0),
+                    }
+                };
+                Ok(Vec3::new(k("x")?, k("y")?, k("z")?))
+            }
+        }
+    }
+
+    /// A `<lookat>`: the camera-to-world frame at `origin` looking at `target`, `up` (+y
+    /// when absent) in its yz plane.
+    fn look_at(&self, c: Node) -> InputResult<Mat4> {
+        let get = |k: &str| -> InputResult<Vec3> {
+            let v = self
+                .attr(c, k)
+                .ok_or_else(|| self.err(c, format!("lookat needs '{k}'")))?;
+            let x = self.numbers(c, &v)?;
+            if x.len() != 3 {
+                return Err(self.err(c, format!("lookat '{k}' needs 3 numbers")));
+            }
+            Ok(Vec3::new(x[0], x[1], x[2]))
+        };
+        let (o, target) = (get("origin")?, get("target")?);
+        let up = if c.attribute("up").is_some() {
+            get("up")?
+        } else {
+            Vec3::Y
+        };
+        let dir = (target - o).normalize();
+        let left = up.normalize().cross(dir).normalize();
+        let new_up = dir.cross(left);
+        Ok(Mat4::from_cols(
+            left.extend(0.0),
+            new_up.extend(0.0),
+            dir.extend(0.0),
+            o.extend(1.0),
+        ))
     }
 
     pub fn to_world(&self, n: Node<'a, 'a>) -> InputResult<Mat4> {
