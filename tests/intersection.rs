@@ -1,6 +1,7 @@
-//! Ray queries: watertightness on shared edges and vertices, and scale invariance of
-//! whole renders (obvhs culls t < 1e-4 in its own units; the scene's canonical scale and the
-//! scale-aware ray offsets must hide that at any input scale).
+//! Ray queries: the BVH against its brute-force oracle, watertightness on shared edges and
+//! vertices, and scale invariance of whole renders (obvhs culls t < 1e-4 in its own units;
+//! the scene's canonical scale and the scale-aware ray offsets must hide that at any input
+//! scale).
 
 mod common;
 
@@ -220,5 +221,114 @@ fn camera_maps_raster_corners_consistently() {
         let ray = cam.generate_ray(r, Vec2::splat(0.5));
         let back = cam.raster_of_ray(ray.o, ray.d).unwrap();
         assert!((back - r).length() < 1e-3, "{r} -> {back}");
+    }
+}
+
+/// A small deterministic generator (xorshift64*) for the oracle's rays.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn unit(&mut self) -> Vec3 {
+        let z = 2.0 * self.next() - 1.0;
+        let phi = std::f32::consts::TAU * self.next();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+}
+
+/// The BVH's closest hit is the brute-force test of every triangle's (`Bvh::
+/// intersect_brute_force`, the oracle): for random rays from inside and around each scene's
+/// bounds (a third aimed at edges and vertices), some with a finite `t_max`, both miss or both hit at the same t; they may name
+/// different triangles only at a tie (the same t, where one hit is on its triangle's edge:
+/// a shared edge or vertex, or an edge lying on the other triangle, as a box's on the floor;
+/// or exactly the same t, as on coincident faces), and occlusion agrees with the oracle.
+#[test]
+fn bvh_hits_equal_the_brute_force_oracle() {
+    let scenes = [
+        icosphere_scene(3, 1.0, Vec3::new(0.3, -0.2, 0.1)).0,
+        load("cornell-box.toml"),
+        load("door-ajar.toml"),
+        load("glass-mirror.toml"),
+    ];
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    for scene in &scenes {
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for p in scene.positions.iter().flatten() {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let pad = (hi - lo) * 0.2;
+        let (lo, size) = (lo - pad, hi - lo + 2.0 * pad);
+        let (mut hits, mut ties) = (0, 0);
+        let n = 3000;
+        for i in 0..n {
+            let o = lo + size * Vec3::new(rng.next(), rng.next(), rng.next());
+            // Every third ray aims at a point on a random triangle's edge (or a vertex),
+            // where neighbours tie.
+            let d = if i % 3 == 0 {
+                let t = &scene.positions
+                    [(rng.next() * scene.positions.len() as f32) as usize % scene.positions.len()];
+                let k = (i / 3) % 3;
+                let target = t[k].lerp(t[(k + 1) % 3], (rng.next() * 4.0).floor() / 4.0);
+                (target - o).normalize()
+            } else {
+                rng.unit()
+            };
+            let mut ray = Ray::new(o, d);
+            if i % 4 == 0 {
+                ray.t_max = size.length() * rng.next();
+            }
+            let (bvh, oracle) = (
+                scene.bvh.intersect(&ray),
+                scene.bvh.intersect_brute_force(&ray),
+            );
+            assert_eq!(
+                scene.bvh.occluded(&ray),
+                oracle.is_some(),
+                "{}: ray {i} occlusion",
+                scene.name
+            );
+            let (a, b) = match (bvh, oracle) {
+                (None, None) => continue,
+                (Some(a), Some(b)) => (a, b),
+                _ => panic!(
+                    "{}: ray {i} {ray:?}: bvh {bvh:?}, oracle {oracle:?}",
+                    scene.name
+                ),
+            };
+            hits += 1;
+            assert!(
+                (a.t - b.t).abs() <= 1e-6 * b.t,
+                "{}: ray {i}: bvh t {} oracle t {}",
+                scene.name,
+                a.t,
+                b.t
+            );
+            if a.tri != b.tri {
+                let on_edge = |h: &mlt::scene::bvh::Hit| h.b.iter().any(|&c| c.abs() < 1e-3);
+                assert!(
+                    a.t == b.t || on_edge(&a) || on_edge(&b),
+                    "{}: ray {i}: bvh triangle {} ({:?}), oracle {} ({:?}) away from an edge",
+                    scene.name,
+                    a.tri,
+                    a.b,
+                    b.tri,
+                    b.b
+                );
+                ties += 1;
+            }
+        }
+        assert!(hits > n / 4, "{}: only {hits} of {n} rays hit", scene.name);
+        assert!(
+            ties * 5 <= hits,
+            "{}: {ties} ties in {hits} hits",
+            scene.name
+        );
     }
 }
