@@ -566,3 +566,120 @@ fn compare_fits_the_reference() {
     assert!(e.contains("c.exr") && e.contains("12x12"), "{e}");
     assert_eq!(e.trim().lines().count(), 1, "{e}");
 }
+
+/// Without `--mode` a scene's requested integrator chooses the mode (Mitsuba's `bdpt` here,
+/// a native scene's `integrator` key); `--mode` overrides it; a scene without one gets pt.
+#[test]
+fn the_scenes_integrator_chooses_the_mode() {
+    let dir = temp_dir("scene-mode");
+    let xml = write(
+        &dir,
+        "bdpt.xml",
+        r#"<scene version="3.0.0">
+  <integrator type="bdpt"><integer name="max_depth" value="3"/></integrator>
+  <sensor type="perspective">
+    <transform name="to_world"><lookat origin="0, 0, 3" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/></film>
+  </sensor>
+  <shape type="rectangle">
+    <emitter type="area"><rgb name="radiance" value="1"/></emitter>
+  </shape>
+</scene>"#,
+    );
+    let toml = std::fs::read_to_string(scenes_dir().join("furnace.toml"))
+        .unwrap()
+        .replace("[render]", "[render]\nintegrator = \"mmlt\"");
+    assert!(
+        toml.contains("integrator = \"mmlt\""),
+        "furnace.toml has a [render] table"
+    );
+    std::fs::copy(scenes_dir().join("furnace.obj"), dir.join("furnace.obj")).unwrap();
+    let native = write(&dir, "furnace.toml", &toml);
+    let mode_of = |scene: &Path, extra: &[&str]| {
+        let out = dir.join("m.exr");
+        let mut a = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--quiet",
+            "--spp",
+            "1",
+            "--bootstrap",
+            "1000",
+            "--chains",
+            "16",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let o = mlt(&a, &dir);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let stats = std::fs::read_to_string(dir.join("m.stats.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&stats).unwrap();
+        v["mode"].as_str().unwrap().to_string()
+    };
+    assert_eq!(mode_of(&xml, &[]), "bdpt");
+    assert_eq!(mode_of(&xml, &["--mode", "pt"]), "pt");
+    assert_eq!(mode_of(&native, &[]), "mmlt");
+    assert_eq!(mode_of(&scenes_dir().join("glossy.toml"), &[]), "pt");
+}
+
+/// A scene's own default depth over a mode's cap is capped with a warning (mmlt keeps
+/// state per depth, up to 64 bounces); an explicit `--max-depth` over it stays an error.
+#[test]
+fn a_scene_depth_over_the_modes_cap_is_capped_with_a_warning() {
+    let dir = temp_dir("depth-cap");
+    let toml = std::fs::read_to_string(scenes_dir().join("furnace.toml"))
+        .unwrap()
+        .replace("max_depth = 5", "max_depth = 100");
+    assert!(toml.contains("max_depth = 100"));
+    std::fs::copy(scenes_dir().join("furnace.obj"), dir.join("furnace.obj")).unwrap();
+    let scene = write(&dir, "deep.toml", &toml);
+    let out = dir.join("d.exr");
+    let args = |extra: &[&'static str]| {
+        let mut a: Vec<String> = [
+            "render",
+            scene.to_str().unwrap(),
+            "--mode",
+            "mmlt",
+            "--spp",
+            "1",
+            "--bootstrap",
+            "2000",
+            "--chains",
+            "16",
+            "-o",
+            out.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |a: Vec<String>| {
+        let refs: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+        mlt(&refs, &dir)
+    };
+    let o = run(args(&[]));
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("warning: the scene's max depth 100 exceeds mmlt's cap of 64"),
+        "{e}"
+    );
+    let stats = std::fs::read_to_string(dir.join("d.stats.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&stats).unwrap();
+    assert_eq!(v["settings"]["max_depth"], 64);
+    // pt has no cap: the scene's depth stands, without a warning.
+    let mut a = args(&[]);
+    a[3] = "pt".into();
+    let o = run(a);
+    assert!(!stderr(&o).contains("exceeds"), "{}", stderr(&o));
+    let o = run(args(&["--max-depth", "100"]));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--max-depth must be at most 64"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -13,7 +13,7 @@ use crate::filter::FilterKind;
 use crate::metropolis::MetropolisSettings;
 use crate::pssmlt::{PssmltSettings, SmallStepKind};
 use crate::render::{Mode, RenderSettings, UNBOUNDED_SPP};
-use crate::scene::RenderDefaults;
+use crate::scene::{RenderDefaults, SceneIntegrator};
 use crate::veach::lens_subpath::LensPoints;
 use crate::veach::params::MutationMix;
 use crate::veach::select::MutationSelect;
@@ -32,8 +32,10 @@ pub const VEACH: &str = "veach";
 /// Every flag that becomes part of [`RenderSettings`], with its default.
 #[derive(Parser, Clone, Debug)]
 pub struct RenderFlags {
-    #[arg(long, value_enum, default_value_t = Mode::Pt)]
-    pub mode: Mode,
+    /// The algorithm; default: the one the scene asks for (a Mitsuba `<integrator type>`, a
+    /// native scene's `integrator`; `mlt info` shows it), else pt.
+    #[arg(long, value_enum)]
+    pub mode: Option<Mode>,
     /// Samples per pixel (pt, bdpt) or mutations per pixel (MLT); default: the scene's.
     #[arg(long)]
     pub spp: Option<u32>,
@@ -103,11 +105,21 @@ pub struct RenderFlags {
 
 impl RenderFlags {
     /// The settings these flags ask for, a flag left out taking the scene's default
-    /// (`spp`, `max_depth`, `filter`) or its own. Output-side choices (`strategy_images`,
-    /// `debug_images`) start off; the caller validates.
-    pub fn to_settings(&self, defaults: &RenderDefaults) -> RenderSettings {
+    /// (`mode`: the scene's `requested` one, else pt; `spp`, `max_depth`, `filter`) or its
+    /// own. A scene's default depth over the mode's cap is capped with a warning (an
+    /// explicit `--max-depth` over it stays an error). Output-side choices
+    /// (`strategy_images`, `debug_images`) start off; the caller validates.
+    pub fn to_settings(
+        &self,
+        defaults: &RenderDefaults,
+        requested: Option<SceneIntegrator>,
+    ) -> RenderSettings {
+        let mode = self
+            .mode
+            .or(requested.map(Mode::requested_by))
+            .unwrap_or(Mode::Pt);
         RenderSettings {
-            mode: self.mode,
+            mode,
             // A budget without --spp means "render for that long", not the scene's spp.
             spp: self.spp.unwrap_or(if self.time.is_some() {
                 UNBOUNDED_SPP
@@ -117,7 +129,9 @@ impl RenderFlags {
             time: self.time,
             seed: self.seed,
             threads: self.threads,
-            max_depth: self.max_depth.unwrap_or(defaults.max_depth),
+            max_depth: self
+                .max_depth
+                .unwrap_or_else(|| mode.scene_depth(defaults.max_depth)),
             filter: self.filter.unwrap_or(defaults.filter),
             bdpt: BdptSettings {
                 strategy: self.strategy,

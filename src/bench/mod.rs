@@ -281,9 +281,7 @@ fn reference(
         seconds,
         cfg.threads,
     )?;
-    // TODO(merge): scene.inputs (every file the loader read), not the scene file alone.
-    let inputs = [path.to_path_buf()];
-    let key = cache::key(&inputs, &s, scene.camera.width, scene.camera.height)
+    let key = cache::key(&scene.inputs, &s, scene.camera.width, scene.camera.height)
         .map_err(|e| BenchError::Input(e.to_string()))?;
     let file = cfg.out.join("cache").join(format!("{label}-{key}.exr"));
     let note = format!(

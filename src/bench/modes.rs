@@ -115,7 +115,7 @@ impl ModeSpec {
         threads: usize,
     ) -> InputResult<RenderSettings> {
         let flags = self.flags(seed, time, threads)?;
-        let mut s = flags.to_settings(defaults);
+        let mut s = flags.to_settings(defaults, None);
         // The bench times its runs: proposals are verified only when asked, even in debug
         // builds.
         s.veach.check = flags.check;
@@ -247,7 +247,7 @@ mod tests {
             "--kelemen-weights",
         ])
         .unwrap()
-        .to_settings(&RenderDefaults::default());
+        .to_settings(&RenderDefaults::default(), None);
         assert_eq!(bench.pssmlt.large_step, 0.5);
         assert_eq!(bench.metropolis.chains, 256);
         assert!(bench.pssmlt.kelemen_weights);

@@ -145,7 +145,7 @@ fn prepare(a: &RenderArgs) -> Result<(Scene, RenderSettings), Failure> {
     }
     let mut flags = a.flags.clone();
     flags.time = snapshot_time(&a.snapshots, flags.time)?;
-    let mut settings = flags.to_settings(&scene.defaults);
+    let mut settings = flags.to_settings(&scene.defaults, scene.integrator);
     settings.bdpt.strategy_images = a.strategy_images.is_some();
     settings.metropolis.debug_images = a.debug_images.is_some();
     settings.validate()?;

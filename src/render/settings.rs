@@ -7,6 +7,7 @@ use crate::error::{InputError, InputResult};
 use crate::filter::FilterKind;
 use crate::metropolis::MetropolisSettings;
 use crate::pssmlt::PssmltSettings;
+use crate::scene::SceneIntegrator;
 use crate::veach::VeachSettings;
 use serde::Serialize;
 
@@ -97,6 +98,17 @@ impl Mode {
 }
 
 impl Mode {
+    /// The mode a scene file asks for.
+    pub fn requested_by(i: SceneIntegrator) -> Mode {
+        match i {
+            SceneIntegrator::Pt => Mode::Pt,
+            SceneIntegrator::Bdpt => Mode::Bdpt,
+            SceneIntegrator::Pssmlt => Mode::Pssmlt,
+            SceneIntegrator::Mmlt => Mode::Mmlt,
+            SceneIntegrator::Veach => Mode::Veach,
+        }
+    }
+
     /// The depth to render with when the command line gives none: the scene's own default,
     /// capped at this mode's [`Self::depth_cap`] with a warning (an explicit `--max-depth`
     /// over the cap stays an error, see [`RenderSettings::validate`]).

@@ -1,6 +1,7 @@
 //! Assembles a [`Scene`] from loaded meshes: canonical scaling, light table, BVH.
 
-use super::{Features, RenderDefaults, Scene, TriangleAttr, bvh::Bvh};
+use super::source::Source;
+use super::{Features, RenderDefaults, Scene, SceneIntegrator, TriangleAttr, bvh::Bvh};
 use crate::camera::{Camera, CameraDesc};
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
@@ -8,6 +9,7 @@ use crate::light::{AreaLight, ConstantLight, Light, LightSet, PointLight};
 use crate::material::Material;
 use crate::texture::Bitmap;
 use glam::{Mat4, Vec2, Vec3};
+use std::path::{Path, PathBuf};
 
 /// Largest internal coordinate lies in [2^11, 2^12): far above obvhs's fixed 1e-4 node
 /// cull distance and far below f32 overflow, for any input scale.
@@ -26,9 +28,34 @@ pub struct SceneBuilder {
     pub point_lights: Vec<(Vec3, Rgb)>,
     /// Radiance of the constant environment (the sum of all given), if any.
     pub environment: Option<Rgb>,
+    /// What [`Scene::integrator`] and [`Scene::integrator_name`] report.
+    pub integrator: Option<SceneIntegrator>,
+    pub integrator_name: Option<String>,
+    /// Every file read so far, in the order read (what [`Scene::inputs`] reports).
+    pub inputs: Vec<PathBuf>,
 }
 
 impl SceneBuilder {
+    /// Read a whole file through `src` and note it in [`SceneBuilder::inputs`]; `referrer`
+    /// names the file (and line) that asked for it.
+    pub fn read(
+        &mut self,
+        src: &Source,
+        path: &Path,
+        referrer: Option<(&Path, usize)>,
+    ) -> InputResult<Vec<u8>> {
+        self.note_input(path);
+        src.read(path, referrer)
+    }
+
+    /// Note in [`SceneBuilder::inputs`] a file read otherwise (the scene file, whose text
+    /// the parser is given; an MTL file tobj asked for), unless it is there already.
+    pub fn note_input(&mut self, path: &Path) {
+        if !self.inputs.iter().any(|p| p == path) {
+            self.inputs.push(path.to_path_buf());
+        }
+    }
+
     pub fn add_material(&mut self, m: Material) -> u32 {
         self.materials.push(m);
         (self.materials.len() - 1) as u32
@@ -104,8 +131,35 @@ impl SceneBuilder {
         Ok(2.0f64.powi(CANONICAL_EXPONENT - e) as f32)
     }
 
+    /// An area light for every emissive triangle of positive area (at the internal scale),
+    /// its index noted in the triangle's attributes.
+    fn area_lights(&mut self) -> Vec<Light> {
+        let mut lights = Vec::new();
+        for (i, (p, a)) in self.positions.iter().zip(self.attrs.iter_mut()).enumerate() {
+            let mat = &self.materials[a.material as usize];
+            if !mat.is_emissive() {
+                continue;
+            }
+            let c = (p[1] - p[0]).cross(p[2] - p[0]);
+            let area = 0.5 * c.length();
+            if !(area > 0.0) || !area.is_finite() {
+                continue;
+            }
+            a.light = lights.len() as u32;
+            lights.push(Light::Area(AreaLight {
+                tri: i as u32,
+                p: *p,
+                n: c.normalize(),
+                area,
+                le: mat.emission,
+                two_sided: mat.emit_both_sides,
+            }));
+        }
+        lights
+    }
+
     /// [`SceneBuilder::build`] for a scene read from `path`: errors without a file name it.
-    pub fn build_file(self, path: &std::path::Path) -> InputResult<Scene> {
+    pub fn build_file(self, path: &Path) -> InputResult<Scene> {
         self.build(&path.display().to_string())
             .map_err(|e| match e.file {
                 None => InputError {
@@ -131,27 +185,7 @@ impl SceneBuilder {
         for p in self.positions.iter_mut().flatten() {
             *p *= scale;
         }
-        let mut lights = Vec::new();
-        for (i, (p, a)) in self.positions.iter().zip(self.attrs.iter_mut()).enumerate() {
-            let mat = &self.materials[a.material as usize];
-            if !mat.is_emissive() {
-                continue;
-            }
-            let c = (p[1] - p[0]).cross(p[2] - p[0]);
-            let area = 0.5 * c.length();
-            if !(area > 0.0) || !area.is_finite() {
-                continue;
-            }
-            a.light = lights.len() as u32;
-            lights.push(Light::Area(AreaLight {
-                tri: i as u32,
-                p: *p,
-                n: c.normalize(),
-                area,
-                le: mat.emission,
-                two_sided: mat.emit_both_sides,
-            }));
-        }
+        let mut lights = self.area_lights();
         for &(p, intensity) in &self.point_lights {
             // Irradiance I cos / r^2 is unchanged when lengths scale by c and I by c^2.
             let light = PointLight {
@@ -200,6 +234,9 @@ impl SceneBuilder {
             features,
             scale,
             name: name.to_string(),
+            integrator: self.integrator,
+            integrator_name: self.integrator_name,
+            inputs: self.inputs,
         })
     }
 }

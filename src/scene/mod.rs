@@ -4,14 +4,12 @@
 
 pub mod builder;
 pub mod bvh;
+pub mod mesh;
 pub mod mitsuba;
 mod obj;
+mod ply;
 pub mod source;
 pub mod toml;
-
-/// The bounce cap a scene's "unlimited" depth (Mitsuba's max_depth -1) imports as; the
-/// render settings' default cap for the modes that keep per-depth state.
-pub const UNLIMITED_DEPTH: u32 = 64;
 
 use crate::bsdf::SurfaceBsdf;
 use crate::camera::{Camera, CameraDesc};
@@ -22,6 +20,13 @@ use crate::material::Material;
 use crate::texture::Bitmap;
 use bvh::{Bvh, Hit};
 use glam::{Vec2, Vec3};
+
+/// The bounce cap that stands for "unlimited": Mitsuba's `max_depth` -1 (unlimited path
+/// edges) imports as this many bounces, and deeper Mitsuba depths are capped at it. Paths of
+/// 64 bounces carry no visible energy in any scene we render, and the modes that allocate
+/// per depth (`mmlt`, bdpt's strategy images) stay bounded; the settings' default cap is the
+/// same number.
+pub const UNLIMITED_DEPTH: u32 = 64;
 
 /// Shading attributes of one triangle.
 #[derive(Clone, Copy, Debug)]
@@ -51,6 +56,60 @@ impl Default for RenderDefaults {
             spp: 16,
             filter: FilterKind::Box,
             max_depth_note: None,
+        }
+    }
+}
+
+/// The integrator a scene file asks for, as one of our render modes. The command line's
+/// mode overrides it.
+///
+/// Mitsuba's integrator types map by what they compute on surfaces: `path`, and `volpath` /
+/// `volpath_simple` (which are `path` where there is no participating medium, and we have
+/// none) -> [`Pt`](Self::Pt); `bdpt` -> [`Bdpt`](Self::Bdpt); `pssmlt` (Mitsuba 0.6) ->
+/// [`Pssmlt`](Self::Pssmlt); `mlt` (Mitsuba 0.6's Veach-Guibas MLT) -> [`Veach`](Self::Veach).
+/// Any other type (`direct`, `aov`, a plugin such as `path_guiding_integrator`) computes
+/// something none of our modes does: the scene then requests none, without a warning (a
+/// research scene often names an integrator of its own experiment), and
+/// [`Scene::integrator_name`] still says what it named.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum SceneIntegrator {
+    Pt,
+    Bdpt,
+    Pssmlt,
+    /// Only a native scene can ask for it (Mitsuba has no multiplexed MLT).
+    Mmlt,
+    Veach,
+}
+
+impl SceneIntegrator {
+    /// Every integrator, in the order of [`SceneIntegrator::mode_name`]'s names in messages.
+    pub const ALL: [SceneIntegrator; 5] =
+        [Self::Pt, Self::Bdpt, Self::Pssmlt, Self::Mmlt, Self::Veach];
+
+    /// Our render mode's name: "pt", "bdpt", "pssmlt" or "veach".
+    pub fn mode_name(self) -> &'static str {
+        match self {
+            Self::Pt => "pt",
+            Self::Bdpt => "bdpt",
+            Self::Pssmlt => "pssmlt",
+            Self::Mmlt => "mmlt",
+            Self::Veach => "veach",
+        }
+    }
+
+    /// The integrator of mode name `name` (as [`SceneIntegrator::mode_name`] gives them).
+    pub fn from_mode_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|i| i.mode_name() == name)
+    }
+
+    /// The counterpart of Mitsuba integrator type `kind` (see the type's documentation).
+    pub fn from_mitsuba(kind: &str) -> Option<Self> {
+        match kind {
+            "path" | "volpath" | "volpath_simple" => Some(Self::Pt),
+            "bdpt" => Some(Self::Bdpt),
+            "pssmlt" => Some(Self::Pssmlt),
+            "mlt" => Some(Self::Veach),
+            _ => None,
         }
     }
 }
@@ -108,6 +167,15 @@ pub struct Scene {
     pub scale: f32,
     /// Where the scene came from (a path, or "built-in").
     pub name: String,
+    /// The integrator the scene file asks for, if it names one of ours.
+    pub integrator: Option<SceneIntegrator>,
+    /// The scene's own name for its integrator where that is not our mode name (a Mitsuba
+    /// integrator type), also when it maps to none of ours.
+    pub integrator_name: Option<String>,
+    /// Every file the loader read (the scene file, meshes, MTL files, textures), in the
+    /// order read, each once, as the scene file named it: what the scene depends on, for a
+    /// cache key. A scene from built-in files lists their names.
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 impl Scene {

@@ -1,6 +1,7 @@
 //! OBJ/MTL loading through tobj, with line numbers in every error (tobj reports none).
 
 use super::builder::SceneBuilder;
+use super::mesh::{MeshOptions, Tri, flip_winding};
 use super::source::Source;
 use crate::color::Rgb;
 use crate::error::{InputError, InputResult};
@@ -152,7 +153,7 @@ fn convert_material(
                     let id = match texture_cache.get(&p) {
                         Some(&id) => id,
                         None => {
-                            let bytes = src.read(&p, Some((mtl_path, 0)))?;
+                            let bytes = builder.read(src, &p, Some((mtl_path, 0)))?;
                             let id = builder.add_texture(Bitmap::decode(&bytes, false, &p)?);
                             texture_cache.insert(p, id);
                             id
@@ -189,39 +190,33 @@ fn convert_material(
     })
 }
 
-/// How to read an OBJ's attributes (Mitsuba's `face_normals` and `flip_tex_coords`).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct ObjOptions {
-    /// Ignore vertex normals (flat shading).
-    pub face_normals: bool,
-    /// v -> 1 - v.
-    pub flip_v: bool,
-    /// Reverse every triangle's winding (Mitsuba's `flip_normals`).
-    pub flip_winding: bool,
+/// What tobj made of an OBJ file: its models, its materials (or why not), the MTL file it
+/// read last and our error for a bad MTL.
+struct Parsed {
+    models: Vec<tobj::Model>,
+    materials: Result<Vec<tobj::Material>, tobj::LoadError>,
+    mtl_path: PathBuf,
+    mtl_error: Option<InputError>,
 }
 
-/// Load the OBJ at `path` into `builder`, transformed by `xf`, its attributes read as `opts`
-/// says. Faces use `material` when given, else their MTL material (a grey diffuse where they
-/// have none). `referrer` is the scene file and line that named the OBJ.
-#[allow(clippy::too_many_arguments)]
-pub fn load_obj(
+/// Parse the OBJ text `data` of `path`, reading its MTL files through `src` (noted in
+/// `builder`'s inputs).
+fn parse_obj(
     src: &Source,
     path: &Path,
-    referrer: (&Path, usize),
+    data: &[u8],
     builder: &mut SceneBuilder,
-    material: Option<u32>,
-    xf: &Mat4,
-    opts: ObjOptions,
-) -> InputResult<()> {
-    let data = src.read(path, Some(referrer))?;
+) -> InputResult<Parsed> {
     let newlines = Cell::new(0);
     let mut reader = LineCounter {
-        data: &data,
+        data,
         pos: 0,
         newlines: &newlines,
     };
     let mtl_error: RefCell<Option<InputError>> = RefCell::new(None);
     let mtl_path: RefCell<PathBuf> = RefCell::new(PathBuf::new());
+    // tobj's material callback cannot reach the builder: the MTL files it reads wait here.
+    let mtl_reads: RefCell<Vec<PathBuf>> = RefCell::new(Vec::new());
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -231,6 +226,7 @@ pub fn load_obj(
     let loaded = tobj::load_obj_buf(&mut reader, &options, |p| {
         let full = src.resolve(path, &p.to_string_lossy());
         *mtl_path.borrow_mut() = full.clone();
+        mtl_reads.borrow_mut().push(full.clone());
         let bytes = match src.read(&full, Some((path, 0))) {
             Ok(b) => b,
             Err(e) => {
@@ -254,64 +250,75 @@ pub fn load_obj(
         }
         res
     });
-    let pos = reader.pos;
-    let (models, materials) =
-        loaded.map_err(|e| tobj_error(path, &data, pos, newlines.get(), e))?;
-    let mut mat_ids: Vec<u32> = Vec::new();
-    if material.is_none() {
-        match materials {
-            Ok(ms) => {
-                let mtl_file = mtl_path.borrow().clone();
-                let dir = mtl_file.parent().map(Path::to_path_buf).unwrap_or_default();
-                let mut cache = HashMap::new();
-                for m in &ms {
-                    let mat = convert_material(m, &dir, src, &mtl_file, builder, &mut cache)?;
-                    mat_ids.push(builder.add_material(mat));
-                }
-            }
-            Err(e) => {
-                if let Some(err) = mtl_error.borrow_mut().take() {
-                    return Err(err);
-                }
-                return Err(InputError::in_file(
-                    path,
-                    format!("cannot load its materials: {e}"),
-                ));
-            }
-        }
+    for p in mtl_reads.take() {
+        builder.note_input(&p);
     }
-    let mut default_mat = None;
-    for model in &models {
-        let mesh = &model.mesh;
-        let mat = match (material, mesh.material_id) {
-            (Some(m), _) => m,
-            (None, Some(id)) if id < mat_ids.len() => mat_ids[id],
-            _ => *default_mat.get_or_insert_with(|| {
-                builder.add_material(Material::diffuse("default", Rgb::splat(0.5)))
-            }),
-        };
-        let p = |i: u32| {
-            let i = i as usize * 3;
-            Vec3::new(
-                mesh.positions[i],
-                mesh.positions[i + 1],
-                mesh.positions[i + 2],
-            )
-        };
-        let n = |i: u32| {
-            let i = i as usize * 3;
-            Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2])
-        };
-        let t = |i: u32| {
-            let i = i as usize * 2;
-            let v = mesh.texcoords[i + 1];
-            Vec2::new(mesh.texcoords[i], if opts.flip_v { 1.0 - v } else { v })
-        };
-        let has_n = !opts.face_normals
-            && !mesh.normals.is_empty()
-            && mesh.normal_indices.len() == mesh.indices.len();
-        let has_t = !mesh.texcoords.is_empty() && mesh.texcoord_indices.len() == mesh.indices.len();
-        let tris = mesh.indices.chunks_exact(3).enumerate().map(|(f, idx)| {
+    let pos = reader.pos;
+    let (models, materials) = loaded.map_err(|e| tobj_error(path, data, pos, newlines.get(), e))?;
+    Ok(Parsed {
+        models,
+        materials,
+        mtl_path: mtl_path.take(),
+        mtl_error: mtl_error.take(),
+    })
+}
+
+/// The OBJ's MTL materials converted and added to `builder`, their ids in MTL order.
+fn mtl_materials(
+    parsed: &mut Parsed,
+    src: &Source,
+    path: &Path,
+    builder: &mut SceneBuilder,
+) -> InputResult<Vec<u32>> {
+    match &parsed.materials {
+        Ok(ms) => {
+            let mtl_file = &parsed.mtl_path;
+            let dir = mtl_file.parent().map(Path::to_path_buf).unwrap_or_default();
+            let mut cache = HashMap::new();
+            let mut ids = Vec::with_capacity(ms.len());
+            for m in ms {
+                let mat = convert_material(m, &dir, src, mtl_file, builder, &mut cache)?;
+                ids.push(builder.add_material(mat));
+            }
+            Ok(ids)
+        }
+        Err(e) => Err(parsed.mtl_error.take().unwrap_or_else(|| {
+            InputError::in_file(path, format!("cannot load its materials: {e}"))
+        })),
+    }
+}
+
+/// The triangles of one tobj mesh, in material `mat`, attributes read as `opts` says.
+fn mesh_triangles(
+    mesh: &tobj::Mesh,
+    mat: u32,
+    opts: MeshOptions,
+) -> impl Iterator<Item = Tri> + '_ {
+    let p = |i: u32| {
+        let i = i as usize * 3;
+        Vec3::new(
+            mesh.positions[i],
+            mesh.positions[i + 1],
+            mesh.positions[i + 2],
+        )
+    };
+    let n = |i: u32| {
+        let i = i as usize * 3;
+        Vec3::new(mesh.normals[i], mesh.normals[i + 1], mesh.normals[i + 2])
+    };
+    let t = move |i: u32| {
+        let i = i as usize * 2;
+        let v = mesh.texcoords[i + 1];
+        Vec2::new(mesh.texcoords[i], if opts.flip_v { 1.0 - v } else { v })
+    };
+    let has_n = !opts.face_normals
+        && !mesh.normals.is_empty()
+        && mesh.normal_indices.len() == mesh.indices.len();
+    let has_t = !mesh.texcoords.is_empty() && mesh.texcoord_indices.len() == mesh.indices.len();
+    mesh.indices
+        .chunks_exact(3)
+        .enumerate()
+        .map(move |(f, idx)| {
             let k = f * 3;
             let normals = has_n.then(|| {
                 let ni = &mesh.normal_indices[k..k + 3];
@@ -323,17 +330,42 @@ pub fn load_obj(
             });
             let mut tri = ([p(idx[0]), p(idx[1]), p(idx[2])], normals, uvs, mat);
             if opts.flip_winding {
-                tri.0.swap(1, 2);
-                if let Some(n) = tri.1.as_mut() {
-                    n.swap(1, 2);
-                }
-                if let Some(t) = tri.2.as_mut() {
-                    t.swap(1, 2);
-                }
+                flip_winding(&mut tri);
             }
             tri
-        });
-        builder.add_mesh(xf, tris);
+        })
+}
+
+/// Load the OBJ at `path` into `builder`, transformed by `xf`, its attributes read as `opts`
+/// says. Faces use `material` when given, else their MTL material (a grey diffuse where they
+/// have none). `referrer` is the scene file and line that named the OBJ.
+#[allow(clippy::too_many_arguments)]
+pub fn load_obj(
+    src: &Source,
+    path: &Path,
+    referrer: (&Path, usize),
+    builder: &mut SceneBuilder,
+    material: Option<u32>,
+    xf: &Mat4,
+    opts: MeshOptions,
+) -> InputResult<()> {
+    let data = builder.read(src, path, Some(referrer))?;
+    let mut parsed = parse_obj(src, path, &data, builder)?;
+    let mat_ids = match material {
+        Some(_) => Vec::new(),
+        None => mtl_materials(&mut parsed, src, path, builder)?,
+    };
+    let mut default_mat = None;
+    for model in &parsed.models {
+        let mesh = &model.mesh;
+        let mat = match (material, mesh.material_id) {
+            (Some(m), _) => m,
+            (None, Some(id)) if id < mat_ids.len() => mat_ids[id],
+            _ => *default_mat.get_or_insert_with(|| {
+                builder.add_material(Material::diffuse("default", Rgb::splat(0.5)))
+            }),
+        };
+        builder.add_mesh(xf, mesh_triangles(mesh, mat, opts));
     }
     Ok(())
 }
