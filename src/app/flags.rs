@@ -24,8 +24,8 @@ use clap::Parser;
 pub const BDPT: &str = "bdpt";
 /// Help heading of the flags for every MLT mode.
 pub const MLT: &str = "MLT modes (pssmlt, mmlt, veach)";
-/// Help heading of the flags for `pssmlt` alone.
-pub const PSSMLT: &str = "pssmlt";
+/// Help heading of the flags for the primary-sample modes.
+pub const PSSMLT: &str = "Primary-sample modes (pssmlt, mmlt)";
 /// Help heading of the flags for `veach` alone.
 pub const VEACH: &str = "veach";
 
@@ -57,20 +57,20 @@ pub struct RenderFlags {
     /// vertices, pbrt's numbering).
     #[arg(long, value_parser = parse_strategy, help_heading = BDPT)]
     pub strategy: Option<(u32, u32)>,
-    /// MLT: probability of a large step (every coordinate redrawn).
-    #[arg(long, default_value_t = 0.3, help_heading = MLT)]
+    /// pssmlt, mmlt: probability of a large step (every coordinate redrawn).
+    #[arg(long, default_value_t = PssmltSettings::default().large_step, help_heading = PSSMLT)]
     pub large_step: f32,
-    /// MLT: small-step kernel (Kelemen's exponential s1 = 1/1024, s2 = 1/64, or a Gaussian
+    /// pssmlt, mmlt: small-step kernel (Kelemen's exponential s1 = 1/1024, s2 = 1/64, or a Gaussian
     /// of sigma 0.01).
-    #[arg(long, value_enum, default_value_t = SmallStepKind::Kelemen, help_heading = MLT)]
+    #[arg(long, value_enum, default_value_t = PssmltSettings::default().small_step, help_heading = PSSMLT)]
     pub small_step: SmallStepKind,
     /// MLT: independent samples that estimate the normaliser b (shared among depths in mmlt).
-    #[arg(long, default_value_t = 100_000, help_heading = MLT)]
+    #[arg(long, default_value_t = MetropolisSettings::default().bootstrap, help_heading = MLT)]
     pub bootstrap: usize,
     /// MLT: number of Markov chains.
-    #[arg(long, default_value_t = 1024, help_heading = MLT)]
+    #[arg(long, default_value_t = MetropolisSettings::default().chains, help_heading = MLT)]
     pub chains: usize,
-    /// pssmlt: Kelemen's large-step weighting of contributions instead of plain expected
+    /// pssmlt, mmlt: Kelemen's large-step weighting of contributions instead of plain expected
     /// values.
     #[arg(long, help_heading = PSSMLT)]
     pub kelemen_weights: bool,
@@ -82,20 +82,20 @@ pub struct RenderFlags {
     /// inapplicable choice is a rejection) or `applicable` (among the mutations that apply to
     /// the current path, in proportion to the mixture, with that choice in the acceptance
     /// ratio, as Mitsuba's suitability).
-    #[arg(long, value_enum, default_value_t = MutationSelect::Fixed, help_heading = VEACH)]
+    #[arg(long, value_enum, default_value_t = VeachSettings::default().mutation_select, help_heading = VEACH)]
     pub mutation_select: MutationSelect,
     /// veach: raster points of the lens subpath mutation: `stratified` (a lattice across the
     /// chains with a fresh random shift per proposal: uniform and independent per chain) or
     /// `uniform` (independent uniform points).
-    #[arg(long, value_enum, default_value_t = LensPoints::Stratified, help_heading = VEACH)]
+    #[arg(long, value_enum, default_value_t = VeachSettings::default().lens_points, help_heading = VEACH)]
     pub lens_subpath_points: LensPoints,
     /// veach: `separate` renders direct illumination (paths of up to one bounce) with light
     /// and BSDF sampling and MIS and leaves the chain the rest; `mlt` (default) the chain
     /// renders everything.
-    #[arg(long, value_enum, default_value_t = DirectKind::Mlt, help_heading = VEACH)]
+    #[arg(long, value_enum, default_value_t = VeachSettings::default().direct, help_heading = VEACH)]
     pub direct: DirectKind,
     /// veach --direct separate: samples per pixel of the direct pass.
-    #[arg(long, default_value_t = 16, help_heading = VEACH)]
+    #[arg(long, default_value_t = VeachSettings::default().direct_spp, help_heading = VEACH)]
     pub direct_spp: u32,
     /// veach: verify every proposal (kept vertices untouched, the acceptance ratio recomputed
     /// the direct way, delta vertices included) and report in the stats; on in debug builds.
@@ -168,7 +168,7 @@ pub fn applies(heading: Option<&str>, mode: Mode) -> bool {
         None => true,
         Some(BDPT) => mode == Mode::Bdpt,
         Some(MLT) => matches!(mode, Mode::Pssmlt | Mode::Mmlt | Mode::Veach),
-        Some(PSSMLT) => mode == Mode::Pssmlt,
+        Some(PSSMLT) => matches!(mode, Mode::Pssmlt | Mode::Mmlt),
         Some(VEACH) => mode == Mode::Veach,
         Some(_) => true,
     }
