@@ -4,6 +4,7 @@
 use crate::light::Light;
 use crate::material::MaterialKind;
 use crate::scene::Scene;
+use crate::veach::params::Mutation;
 use std::fmt::Write;
 
 /// A human-readable summary of `scene`, one fact per line.
@@ -29,38 +30,8 @@ pub fn summary(scene: &Scene) -> String {
             "pinhole".to_string()
         }
     ));
-    let (mut area, mut point, mut env) = (0, 0, 0);
-    for l in &scene.lights.lights {
-        match l {
-            Light::Area(_) => area += 1,
-            Light::Point(_) => point += 1,
-            Light::Constant(_) => env += 1,
-        }
-    }
-    line(format!(
-        "lights       {area} emissive triangles, {point} point, {env} environment"
-    ));
-    let mut kinds: std::collections::BTreeMap<&str, usize> = Default::default();
-    for m in &scene.materials {
-        let k = match m.kind {
-            MaterialKind::Diffuse { .. } => "diffuse",
-            MaterialKind::Conductor {
-                roughness: Some(_), ..
-            } => "roughconductor",
-            MaterialKind::Conductor { .. } => "conductor",
-            MaterialKind::Dielectric {
-                roughness: Some(_), ..
-            } => "roughdielectric",
-            MaterialKind::Dielectric { .. } => "dielectric",
-        };
-        *kinds.entry(k).or_default() += 1;
-    }
-    let counted: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
-    line(format!(
-        "materials    {} ({})",
-        scene.materials.len(),
-        counted.join(", ")
-    ));
+    line(lights(scene));
+    line(materials(scene));
     line(format!("textures     {} bitmaps", scene.textures.len()));
     let d = &scene.defaults;
     line(format!(
@@ -87,23 +58,7 @@ pub fn summary(scene: &Scene) -> String {
         "features     textures {}, specular {}, glossy {}, thin lens {}, shading normals {}",
         f.textures, f.specular, f.glossy, f.thin_lens, f.shading_normals
     ));
-    // Which Veach mutations can ever apply at the scene's depth (the others are switched
-    // off at the start of a veach render).
-    let (on, off): (Vec<_>, Vec<_>) = crate::veach::params::Mutation::ALL
-        .iter()
-        .partition(|&&m| m.applies(scene, d.max_depth));
-    let names = |v: &[&crate::veach::params::Mutation]| {
-        v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
-    };
-    line(format!(
-        "mutations    veach: {}{}",
-        names(&on),
-        if off.is_empty() {
-            String::new()
-        } else {
-            format!(" (never apply here: {})", names(&off))
-        }
-    ));
+    line(mutations(scene));
     line(format!(
         "bvh          built in {:.1} ms",
         scene.bvh.build_time.as_secs_f64() * 1e3
@@ -113,4 +68,60 @@ pub fn summary(scene: &Scene) -> String {
         scene.scale
     ));
     out
+}
+
+/// The lights by kind.
+fn lights(scene: &Scene) -> String {
+    let (mut area, mut point, mut env) = (0, 0, 0);
+    for l in &scene.lights.lights {
+        match l {
+            Light::Area(_) => area += 1,
+            Light::Point(_) => point += 1,
+            Light::Constant(_) => env += 1,
+        }
+    }
+    format!("lights       {area} emissive triangles, {point} point, {env} environment")
+}
+
+/// The materials by kind.
+fn materials(scene: &Scene) -> String {
+    let mut kinds: std::collections::BTreeMap<&str, usize> = Default::default();
+    for m in &scene.materials {
+        let k = match m.kind {
+            MaterialKind::Diffuse { .. } => "diffuse",
+            MaterialKind::Conductor {
+                roughness: Some(_), ..
+            } => "roughconductor",
+            MaterialKind::Conductor { .. } => "conductor",
+            MaterialKind::Dielectric {
+                roughness: Some(_), ..
+            } => "roughdielectric",
+            MaterialKind::Dielectric { .. } => "dielectric",
+        };
+        *kinds.entry(k).or_default() += 1;
+    }
+    let counted: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    format!(
+        "materials    {} ({})",
+        scene.materials.len(),
+        counted.join(", ")
+    )
+}
+
+/// Which Veach mutations can ever apply at the scene's depth (the others are switched off
+/// at the start of a veach render).
+fn mutations(scene: &Scene) -> String {
+    let (on, off): (Vec<_>, Vec<_>) = Mutation::ALL
+        .iter()
+        .partition(|&&m| m.applies(scene, scene.defaults.max_depth));
+    let names = |v: &[&Mutation]| v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ");
+    format!(
+        "mutations    veach: {}{}",
+        names(&on),
+        if off.is_empty() {
+            String::new()
+        } else {
+            format!(" (never apply here: {})", names(&off))
+        }
+    )
 }

@@ -232,7 +232,7 @@ fn a_native_scene_requests_its_integrator() {
         .unwrap()
         .to_string();
     assert!(
-        e.contains("i.toml:11: render integrator 'path' (expected pt, bdpt, pssmlt, veach)"),
+        e.contains("i.toml:11: render integrator 'path' (expected pt, bdpt, pssmlt, mmlt, veach)"),
         "{e}"
     );
 }
