@@ -17,7 +17,7 @@ use std::time::Instant;
 
 #[derive(Args)]
 pub(super) struct RenderArgs {
-    /// Scene file (.toml); omitted: the built-in Cornell box.
+    /// Scene file (.toml native, .xml Mitsuba); omitted: the built-in Cornell box.
     pub(super) scene: Option<PathBuf>,
     #[command(flatten)]
     flags: RenderFlags,
