@@ -134,7 +134,7 @@ impl Group {
         pdfs: &mut PathPdfs,
         eye: &mut Vec<Vertex>,
     ) {
-        let mi = Mutation::ALL.iter().position(|&x| x == m).expect("listed");
+        let mi = m.index();
         let mut ctx = MutationContext {
             scene: run.scene,
             window: run.window,

@@ -101,8 +101,9 @@ mod tests {
                 M::KIND
             }
         }
-        for m in Mutation::ALL {
+        for (i, m) in Mutation::ALL.into_iter().enumerate() {
             assert_eq!(m.with(Kind), m);
+            assert_eq!(m.index(), i, "ALL is in declaration order");
         }
     }
 }

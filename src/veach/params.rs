@@ -206,6 +206,12 @@ impl Mutation {
         Mutation::LensSubpath,
     ];
 
+    /// The mutation's place in [`Mutation::ALL`] (the declaration order), for per-mutation
+    /// arrays: no search on the chain's hot path.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
     /// The name used by `--mutations`.
     pub fn name(self) -> &'static str {
         match self {
@@ -302,7 +308,7 @@ impl MutationMix {
     }
 
     pub fn prob(&self, m: Mutation) -> f32 {
-        self.p[Mutation::ALL.iter().position(|x| *x == m).expect("listed")]
+        self.p[m.index()]
     }
 
     /// Pick a mutation with `u` in [0, 1).

@@ -67,7 +67,7 @@ impl CheckStats {
     /// kept vertices changed); `delta`: its paths have a delta vertex; `cond`: the relative
     /// error f32 roundoff can explain at its delta vertices.
     pub fn record(&mut self, m: Mutation, delta: bool, err: f64, cond: f64) {
-        let i = Mutation::ALL.iter().position(|&k| k == m).expect("listed");
+        let i = m.index();
         let ill = err > 1e-3 && err <= 1e-3 + cond;
         let bad = !(err <= 1e-3) && !ill;
         let e = &mut self.by_mutation[i];
@@ -120,7 +120,7 @@ impl CheckStats {
 
     /// The counts of mutation `m`.
     pub fn of(&self, m: Mutation) -> MutationCheck {
-        let i = Mutation::ALL.iter().position(|&k| k == m).expect("listed");
+        let i = m.index();
         MutationCheck {
             name: m.name(),
             ..self.by_mutation[i]
