@@ -10,7 +10,7 @@ use crate::driver::{Progress, Rendered, Run, passes};
 use crate::film::Splat;
 use crate::filter::Filter;
 use crate::path::Counters;
-use crate::path::mis::{PathPdfs, vertices_for_depth};
+use crate::path::mis::{PathPdfs, RR_START, vertices_for_depth};
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
 use crate::sampler::{Sampler, Stream};
@@ -24,13 +24,28 @@ use serde::Serialize;
 pub const MAX_DEPTH_BDPT: u32 = 1000;
 
 /// bdpt's own knobs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct BdptSettings {
     /// Render this (s, t) strategy alone, without MIS weights (debugging).
     pub strategy: Option<(u32, u32)>,
+    /// First walk index at which Russian roulette may end a subpath (survival: the vertex's
+    /// albedo bound; Mitsuba's rrDepth); `None`: walks run to the maximum depth, as pbrt's
+    /// BDPT walks do (less noise per sample, several times the cost per sample where paths
+    /// are long: `docs/modes.md`).
+    pub rr_depth: Option<u32>,
     /// Also keep the MIS-weighted image of every (s, t) (layers, see [`layer_of`]).
     #[serde(skip)]
     pub strategy_images: bool,
+}
+
+impl Default for BdptSettings {
+    fn default() -> Self {
+        Self {
+            strategy: None,
+            rr_depth: Some(RR_START as u32),
+            strategy_images: false,
+        }
+    }
 }
 
 /// Render with `--mode bdpt`: one camera and one light subpath per pixel sample
@@ -60,7 +75,7 @@ pub fn render(
         n_layers,
         progress,
         plan,
-        || BdptScratch::new(max_depth),
+        || BdptScratch::new(max_depth).with_rr(settings.rr_depth.map(|d| d as usize)),
         |scene, raster, s, scratch, c, splats| {
             sample(
                 scene, raster, s, max_depth, strategies, margin, scratch, c, splats, layers,
@@ -74,6 +89,8 @@ pub struct BdptScratch {
     pub cam: Vec<Vertex>,
     pub light: Vec<Vertex>,
     pub pdfs: PathPdfs,
+    /// Russian roulette of [`sample`]'s walks from this walk index (`None`: off).
+    pub rr: Option<usize>,
 }
 
 impl BdptScratch {
@@ -84,7 +101,14 @@ impl BdptScratch {
             cam: Vec::with_capacity(n),
             light: Vec::with_capacity(n),
             pdfs: PathPdfs::with_capacity(n),
+            rr: Some(RR_START),
         }
+    }
+
+    /// The same buffers with [`sample`]'s Russian roulette starting at `rr` (`None`: off).
+    pub fn with_rr(mut self, rr: Option<usize>) -> Self {
+        self.rr = rr;
+        self
     }
 }
 
@@ -144,7 +168,10 @@ pub fn sample<S: Sampler>(
     };
     // Russian roulette keeps deep walks affordable (O(n^2) connections); a single-strategy
     // render (`--strategy`) runs walks of exactly its length instead.
-    let rr = strategies == Strategies::All;
+    let rr = match strategies {
+        Strategies::All => scratch.rr,
+        Strategies::Only(..) => None,
+    };
     scratch.pdfs.rr = rr;
     camera_subpath(scene, raster, smp, max_depth, rr, &mut scratch.cam, c);
     light_subpath(scene, smp, max_depth, rr, &mut scratch.light, c);

@@ -9,6 +9,7 @@ use glam::Vec2;
 use mlt::filter::FilterKind;
 use mlt::path::Counters;
 use mlt::path::contribution::{contribution_over_pdf, path_contribution, path_pdfs, strategy_pdf};
+use mlt::path::mis::RR_START;
 use mlt::path::walk::{camera_subpath, light_subpath};
 use mlt::path::{PathPdfs, Vertex, VertexKind, connect, fill_pdfs};
 use mlt::render::{Mode, RenderSettings};
@@ -27,11 +28,11 @@ fn rel(a: f32, b: f32) -> f32 {
 fn mis_weights_and_path_space_core_are_consistent() {
     let mut scene = load("glass-mirror.toml");
     scene.set_resolution(32, 32);
-    for rr in [false, true] {
+    for rr in [None, Some(RR_START)] {
         let (sum, delta, core, _) = check_path_space_core(&scene, 4000, rr);
         assert!(
             sum > 2000 && delta > 50 && core > 1000,
-            "rr {rr}: {sum} {delta} {core}"
+            "rr {rr:?}: {sum} {delta} {core}"
         );
     }
 }
@@ -47,7 +48,7 @@ fn path_space_core_is_consistent_with_point_and_environment_lights() {
         + "\n[[light]]\ntype = \"environment\"\nradiance = [0.3, 0.3, 0.3]\n";
     let mut scene = scene_from_text("glass-mirror-lights.toml", &text);
     scene.set_resolution(32, 32);
-    let (sum, delta, core, by_origin) = check_path_space_core(&scene, 4000, true);
+    let (sum, delta, core, by_origin) = check_path_space_core(&scene, 4000, Some(RR_START));
     eprintln!("checked {sum} weight sums, {delta} delta paths, {core} identities {by_origin:?}");
     assert!(
         sum > 2000 && delta > 50 && core > 1000,
@@ -98,7 +99,7 @@ fn ill_conditioned(x: &[Vertex]) -> bool {
 fn check_path_space_core(
     scene: &mlt::scene::Scene,
     pairs: u64,
-    rr: bool,
+    rr: Option<usize>,
 ) -> (usize, usize, usize, [usize; 4]) {
     let mut by_origin = [0usize; 4];
     let (mut cam, mut light) = (Vec::new(), Vec::new());
@@ -236,9 +237,9 @@ fn bdpt_settings(
 fn path_space_core_is_consistent_with_microfacets() {
     let mut scene = load("glossy.toml");
     scene.set_resolution(32, 32);
-    for rr in [false, true] {
+    for rr in [None, Some(RR_START)] {
         let (sum, _, core, _) = check_path_space_core(&scene, 3000, rr);
-        assert!(sum > 2000 && core > 1000, "rr {rr}: {sum} {core}");
+        assert!(sum > 2000 && core > 1000, "rr {rr:?}: {sum} {core}");
     }
 }
 

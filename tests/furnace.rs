@@ -5,15 +5,20 @@ mod common;
 
 use common::*;
 use mlt::filter::FilterKind;
-use mlt::render::Mode;
+use mlt::render::{Mode, RenderSettings};
 
 fn check_furnace(filter: FilterKind, max_depth: u32, spp: u32, seed: u64) {
     check_furnace_mode(Mode::Pt, filter, max_depth, spp, seed);
 }
 
 fn check_furnace_mode(mode: Mode, filter: FilterKind, max_depth: u32, spp: u32, seed: u64) {
+    check_furnace_settings(&settings(mode, spp, max_depth, filter, seed));
+}
+
+fn check_furnace_settings(s: &RenderSettings) {
+    let (filter, max_depth) = (s.filter, s.max_depth);
     let scene = load("furnace.toml");
-    let out = render(&scene, &settings(mode, spp, max_depth, filter, seed));
+    let out = render(&scene, s);
     assert_eq!(out.counters.nonfinite, 0);
     let expected = 1.0 - 0.5f64.powi(max_depth as i32 + 1);
     let (w, h) = (out.width as usize, out.height as usize);
@@ -82,6 +87,37 @@ fn furnace_depth_zero_and_deep() {
     }
     // D = 40 exercises Russian roulette: expected 1 - 2^-41.
     check_furnace(FilterKind::Box, 40, 32, 5);
+}
+
+/// `bdpt --rr-depth`: walks without Russian roulette (pbrt's) and roulette from the first
+/// bounce both sum to the analytic radiance (the survivors' 1/q compensation is right
+/// wherever roulette starts), and `off` really runs full walks: in the closed furnace
+/// every camera walk then traces D + 1 rays and every light walk D, while roulette from
+/// the first bounce with survival 0.5 cuts them to well under 70%.
+#[test]
+fn furnace_bdpt_russian_roulette_depths() {
+    let depth = 8;
+    for (rr_depth, seed) in [(None, 21), (Some(1), 22)] {
+        let mut s = settings(Mode::Bdpt, 4, depth, FilterKind::Box, seed);
+        s.bdpt.rr_depth = rr_depth;
+        check_furnace_settings(&s);
+        let out = render(&load("furnace.toml"), &s);
+        let full = out.counters.samples * (2 * depth as u64 + 1);
+        if rr_depth.is_none() {
+            // A walk also ends where a BSDF sample is lost (a handful of grazing samples).
+            assert!(
+                out.counters.rays > full * 999 / 1000,
+                "{} of {full}",
+                out.counters.rays
+            );
+        } else {
+            assert!(
+                out.counters.rays < full * 7 / 10,
+                "{} of {full}",
+                out.counters.rays
+            );
+        }
+    }
 }
 
 /// BDPT in the furnace: every strategy, light tracing splats included, sums to the analytic

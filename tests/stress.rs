@@ -28,6 +28,7 @@ use mlt::error::InputResult;
 use mlt::filter::{Filter, FilterKind};
 use mlt::metropolis::RasterWindow;
 use mlt::path::Counters;
+use mlt::path::mis::RR_START;
 use mlt::path::walk::{camera_subpath, light_subpath};
 use mlt::path::{PathPdfs, connect};
 use mlt::pssmlt::bootstrap::Bootstrap;
@@ -283,7 +284,7 @@ fn mis_weights_sum_to_one_on_a_1002_vertex_path() {
     let sc = furnace(1.0, 1.0, 0.001, 8);
     let (mut cam, mut light) = (Vec::new(), Vec::new());
     let mut pdfs = PathPdfs {
-        rr: true,
+        rr: Some(RR_START),
         ..Default::default()
     };
     let mut weights = Vec::new();
@@ -296,11 +297,11 @@ fn mis_weights_sum_to_one_on_a_1002_vertex_path() {
             Vec2::new(4.0, 4.0),
             &mut smp,
             1000,
-            true,
+            Some(RR_START),
             &mut cam,
             &mut c,
         );
-        light_subpath(&sc, &mut smp, 1000, true, &mut light, &mut c);
+        light_subpath(&sc, &mut smp, 1000, Some(RR_START), &mut light, &mut c);
         assert_eq!(
             (cam.len(), light.len()),
             (1002, 1001),

@@ -57,6 +57,11 @@ pub struct RenderFlags {
     /// vertices, pbrt's numbering).
     #[arg(long, value_parser = parse_strategy, help_heading = BDPT)]
     pub strategy: Option<(u32, u32)>,
+    /// bdpt: first walk index (bounce) at which Russian roulette may end a subpath, with the
+    /// vertex's albedo as survival (Mitsuba's rrDepth), or `off` (walks run to the maximum
+    /// depth, as pbrt's BDPT: less noise per sample, more time per sample).
+    #[arg(long, value_parser = parse_rr_depth, default_value = "3", help_heading = BDPT)]
+    pub rr_depth: RrDepth,
     /// pssmlt, mmlt: probability of a large step (every coordinate redrawn).
     #[arg(long, default_value_t = PssmltSettings::default().large_step, help_heading = PSSMLT)]
     pub large_step: f32,
@@ -135,6 +140,7 @@ impl RenderFlags {
             filter: self.filter.unwrap_or(defaults.filter),
             bdpt: BdptSettings {
                 strategy: self.strategy,
+                rr_depth: self.rr_depth.0,
                 strategy_images: false,
             },
             metropolis: MetropolisSettings {
@@ -176,6 +182,19 @@ pub fn applies(heading: Option<&str>, mode: Mode) -> bool {
 
 fn parse_mutations(v: &str) -> Result<MutationMix, String> {
     MutationMix::parse(v).map_err(|e| e.to_string())
+}
+
+/// `--rr-depth`: a walk index, or `off` (`None`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RrDepth(pub Option<u32>);
+
+fn parse_rr_depth(v: &str) -> Result<RrDepth, String> {
+    if v == "off" {
+        return Ok(RrDepth(None));
+    }
+    v.parse::<u32>()
+        .map(|d| RrDepth(Some(d)))
+        .map_err(|_| format!("'{v}' is not a walk index or `off`"))
 }
 
 fn parse_strategy(v: &str) -> Result<(u32, u32), String> {

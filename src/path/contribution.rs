@@ -119,7 +119,7 @@ pub fn path_pdfs<'a>(scene: &Scene, x: &[Vertex], pdfs: &'a mut PathPdfs) -> &'a
 }
 
 /// p_{s,t}(x) = prod_{i<s} p_light[i] prod_{i>=s} p_eye[i] (Veach eq. 10.6), with Russian
-/// roulette survival when `pdfs.rr`.
+/// roulette survival when `pdfs.rr` is set.
 pub fn strategy_pdf(pdfs: &PathPdfs, s: usize) -> f32 {
     let mut p = 1.0f32;
     for i in 0..pdfs.n {

@@ -16,20 +16,21 @@
 //! densities and `p_light[1]` the disk density projected onto x_1, so every ratio still
 //! compares densities of one measure.
 
-//! With Russian roulette ([`PathPdfs::rr`]) a walk continues from its vertex of index i
-//! (counted from its own endpoint, which has index 0) with probability
-//! q = [`rr_survival`](albedo of the vertex, i), so the density of the next vertex is the
+//! With Russian roulette ([`PathPdfs::rr`], starting at walk index `start`) a walk continues
+//! from its vertex of index i (counted from its own endpoint, which has index 0) with
+//! probability q = [`rr_survival`](albedo of the vertex, i, start), so the density of the next vertex is the
 //! BSDF density times q. Because q depends on the vertex and its index alone, every
 //! strategy's density stays a function of the path, and the weights still sum to one.
 
-/// Walk vertices with an index below this always continue (the first bounces are cheap and
-/// carry most of the light).
+/// The default first walk index at which Russian roulette may end a walk (`bdpt
+/// --rr-depth`, Mitsuba's rrDepth): vertices below it always continue (the first bounces are
+/// cheap and carry most of the light).
 pub const RR_START: usize = 3;
 
-/// Survival probability of Russian roulette at a vertex of walk index `index` whose
-/// [`crate::path::Vertex::rr_albedo`] is `albedo`.
-pub fn rr_survival(albedo: f32, index: usize) -> f32 {
-    if index < RR_START {
+/// Survival probability of Russian roulette starting at walk index `start`, at a vertex of
+/// walk index `index` whose [`crate::path::Vertex::rr_albedo`] is `albedo`.
+pub fn rr_survival(albedo: f32, index: usize, start: usize) -> f32 {
+    if index < start {
         1.0
     } else {
         albedo.clamp(0.0, 1.0)
@@ -62,8 +63,9 @@ pub struct PathPdfs {
     pub origin: Origin,
     /// Russian roulette survival basis of each vertex (used when `rr`).
     pub albedo: Vec<f32>,
-    /// The walks used Russian roulette ([`rr_survival`]): densities include survival.
-    pub rr: bool,
+    /// The walks used Russian roulette ([`rr_survival`]) from this walk index: densities
+    /// include survival. `None`: fixed-length walks.
+    pub rr: Option<usize>,
 }
 
 /// Vertices of the longest path with `max_depth` bounces: depth + 2 (the emitter, the
@@ -112,20 +114,22 @@ impl PathPdfs {
 
     /// Density with which the light walk generates x_k, survival at x_{k-1} included.
     pub fn light_density(&self, k: usize) -> f32 {
-        if self.rr && k >= 1 {
-            self.p_light[k] * rr_survival(self.albedo[k - 1], k - 1)
-        } else {
-            self.p_light[k]
+        match self.rr {
+            Some(start) if k >= 1 => {
+                self.p_light[k] * rr_survival(self.albedo[k - 1], k - 1, start)
+            }
+            _ => self.p_light[k],
         }
     }
 
     /// Density with which the eye walk generates x_k, survival at x_{k+1} included (x_{k+1}
     /// has eye-walk index n - 2 - k).
     pub fn eye_density(&self, k: usize) -> f32 {
-        if self.rr && k + 2 <= self.n {
-            self.p_eye[k] * rr_survival(self.albedo[k + 1], self.n - 2 - k)
-        } else {
-            self.p_eye[k]
+        match self.rr {
+            Some(start) if k + 2 <= self.n => {
+                self.p_eye[k] * rr_survival(self.albedo[k + 1], self.n - 2 - k, start)
+            }
+            _ => self.p_eye[k],
         }
     }
 

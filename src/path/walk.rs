@@ -1,8 +1,9 @@
 //! Random walks that build camera and light subpaths (Veach thesis 10.2; pbrt-v3
 //! `RandomWalk`). Each new vertex gets its forward density (area measure; solid angle for
-//! an environment vertex); its predecessor gets the reverse one. With `rr`, a walk continues
-//! from its vertex of index i with probability [`rr_survival`] (a function of the vertex and
-//! i alone, which [`super::PathPdfs`] applies on top of `pdf_fwd` / `pdf_rev`); without, it
+//! an environment vertex); its predecessor gets the reverse one. With `rr = Some(start)`, a
+//! walk continues from its vertex of index i with probability [`rr_survival`] (a function of
+//! the vertex, i and start alone, which [`super::PathPdfs`] applies on top of `pdf_fwd` /
+//! `pdf_rev`); with `None`, it
 //! runs to its maximum length unless a BSDF sample is lost (fixed-length Metropolis walks).
 
 use super::mis::rr_survival;
@@ -25,7 +26,7 @@ fn random_walk<S: Sampler>(
     s: &mut S,
     max_vertices: usize,
     mode: TransportMode,
-    rr: bool,
+    rr: Option<usize>,
     path: &mut Vec<Vertex>,
     c: &mut Counters,
 ) {
@@ -66,8 +67,8 @@ fn random_walk<S: Sampler>(
         if beta.is_black() || !beta.is_finite() {
             break;
         }
-        if rr {
-            let q = rr_survival(v.rr_albedo(), path.len() - 1);
+        if let Some(start) = rr {
+            let q = rr_survival(v.rr_albedo(), path.len() - 1, start);
             if q < 1.0 {
                 if s.next_1d() >= q {
                     break;
@@ -93,7 +94,7 @@ pub fn camera_subpath<S: Sampler>(
     raster: Vec2,
     s: &mut S,
     max_depth: u32,
-    rr: bool,
+    rr: Option<usize>,
     path: &mut Vec<Vertex>,
     c: &mut Counters,
 ) {
@@ -123,7 +124,7 @@ pub fn light_subpath<S: Sampler>(
     scene: &Scene,
     s: &mut S,
     max_depth: u32,
-    rr: bool,
+    rr: Option<usize>,
     path: &mut Vec<Vertex>,
     c: &mut Counters,
 ) {

@@ -130,7 +130,7 @@ fn multiplexed<S: Sampler>(
             raster,
             smp,
             (t - 2) as u32,
-            false,
+            None,
             &mut scratch.cam,
             c,
         );
@@ -139,14 +139,14 @@ fn multiplexed<S: Sampler>(
         }
     }
     if s >= 1 {
-        light_subpath(scene, smp, (s - 1) as u32, false, &mut scratch.light, c);
+        light_subpath(scene, smp, (s - 1) as u32, None, &mut scratch.light, c);
         if scratch.light.len() != s {
             return;
         }
     }
     smp.start_stream(Stream::Connection);
     // Fixed-length walks: no Russian roulette in the densities.
-    scratch.pdfs.rr = false;
+    scratch.pdfs.rr = None;
     if let Some(conn) = connect(
         scene,
         &scratch.light,

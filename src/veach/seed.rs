@@ -12,6 +12,7 @@ use crate::metropolis::RasterWindow;
 use crate::metropolis::sample_all;
 use crate::path::Counters;
 use crate::path::mis::PathPdfs;
+use crate::path::mis::RR_START;
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
 use crate::sampler::{Independent, Sampler, Stream};
@@ -44,17 +45,24 @@ fn bdpt_sample(
     let mut smp = Independent::new(spec.seed, 0x5EED_B007, index);
     smp.start_stream(Stream::Camera);
     let raster = spec.window.raster(smp.next_2d());
-    scratch.pdfs.rr = true;
+    scratch.pdfs.rr = Some(RR_START);
     camera_subpath(
         scene,
         raster,
         &mut smp,
         spec.max_depth,
-        true,
+        Some(RR_START),
         &mut scratch.cam,
         c,
     );
-    light_subpath(scene, &mut smp, spec.max_depth, true, &mut scratch.light, c);
+    light_subpath(
+        scene,
+        &mut smp,
+        spec.max_depth,
+        Some(RR_START),
+        &mut scratch.light,
+        c,
+    );
     smp.start_stream(Stream::Connection);
     let (nc, nl) = (scratch.cam.len(), scratch.light.len());
     let mut built = None;

@@ -104,7 +104,7 @@ impl VeachPath {
         }
         self.delta.clear();
         self.delta.resize(n, false);
-        pdfs.rr = false;
+        pdfs.rr = None;
         path_pdfs(scene, x, pdfs);
         self.origin = pdfs.origin;
         // The mutations draw raster positions over the window (the image widened by the
