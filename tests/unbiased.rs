@@ -60,6 +60,7 @@ use glam::{DVec3, Vec2};
 use mlt::color::Rgb;
 use mlt::filter::FilterKind;
 use mlt::image_io::{Image, read_exr, write_exr};
+use mlt::pssmlt::MmltBootstrap;
 use mlt::render::{Mode, RenderSettings};
 use mlt::scene::Scene;
 use mlt::veach::params::MutationMix;
@@ -403,6 +404,8 @@ enum Estimator {
     Bdpt,
     Pssmlt,
     Mmlt,
+    /// mmlt with the all-strategies (BDPT) bootstrap.
+    MmltBdpt,
     Veach(Option<&'static str>),
     /// The default mixture with `--mutation-select applicable`.
     VeachApplicable,
@@ -415,6 +418,7 @@ impl Estimator {
             Estimator::Bdpt => "bdpt".into(),
             Estimator::Pssmlt => "pssmlt".into(),
             Estimator::Mmlt => "mmlt".into(),
+            Estimator::MmltBdpt => "mmlt bdpt bootstrap".into(),
             Estimator::Veach(None) => "veach default".into(),
             Estimator::Veach(Some(m)) => format!("veach {m}"),
             Estimator::VeachApplicable => "veach applicable".into(),
@@ -444,6 +448,13 @@ impl Estimator {
             ),
             Estimator::Pssmlt => mlt(Mode::Pssmlt),
             Estimator::Mmlt => mlt(Mode::Mmlt),
+            Estimator::MmltBdpt => {
+                let mut s = mlt(Mode::Mmlt);
+                s.pssmlt.mmlt_bootstrap = MmltBootstrap::Bdpt;
+                // A BDPT sample evaluates every strategy: a tenth as many cost about the same.
+                s.metropolis.bootstrap = BOOTSTRAP / 10;
+                s
+            }
             Estimator::Veach(mix) => {
                 let mut s = mlt(Mode::Veach);
                 s.spp = VEACH_MPP * work_scale();
@@ -525,6 +536,7 @@ macro_rules! all_cases {
             bdpt => Estimator::Bdpt,
             pssmlt => Estimator::Pssmlt,
             mmlt => Estimator::Mmlt,
+            mmlt_bdpt => Estimator::MmltBdpt,
             veach_default => Estimator::Veach(None),
             veach_applicable => Estimator::VeachApplicable,
             veach_bidir => Estimator::Veach(Some("bidir=1")),
@@ -756,4 +768,9 @@ fn glass_mirror_pssmlt() {
 #[test]
 fn glass_mirror_mmlt() {
     check_against_reference(Estimator::Mmlt, SEEDS, MPP);
+}
+
+#[test]
+fn glass_mirror_mmlt_bdpt() {
+    check_against_reference(Estimator::MmltBdpt, SEEDS, MPP);
 }

@@ -11,7 +11,7 @@
 use crate::bdpt::BdptSettings;
 use crate::filter::FilterKind;
 use crate::metropolis::MetropolisSettings;
-use crate::pssmlt::{PssmltSettings, SmallStepKind};
+use crate::pssmlt::{MmltBootstrap, PssmltSettings, SmallStepKind};
 use crate::render::{Mode, RenderSettings, UNBOUNDED_SPP};
 use crate::scene::{RenderDefaults, SceneIntegrator};
 use crate::veach::lens_subpath::LensPoints;
@@ -74,6 +74,22 @@ pub struct RenderFlags {
     /// values.
     #[arg(long, help_heading = PSSMLT)]
     pub kelemen_weights: bool,
+
+    /// mmlt: the bootstrap: `single` (each depth its share of --bootstrap samples, one random
+    /// strategy each) or `bdpt` (--bootstrap whole BDPT samples, every strategy of every
+    /// depth, shared by all depths)
+    #[arg(long, value_enum, default_value_t = PssmltSettings::default().mmlt_bootstrap, help_heading = PSSMLT)]
+    pub mmlt_bootstrap: MmltBootstrap,
+
+    /// pssmlt, mmlt: what one bootstrap sample counts as, in large steps, when b is refined
+    /// by the large steps
+    #[arg(long, default_value_t = PssmltSettings::default().bootstrap_weight, help_heading = PSSMLT)]
+    pub bootstrap_weight: f64,
+
+    /// pssmlt, mmlt: the small-step kernel's size relative to its default (Kelemen: s1 and
+    /// s2 times this, up to 32; Gaussian: sigma)
+    #[arg(long, default_value_t = PssmltSettings::default().small_step_scale, help_heading = PSSMLT)]
+    pub small_step_scale: f32,
     /// veach: the fixed mutation mixture, NAME=WEIGHT,... (normalised; unnamed ones get 0).
     #[arg(long, value_parser = parse_mutations, help_heading = VEACH,
         default_value = "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1")]
@@ -147,6 +163,9 @@ impl RenderFlags {
                 large_step: self.large_step,
                 small_step: self.small_step,
                 kelemen_weights: self.kelemen_weights,
+                mmlt_bootstrap: self.mmlt_bootstrap,
+                bootstrap_weight: self.bootstrap_weight,
+                small_step_scale: self.small_step_scale,
             },
             veach: VeachSettings {
                 mutations: self.mutations,

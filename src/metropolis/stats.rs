@@ -27,6 +27,16 @@ pub struct TargetStats {
     pub b_samples: u64,
     pub chains: usize,
     pub mutations: u64,
+    /// pssmlt, mmlt: acceptance of the target's small and large steps; small steps that
+    /// changed the strategy (mmlt) and their acceptance.
+    pub acceptance_small: f64,
+    pub acceptance_large: f64,
+    pub strategy_changes: u64,
+    pub acceptance_strategy_change: f64,
+    /// Bootstrap start candidates that carried light, and the distinct ones the chains
+    /// started from.
+    pub start_candidates: usize,
+    pub distinct_starts: usize,
 }
 
 /// What an MLT run reports (added to the stats file).
@@ -62,6 +72,10 @@ pub struct MltStats {
     /// Median over image regions of N sigma^2_iid / sigma^2_batch-means (groups as batches).
     pub effective_sample_size: f64,
     pub bootstrap_seconds: f64,
+    /// Per target: the distinct bootstrap candidates its chains started from (filled in
+    /// the targets' figures).
+    #[serde(skip)]
+    pub distinct_starts: Vec<usize>,
 }
 
 /// ESS of the image-region means: for region j, N s_j^2 / Var_bm with s_j^2 the

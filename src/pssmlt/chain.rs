@@ -38,6 +38,8 @@ pub struct Group {
     pub counters: Counters,
     pub small: (u64, u64),
     pub large: (u64, u64),
+    /// mmlt: small steps whose proposal has another strategy than the current state.
+    pub strategy_change: (u64, u64),
     /// Per region: sum and sum of squares of per-mutation luminance contributions.
     pub region_sum: Vec<f64>,
     pub region_sq: Vec<f64>,
@@ -129,8 +131,15 @@ impl Group {
                     &mut self.small
                 };
                 stat.0 += 1;
+                let change = !large && ch.proposal.strategy != ch.current.strategy;
+                if change {
+                    self.strategy_change.0 += 1;
+                }
                 if accept {
                     stat.1 += 1;
+                    if change {
+                        self.strategy_change.1 += 1;
+                    }
                     ch.sampler.accept();
                     std::mem::swap(&mut ch.current, &mut ch.proposal);
                 } else {

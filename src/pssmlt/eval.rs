@@ -21,6 +21,8 @@ pub struct Contributions {
     pub f: f32,
     /// The state's camera raster coordinate (for the visit-density debug image).
     pub raster: Vec2,
+    /// mmlt: the strategy s the state chose (0 for pssmlt).
+    pub strategy: u16,
 }
 
 impl Contributions {
@@ -121,6 +123,7 @@ fn multiplexed<S: Sampler>(
     let n_k = depth as usize + 2;
     smp.start_stream(Stream::Connection);
     let s = ((smp.next_1d() * n_k as f32) as usize).min(n_k - 1);
+    out.strategy = s as u16;
     let t = n_k - s;
     scratch.cam.clear();
     scratch.light.clear();

@@ -29,7 +29,7 @@ use crate::metropolis::{
 use crate::path::Counters;
 use crate::sampler::{PrimarySample, SmallStep, hash_u64, to_unit_f32};
 use crate::scene::Scene;
-use bootstrap::{Bootstrap, sample_seed};
+use bootstrap::{Bootstrap, PlaceStrategy};
 use chain::{Chain, Group};
 use eval::{Contributions, Target, evaluate};
 use rand::{Rng, SeedableRng};
@@ -57,6 +57,26 @@ pub struct PssmltSettings {
     /// Kelemen's MIS-like weighting of large steps (Kelemen 2002 eq. 12) instead of plain
     /// expected values.
     pub kelemen_weights: bool,
+    /// mmlt: how the bootstrap samples b_k and the start states.
+    pub mmlt_bootstrap: MmltBootstrap,
+    /// mmlt: what one bootstrap sample counts as, in large steps, when b_k is refined (a
+    /// constant fixed before anything is seen, so b_k stays unbiased; see `Refined`).
+    pub bootstrap_weight: f64,
+    /// The small-step kernel's size, relative to its default.
+    pub small_step_scale: f32,
+}
+
+/// mmlt's bootstrap.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum MmltBootstrap {
+    /// Each depth its own share of the samples, each one strategy chosen at random (the
+    /// chain's own target).
+    Single,
+    /// Every sample a whole BDPT sample (one camera and one light subpath of the maximum
+    /// depth, every strategy of every depth evaluated): b_k with MIS, and every strategy
+    /// that carried light a start candidate (Tungsten's seeding).
+    Bdpt,
 }
 
 impl Default for PssmltSettings {
@@ -65,6 +85,9 @@ impl Default for PssmltSettings {
             large_step: 0.3,
             small_step: SmallStepKind::Kelemen,
             kelemen_weights: false,
+            mmlt_bootstrap: MmltBootstrap::Single,
+            bootstrap_weight: 1.0,
+            small_step_scale: 1.0,
         }
     }
 }
@@ -78,10 +101,16 @@ pub enum SmallStepKind {
 }
 
 impl SmallStepKind {
-    pub fn kernel(self) -> SmallStep {
+    /// The kernel with its sizes (Kelemen's s1 and s2, the Gaussian's sigma) times `scale`.
+    pub fn kernel(self, scale: f32) -> SmallStep {
         match self {
-            SmallStepKind::Kelemen => SmallStep::KELEMEN,
-            SmallStepKind::Gaussian => SmallStep::GAUSSIAN,
+            SmallStepKind::Kelemen => SmallStep::Kelemen {
+                s1: scale / 1024.0,
+                s2: scale / 64.0,
+            },
+            SmallStepKind::Gaussian => SmallStep::Gaussian {
+                sigma: 0.01 * scale,
+            },
         }
     }
 }
@@ -134,7 +163,7 @@ pub fn render(
     if !(stats.b > 0.0) {
         return Err(format!(
             "no light-carrying path found in {} bootstrap samples: the image would be black (try more --bootstrap)",
-            boots.iter().map(|b| b.f.len()).sum::<usize>()
+            stats.bootstrap_samples
         ));
     }
     let alloc = allocate_chains(&boots, ms.chains, ms.keep_groups);
@@ -165,7 +194,7 @@ pub fn render(
     let mutations = done * total_chains as u64;
     let refined = Refined::new(&boots, &groups, ps, mutations);
     chain_stats(&mut stats, &groups, &alloc, done, &mut counters);
-    refined_stats(&mut stats, &boots, &alloc, &refined, done);
+    refined_stats(&mut stats, &boots, &groups, &alloc, &refined, done);
     let (pixels, layers, debug) = images(&setup, &groups, &refined, targets.len(), done);
     Ok(Output {
         rendered: rendered(
@@ -251,8 +280,20 @@ fn depth_of(t: Target) -> u32 {
     }
 }
 
-/// One bootstrap per target, the samples shared out equally.
+/// One bootstrap per target, the samples shared out equally; or mmlt's all-strategies one.
 fn bootstrap_targets(setup: &Setup, targets: &[Target], counters: &mut Counters) -> Vec<Bootstrap> {
+    if setup.ps.mmlt_bootstrap == MmltBootstrap::Bdpt
+        && matches!(targets.first(), Some(Target::Mmlt { .. }))
+    {
+        return Bootstrap::run_bdpt(
+            setup.scene,
+            setup.ms.bootstrap.max(1),
+            setup.run.seed,
+            &setup.window,
+            setup.run.max_depth,
+            counters,
+        );
+    }
     let per_target = (setup.ms.bootstrap / targets.len()).max(1);
     targets
         .iter()
@@ -275,7 +316,11 @@ fn bootstrap_targets(setup: &Setup, targets: &[Target], counters: &mut Counters)
 /// The bootstrap's figures: b = sum of b_k with its standard error, the dark depths.
 fn bootstrap_stats(boots: &[Bootstrap]) -> MltStats {
     MltStats {
-        bootstrap_samples: boots.iter().map(|b| b.f.len()).sum(),
+        bootstrap_samples: if boots.iter().any(|b| b.shared) {
+            boots.first().map_or(0, |b| b.samples)
+        } else {
+            boots.iter().map(|b| b.samples).sum()
+        },
         depths_without_light: boots
             .iter()
             .filter(|b| b.b == 0.0)
@@ -346,6 +391,7 @@ fn start_chains(
             large_f: SampleSums::default(),
             small: (0, 0),
             large: (0, 0),
+            strategy_change: (0, 0),
             region_sum: vec![0.0; REGIONS * REGIONS],
             region_sq: vec![0.0; REGIONS * REGIONS],
             scratch_region: Vec::new(),
@@ -355,6 +401,7 @@ fn start_chains(
     let mut chain_id = 0usize;
     let mut scratch = BdptScratch::new(setup.run.max_depth);
     let mut first_group = 0;
+    let mut starts: Vec<Vec<usize>> = vec![Vec::new(); alloc.len()];
     for (ti, &n) in alloc.iter().enumerate() {
         let boot = &boots[ti];
         let gn = layout.iter().filter(|g| g.0 == ti).count();
@@ -364,17 +411,19 @@ fn start_chains(
             let idx = boot
                 .choose(to_unit_f32(rng.next_u64()))
                 .expect("target with b > 0 has a start state");
+            starts[ti].push(idx);
+            let start = boot.start(seed, idx);
             let mut sampler = PrimarySample::new(
-                sample_seed(seed, boot.target_id, idx as u64),
+                start.seed,
                 setup.ps.large_step,
-                setup.ps.small_step.kernel(),
+                setup.ps.small_step.kernel(setup.ps.small_step_scale),
             );
             let mut current = Contributions::default();
             evaluate(
                 setup.scene,
                 boot.target,
                 &setup.window,
-                &mut sampler,
+                &mut PlaceStrategy::new(&mut sampler, start.strategy),
                 &mut scratch,
                 counters,
                 &mut current,
@@ -397,6 +446,14 @@ fn start_chains(
         }
         first_group += gn;
     }
+    stats.distinct_starts = starts
+        .iter_mut()
+        .map(|v| {
+            v.sort_unstable();
+            v.dedup();
+            v.len()
+        })
+        .collect();
     groups
 }
 
@@ -462,6 +519,7 @@ fn chain_stats(
 fn refined_stats(
     stats: &mut MltStats,
     boots: &[Bootstrap],
+    groups: &[Group],
     alloc: &[usize],
     refined: &Refined,
     done: u64,
@@ -471,11 +529,29 @@ fn refined_stats(
     stats.b = refined.b.iter().sum();
     stats.b_se = refined.b_se.iter().map(|s| s * s).sum::<f64>().sqrt();
     stats.b_samples = refined.samples.iter().sum();
+    let mut acc = vec![[0u64; 6]; boots.len()];
+    for g in groups {
+        let a = &mut acc[g.target];
+        a[0] += g.small.0;
+        a[1] += g.small.1;
+        a[2] += g.large.0;
+        a[3] += g.large.1;
+        a[4] += g.strategy_change.0;
+        a[5] += g.strategy_change.1;
+    }
+    let ratio = |a: u64, n: u64| a as f64 / n.max(1) as f64;
+    let distinct = std::mem::take(&mut stats.distinct_starts);
     stats.targets = boots
         .iter()
         .zip(alloc)
         .enumerate()
         .map(|(i, (bt, &n))| TargetStats {
+            acceptance_small: ratio(acc[i][1], acc[i][0]),
+            acceptance_large: ratio(acc[i][3], acc[i][2]),
+            strategy_changes: acc[i][4],
+            acceptance_strategy_change: ratio(acc[i][5], acc[i][4]),
+            start_candidates: bt.f.iter().filter(|&&f| f > 0.0).count(),
+            distinct_starts: distinct.get(i).copied().unwrap_or(0),
             depth: depth_of(bt.target),
             b: refined.b[i],
             b_se: refined.b_se[i],

@@ -42,7 +42,7 @@ impl Refined {
             units: Vec::new(),
         };
         for (bt, l) in boots.iter().zip(large) {
-            let (nb, n) = (bt.f.len() as f64, l.n);
+            let (nb, n) = (bt.samples as f64 * ps.bootstrap_weight, l.n);
             let (b, se) = if kelemen || n == 0 {
                 (bt.b, bt.b_se)
             } else {
@@ -56,7 +56,7 @@ impl Refined {
             r.b.push(b);
             r.b_se.push(se);
             r.samples
-                .push(bt.f.len() as u64 + if kelemen { 0 } else { n });
+                .push(bt.samples as u64 + if kelemen { 0 } else { n });
             r.units.push(if kelemen { 1.0 } else { b });
         }
         r

@@ -76,6 +76,7 @@ const CONTROL: usize = 3;
 /// keeps the previous proposal, as `accept` would.)
 ///
 /// Steady state allocates nothing except when the coordinate vector grows.
+#[derive(Clone)]
 pub struct PrimarySample {
     /// Coordinates, indexed 3 i + stream.
     x: Vec<Coord>,
@@ -217,6 +218,17 @@ impl PrimarySample {
     /// `None` for them.
     pub fn len(&self) -> usize {
         self.x.len()
+    }
+
+    /// Overwrite the value of coordinate `index` (already read in this iteration), keeping
+    /// its modification iteration: a chain's start state with one coordinate placed where
+    /// the bootstrap put it (mmlt's strategy coordinate within its strategy's cell).
+    pub fn set_value(&mut self, index: usize, value: f32) {
+        assert!(
+            (0.0..1.0).contains(&value),
+            "coordinate {value} not in [0, 1)"
+        );
+        self.x[index].value = value;
     }
 
     /// Whether no coordinate has been read.
