@@ -142,7 +142,7 @@ impl Bootstrap {
                         raster,
                         &mut smp,
                         max_depth,
-                        false,
+                        None,
                         &mut scratch.cam,
                         &mut cc,
                     );
@@ -150,11 +150,11 @@ impl Bootstrap {
                         scene,
                         &mut smp,
                         max_depth,
-                        false,
+                        None,
                         &mut scratch.light,
                         &mut cc,
                     );
-                    scratch.pdfs.rr = false;
+                    scratch.pdfs.rr = None;
                     per.iter_mut().for_each(|p| *p = 0.0);
                     let (nc, nl) = (scratch.cam.len(), scratch.light.len());
                     for t in 1..=nc {
