@@ -31,6 +31,7 @@ use mlt::path::Counters;
 use mlt::path::mis::RR_START;
 use mlt::path::walk::{camera_subpath, light_subpath};
 use mlt::path::{PathPdfs, connect};
+use mlt::pssmlt::MmltBootstrap;
 use mlt::pssmlt::bootstrap::Bootstrap;
 use mlt::pssmlt::eval::Target;
 use mlt::render::RenderOutput;
@@ -786,17 +787,25 @@ fn mlt_bootstrap_with_a_single_light_carrying_sample() {
     );
 
     let sc = furnace(1.0, 0.5, 0.5, 8);
-    let mut s = stress_settings(Mode::Mmlt, 16, 2, seed);
-    s.metropolis.bootstrap = 1;
-    let out = run(&sc, &s, "one-sample bootstrap mmlt");
-    let m = out.mlt.as_ref().unwrap();
-    // One sample per depth and no second try where it carried no light (re-sampling only
-    // then would bias b_k up): such a depth is reported and gets no chain.
-    assert_eq!(m.bootstrap_samples, 3, "{m:?}");
-    for t in &m.targets {
-        let dark = t.b_bootstrap == 0.0;
-        assert_eq!(dark, t.chains == 0, "{m:?}");
-        assert_eq!(dark, m.depths_without_light.contains(&t.depth), "{m:?}");
+    // One sample per depth (single-strategy bootstrap) or one BDPT sample shared by all
+    // depths, and no second try where it carried no light (re-sampling only then would bias
+    // b_k up): such a depth is reported and gets no chain.
+    for (kind, samples) in [(MmltBootstrap::Single, 3), (MmltBootstrap::Bdpt, 1)] {
+        let mut s = stress_settings(Mode::Mmlt, 16, 2, seed);
+        s.metropolis.bootstrap = 1;
+        s.pssmlt.mmlt_bootstrap = kind;
+        let out = run(&sc, &s, "one-sample bootstrap mmlt");
+        let m = out.mlt.as_ref().unwrap();
+        assert_eq!(m.bootstrap_samples, samples, "{kind:?}: {m:?}");
+        for t in &m.targets {
+            let dark = t.b_bootstrap == 0.0;
+            assert_eq!(dark, t.chains == 0, "{kind:?}: {m:?}");
+            assert_eq!(
+                dark,
+                m.depths_without_light.contains(&t.depth),
+                "{kind:?}: {m:?}"
+            );
+        }
     }
     assert!(out.pixels.iter().all(|p| p.is_valid()));
 }

@@ -403,8 +403,9 @@ enum Estimator {
     Pt,
     Bdpt,
     Pssmlt,
+    /// mmlt with the single-strategy bootstrap (`--mmlt-bootstrap single`).
     Mmlt,
-    /// mmlt with the all-strategies (BDPT) bootstrap.
+    /// mmlt with its default all-strategies (BDPT) bootstrap.
     MmltBdpt,
     Veach(Option<&'static str>),
     /// The default mixture with `--mutation-select applicable`.
@@ -417,7 +418,7 @@ impl Estimator {
             Estimator::Pt => "pt".into(),
             Estimator::Bdpt => "bdpt".into(),
             Estimator::Pssmlt => "pssmlt".into(),
-            Estimator::Mmlt => "mmlt".into(),
+            Estimator::Mmlt => "mmlt single bootstrap".into(),
             Estimator::MmltBdpt => "mmlt bdpt bootstrap".into(),
             Estimator::Veach(None) => "veach default".into(),
             Estimator::Veach(Some(m)) => format!("veach {m}"),
@@ -447,7 +448,11 @@ impl Estimator {
                 seed,
             ),
             Estimator::Pssmlt => mlt(Mode::Pssmlt),
-            Estimator::Mmlt => mlt(Mode::Mmlt),
+            Estimator::Mmlt => {
+                let mut s = mlt(Mode::Mmlt);
+                s.pssmlt.mmlt_bootstrap = MmltBootstrap::Single;
+                s
+            }
             Estimator::MmltBdpt => {
                 let mut s = mlt(Mode::Mmlt);
                 s.pssmlt.mmlt_bootstrap = MmltBootstrap::Bdpt;

@@ -69,20 +69,22 @@ pub struct RenderFlags {
     /// of sigma 0.01).
     #[arg(long, value_enum, default_value_t = PssmltSettings::default().small_step, help_heading = PSSMLT)]
     pub small_step: SmallStepKind,
-    /// MLT: independent samples that estimate the normaliser b (shared among depths in mmlt).
-    #[arg(long, default_value_t = MetropolisSettings::default().bootstrap, help_heading = MLT)]
-    pub bootstrap: usize,
-    /// MLT: number of Markov chains.
-    #[arg(long, default_value_t = MetropolisSettings::default().chains, help_heading = MLT)]
-    pub chains: usize,
+    /// MLT: independent samples that estimate the normaliser b (shared among depths in mmlt;
+    /// with `--mmlt-bootstrap bdpt` whole BDPT samples) [default: 100000; mmlt: 8000].
+    #[arg(long, help_heading = MLT)]
+    pub bootstrap: Option<usize>,
+    /// MLT: number of Markov chains [default: 1024; mmlt: 256].
+    #[arg(long, help_heading = MLT)]
+    pub chains: Option<usize>,
     /// pssmlt, mmlt: Kelemen's large-step weighting of contributions instead of plain expected
     /// values.
     #[arg(long, help_heading = PSSMLT)]
     pub kelemen_weights: bool,
 
-    /// mmlt: the bootstrap: `single` (each depth its share of --bootstrap samples, one random
-    /// strategy each) or `bdpt` (--bootstrap whole BDPT samples, every strategy of every
-    /// depth, shared by all depths)
+    /// mmlt: the bootstrap: `bdpt` (--bootstrap whole BDPT samples without Russian roulette,
+    /// every strategy of every depth evaluated, shared by all depths; every strategy that
+    /// carried light is a start candidate) or `single` (each depth its share of --bootstrap
+    /// samples, one random strategy each, as before issue 15)
     #[arg(long, value_enum, default_value_t = PssmltSettings::default().mmlt_bootstrap, help_heading = PSSMLT)]
     pub mmlt_bootstrap: MmltBootstrap,
 
@@ -160,8 +162,10 @@ impl RenderFlags {
                 strategy_images: false,
             },
             metropolis: MetropolisSettings {
-                bootstrap: self.bootstrap,
-                chains: self.chains,
+                bootstrap: self
+                    .bootstrap
+                    .unwrap_or(mode.metropolis_defaults().bootstrap),
+                chains: self.chains.unwrap_or(mode.metropolis_defaults().chains),
                 keep_groups: false,
                 debug_images: false,
             },

@@ -210,7 +210,7 @@ mod tests {
                 max_depth: d.max_depth,
                 filter: d.filter,
                 bdpt: Default::default(),
-                metropolis: Default::default(),
+                metropolis: mode.metropolis_defaults(),
                 pssmlt: Default::default(),
                 veach: crate::veach::VeachSettings {
                     check: false,

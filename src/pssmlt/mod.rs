@@ -66,6 +66,14 @@ pub struct PssmltSettings {
     pub small_step_scale: f32,
 }
 
+/// mmlt's default bootstrap size: whole BDPT samples ([`MmltBootstrap::Bdpt`]); 8,000 cost
+/// about what 100,000 single-strategy samples did (issue 15's measurements,
+/// `benches/README.md`).
+pub const MMLT_BOOTSTRAP: usize = 8_000;
+/// mmlt's default number of chains: 256 longer chains from the richer start pool beat 1024
+/// short ones (1.56x lower relMSE x mutations on door-ajar at 64 mutations per pixel).
+pub const MMLT_CHAINS: usize = 256;
+
 /// mmlt's bootstrap.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -85,7 +93,7 @@ impl Default for PssmltSettings {
             large_step: 0.3,
             small_step: SmallStepKind::Kelemen,
             kelemen_weights: false,
-            mmlt_bootstrap: MmltBootstrap::Single,
+            mmlt_bootstrap: MmltBootstrap::Bdpt,
             bootstrap_weight: 1.0,
             small_step_scale: 1.0,
         }

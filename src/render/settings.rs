@@ -28,6 +28,20 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The Metropolis driver's defaults in this mode: mmlt's own bootstrap size and chain
+    /// count ([`crate::pssmlt::MMLT_BOOTSTRAP`], [`crate::pssmlt::MMLT_CHAINS`]: its
+    /// all-strategies bootstrap makes fewer, longer chains pay), the shared ones otherwise.
+    pub fn metropolis_defaults(self) -> MetropolisSettings {
+        match self {
+            Mode::Mmlt => MetropolisSettings {
+                bootstrap: crate::pssmlt::MMLT_BOOTSTRAP,
+                chains: crate::pssmlt::MMLT_CHAINS,
+                ..Default::default()
+            },
+            _ => MetropolisSettings::default(),
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Mode::Pt => "pt",

@@ -86,7 +86,7 @@ pub fn settings(
         max_depth,
         filter,
         bdpt: Default::default(),
-        metropolis: Default::default(),
+        metropolis: mode.metropolis_defaults(),
         pssmlt: Default::default(),
         veach: Default::default(),
     }
