@@ -220,7 +220,7 @@ impl SceneBuilder {
             shading_normals: self.attrs.iter().any(|a| a.normals.is_some()),
         };
         let camera = Camera::new(&desc, scale);
-        let bvh = Bvh::build(&self.positions);
+        let bvh = Bvh::build(&self.positions, &self.attrs);
         Ok(Scene {
             positions: self.positions,
             attrs: self.attrs,

@@ -196,21 +196,27 @@ impl Scene {
     }
 
     /// Position from barycentrics with pbrt-v4's error bound gamma(7) * sum |b_i p_i|.
+    ///
+    /// Reads the triangle's BVH-ordered record (positions, geometric normal, material,
+    /// light), which the triangle test has just loaded, rather than `positions` and `attrs`,
+    /// which would be two more cache misses per hit; only triangles with vertex normals or
+    /// uvs read `attrs` as well.
     pub fn surface_hit(&self, h: &Hit) -> SurfaceHit {
-        let p = &self.positions[h.tri as usize];
-        let a = &self.attrs[h.tri as usize];
+        let r = self.bvh.record(h.id);
+        let p = r.positions();
+        let shading = r.shaded().then(|| &self.attrs[h.tri as usize]);
         let [b0, b1, b2] = h.b;
         let pos = p[0] * b0 + p[1] * b1 + p[2] * b2;
         let p_err = ((p[0] * b0).abs() + (p[1] * b1).abs() + (p[2] * b2).abs()) * gamma(7);
-        let ng = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
-        let mut ns = match a.normals {
+        let ng = r.ng;
+        let mut ns = match shading.and_then(|s| s.normals) {
             Some(n) => (n[0] * b0 + n[1] * b1 + n[2] * b2).normalize_or(ng),
             None => ng,
         };
         if ns.dot(ng) < 0.0 {
             ns = -ns;
         }
-        let uv = match a.uvs {
+        let uv = match shading.and_then(|s| s.uvs) {
             Some(t) => t[0] * b0 + t[1] * b1 + t[2] * b2,
             None => Vec2::new(b1, b2),
         };
@@ -221,8 +227,8 @@ impl Scene {
             ns,
             uv,
             tri: h.tri,
-            material: a.material,
-            light: (a.light != u32::MAX).then_some(a.light),
+            material: r.material(),
+            light: (r.light() != bvh::NONE).then_some(r.light()),
             t: h.t,
         }
     }
