@@ -1,8 +1,8 @@
 //! The pass/tile loop shared by the sampling integrators (pt, bdpt, veach's direct pass).
 //!
-//! Work is split into passes of one sample per pixel; a pass runs its tiles in parallel and
-//! their results are merged in tile order, so the image depends on the seed and the sample
-//! count only, never on the thread count. `--time` and Ctrl-C stop between passes (a pass
+//! Work is split into passes of one sample per pixel; batches of passes run their tiles in
+//! parallel and the results are merged pass by pass in tile order, so the image depends on
+//! the seed and the sample count only, never on the thread count. `--time` and Ctrl-C stop between passes (a pass
 //! interrupted by Ctrl-C is discarded), so every pixel has the same number of samples.
 
 use super::snapshot::{SnapshotPlan, State};
@@ -18,6 +18,25 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 const TILE_SIZE: u32 = 16;
+/// Passes rendered in one parallel region at most (fixed work); see [`passes_in_batch`].
+const MAX_BATCH: u32 = 8;
+
+/// How many passes the next parallel region renders, `done` passes and `elapsed` seconds
+/// in: with fixed work up to [`MAX_BATCH`]; with `--time`, one pass first, then as many as
+/// fit before the budget at the speed so far (up to [`MAX_BATCH`]), 0 when none does. The
+/// image never depends on it (passes merge in order), only when `--time` stops does.
+fn passes_in_batch(run: &Run, done: u32, elapsed: f64) -> u32 {
+    let left = run.spp - done;
+    match run.time {
+        None => left.min(MAX_BATCH),
+        Some(_) if done == 0 => 1,
+        Some(budget) => {
+            let per_pass = elapsed / done as f64;
+            let fit = ((budget - elapsed) / per_pass.max(1e-12)).floor();
+            (fit.clamp(0.0, MAX_BATCH as f64) as u32).min(left)
+        }
+    }
+}
 
 /// What one tile of one pass produced.
 struct TileResult {
@@ -106,49 +125,60 @@ where
     let mut done = 0u32;
     let mut was_interrupted = false;
     while done < run.spp {
-        if let Some(budget) = run.time {
-            let elapsed = start.elapsed().as_secs_f64();
-            let per_pass = if done > 0 { elapsed / done as f64 } else { 0.0 };
-            if done > 0 && elapsed + per_pass > budget {
-                break;
-            }
-        }
-        let results: Vec<Option<TileResult>> = tile_list
-            .par_iter()
-            .map_init(&make_scratch, |scratch, t| {
-                render_tile(scene, &filter, t, done, run.seed, scratch, &f)
-            })
-            .collect();
-        if interrupted() || results.iter().any(|r| r.is_none()) {
-            was_interrupted = true;
+        let batch = passes_in_batch(run, done, start.elapsed().as_secs_f64());
+        if batch == 0 {
             break;
         }
-        // Merge in tile order: the sums do not depend on which thread rendered what.
-        for (t, r) in tile_list.iter().zip(results) {
-            let r = r.expect("checked above");
-            film.add_tile(t, &r.pixels);
-            for rec in r.splats {
-                let target = if rec.layer == 0 {
-                    &mut film
-                } else {
-                    &mut layer_films[rec.layer as usize - 1]
-                };
-                match rec.raster {
-                    Some(p) => target.splat(p, rec.value),
-                    None => target.add_pixel(rec.pixel, rec.value),
-                }
+        // One parallel region over (pass, tile) for the whole batch: one barrier per batch
+        // instead of per pass, and the tail of one pass overlaps the next.
+        let jobs: Vec<(u32, usize)> = (done..done + batch)
+            .flat_map(|pass| (0..tile_list.len()).map(move |t| (pass, t)))
+            .collect();
+        let results: Vec<Option<TileResult>> = jobs
+            .par_iter()
+            .map_init(&make_scratch, |scratch, &(pass, t)| {
+                render_tile(scene, &filter, &tile_list[t], pass, run.seed, scratch, &f)
+            })
+            .collect();
+        // Merge pass by pass, each in tile order: the sums do not depend on which thread
+        // rendered what, nor on the batch size. A pass with a tile cut short by Ctrl-C is
+        // discarded with every later one.
+        let mut results = results.into_iter();
+        for _ in 0..batch {
+            let pass: Vec<Option<TileResult>> = results.by_ref().take(tile_list.len()).collect();
+            if interrupted() || pass.iter().any(|r| r.is_none()) {
+                was_interrupted = true;
+                break;
             }
-            counters.add(&r.counters);
+            for (t, r) in tile_list.iter().zip(pass) {
+                let r = r.expect("checked above");
+                film.add_tile(t, &r.pixels);
+                for rec in r.splats {
+                    let target = if rec.layer == 0 {
+                        &mut film
+                    } else {
+                        &mut layer_films[rec.layer as usize - 1]
+                    };
+                    match rec.raster {
+                        Some(p) => target.splat(p, rec.value),
+                        None => target.add_pixel(rec.pixel, rec.value),
+                    }
+                }
+                counters.add(&r.counters);
+            }
+            done += 1;
+            progress(done, run.spp);
+            plan.at_boundary(start.elapsed().as_secs_f64(), || State {
+                pixels: film.image(1.0 / done as f32),
+                samples: counters.samples,
+                rays: counters.rays,
+                shadow_rays: counters.shadow_rays,
+                acceptance: None,
+            });
         }
-        done += 1;
-        progress(done, run.spp);
-        plan.at_boundary(start.elapsed().as_secs_f64(), || State {
-            pixels: film.image(1.0 / done as f32),
-            samples: counters.samples,
-            rays: counters.rays,
-            shadow_rays: counters.shadow_rays,
-            acceptance: None,
-        });
+        if was_interrupted {
+            break;
+        }
     }
     let scale = if done > 0 { 1.0 / done as f32 } else { 0.0 };
     Rendered {
