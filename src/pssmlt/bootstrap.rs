@@ -189,7 +189,7 @@ impl Bootstrap {
                                 continue;
                             }
                             if conn.raster.is_none() {
-                                v = v * window.area_ratio;
+                                v *= window.area_ratio;
                             }
                             let f = v.luminance();
                             if f.is_finite() && f >= f32::MIN_POSITIVE {
