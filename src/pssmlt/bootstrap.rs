@@ -128,13 +128,12 @@ impl Bootstrap {
                 let mut cands = vec![Vec::new(); depths];
                 let mut sums = vec![(0.0f64, 0.0f64); depths];
                 let mut per = vec![0.0f64; depths];
+                // Restarted per sample (and per strategy for the connection numbers), their
+                // buffers kept: the loop allocates nothing once they have grown.
+                let mut smp = PrimarySample::new(0, 0.0, SmallStep::KELEMEN);
+                let mut q = smp.clone();
                 for i in ci * CHUNK..((ci + 1) * CHUNK).min(n) {
-                    let mut smp = PrimarySample::new(
-                        sample_seed(seed, BDPT_ID, i as u64),
-                        0.0,
-                        SmallStep::KELEMEN,
-                    );
-                    let conn_template = smp.clone();
+                    smp.restart(sample_seed(seed, BDPT_ID, i as u64));
                     smp.start_stream(Stream::Camera);
                     let raster = window.raster(smp.next_2d());
                     camera_subpath(
@@ -166,7 +165,7 @@ impl Bootstrap {
                             let n_k = k + 2;
                             // The chain reads the strategy coordinate, then connect's numbers,
                             // from the connection stream: the same draws here.
-                            let mut q = conn_template.clone();
+                            q.restart(sample_seed(seed, BDPT_ID, i as u64));
                             q.start_stream(Stream::Connection);
                             let _ = q.next_1d();
                             let Some(conn) = connect(

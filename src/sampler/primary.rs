@@ -112,6 +112,21 @@ impl PrimarySample {
     ///
     /// Panics if `large_step_probability` is not in [0, 1] or the kernel's parameters are
     /// out of range (see [`SmallStep`]).
+    /// The vector [`new`](Self::new) would make from `seed` with this one's step settings,
+    /// keeping this one's buffers: no allocation once they have grown (the bootstrap replays
+    /// one sample's connection stream per strategy with it).
+    pub fn restart(&mut self, seed: u64) {
+        let (mut x, mut touched) = (
+            std::mem::take(&mut self.x),
+            std::mem::take(&mut self.touched),
+        );
+        x.clear();
+        touched.clear();
+        *self = Self::new(seed, self.large_step_probability, self.kernel);
+        self.x = x;
+        self.touched = touched;
+    }
+
     pub fn new(seed: u64, large_step_probability: f32, kernel: SmallStep) -> Self {
         assert!(
             (0.0..=1.0).contains(&large_step_probability),
