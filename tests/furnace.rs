@@ -5,7 +5,7 @@ mod common;
 
 use common::*;
 use mlt::filter::FilterKind;
-use mlt::render::{Mode, RenderSettings};
+use mlt::render::{Mode, RenderOutput, RenderSettings};
 
 fn check_furnace(filter: FilterKind, max_depth: u32, spp: u32, seed: u64) {
     check_furnace_mode(Mode::Pt, filter, max_depth, spp, seed);
@@ -15,7 +15,8 @@ fn check_furnace_mode(mode: Mode, filter: FilterKind, max_depth: u32, spp: u32, 
     check_furnace_settings(&settings(mode, spp, max_depth, filter, seed));
 }
 
-fn check_furnace_settings(s: &RenderSettings) {
+/// Check the render `s` of the furnace (see [`check_furnace_mode`]) and return it.
+fn check_furnace_settings(s: &RenderSettings) -> RenderOutput {
     let (filter, max_depth) = (s.filter, s.max_depth);
     let scene = load("furnace.toml");
     let out = render(&scene, s);
@@ -60,6 +61,7 @@ fn check_furnace_settings(s: &RenderSettings) {
             "{filter:?}: {name} edge mean {v} vs {expected} (se {edge_se})"
         );
     }
+    out
 }
 
 #[test]
@@ -100,8 +102,7 @@ fn furnace_bdpt_russian_roulette_depths() {
     for (rr_depth, seed) in [(None, 21), (Some(1), 22)] {
         let mut s = settings(Mode::Bdpt, 4, depth, FilterKind::Box, seed);
         s.bdpt.rr_depth = rr_depth;
-        check_furnace_settings(&s);
-        let out = render(&load("furnace.toml"), &s);
+        let out = check_furnace_settings(&s);
         let full = out.counters.samples * (2 * depth as u64 + 1);
         if rr_depth.is_none() {
             // A walk also ends where a BSDF sample is lost (a handful of grazing samples).

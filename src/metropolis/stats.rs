@@ -72,10 +72,6 @@ pub struct MltStats {
     /// Median over image regions of N sigma^2_iid / sigma^2_batch-means (groups as batches).
     pub effective_sample_size: f64,
     pub bootstrap_seconds: f64,
-    /// Per target: the distinct bootstrap candidates its chains started from (filled in
-    /// the targets' figures).
-    #[serde(skip)]
-    pub distinct_starts: Vec<usize>,
 }
 
 /// ESS of the image-region means: for region j, N s_j^2 / Var_bm with s_j^2 the

@@ -2,7 +2,7 @@
 //! target estimate the normaliser b = integral of f, and give the chains their start states,
 //! resampled in proportion to f, which removes start-up bias in the limit (pbrt-v3's MLT).
 
-use super::eval::{Contributions, Target, evaluate};
+use super::eval::{Contributions, Target, evaluate, strategies_at};
 use crate::bdpt::BdptScratch;
 use crate::distribution::Distribution1D;
 use crate::metropolis::{RasterWindow, sample_all};
@@ -131,7 +131,7 @@ impl Bootstrap {
                 // Restarted per sample (and per strategy for the connection numbers), their
                 // buffers kept: the loop allocates nothing once they have grown.
                 let mut smp = PrimarySample::new(0, 0.0, SmallStep::KELEMEN);
-                let mut q = smp.clone();
+                let mut q = PrimarySample::new(0, 0.0, SmallStep::KELEMEN);
                 for i in ci * CHUNK..((ci + 1) * CHUNK).min(n) {
                     smp.restart(sample_seed(seed, BDPT_ID, i as u64));
                     smp.start_stream(Stream::Camera);
@@ -162,7 +162,7 @@ impl Bootstrap {
                                 continue;
                             }
                             let k = s + t - 2;
-                            let n_k = k + 2;
+                            let n_k = strategies_at(k as u32);
                             // The chain reads the strategy coordinate, then connect's numbers,
                             // from the connection stream: the same draws here.
                             q.restart(sample_seed(seed, BDPT_ID, i as u64));
@@ -241,7 +241,7 @@ impl Bootstrap {
         match self.starts.get(idx) {
             Some(&(i, s)) => Start {
                 seed: sample_seed(seed, BDPT_ID, i as u64),
-                strategy: Some((s as usize, depth_strategies(self.target))),
+                strategy: Some((s as usize, strategies_at(self.target.depth()))),
             },
             None => Start {
                 seed: sample_seed(seed, self.target_id, idx as u64),
@@ -253,14 +253,6 @@ impl Bootstrap {
     /// Choose a start sample in proportion to f; `None` when no sample carries light.
     pub fn choose(&self, u: f32) -> Option<usize> {
         self.distribution.as_ref().map(|d| d.sample(u).0)
-    }
-}
-
-/// n_k = depth + 2 strategies of an mmlt target.
-fn depth_strategies(t: Target) -> usize {
-    match t {
-        Target::Mmlt { depth } => depth as usize + 2,
-        Target::Pssmlt { .. } => 1,
     }
 }
 

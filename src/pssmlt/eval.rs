@@ -60,6 +60,21 @@ pub enum Target {
     Mmlt { depth: u32 },
 }
 
+impl Target {
+    /// The path depth the target stands for (pssmlt's: its maximum).
+    pub fn depth(self) -> u32 {
+        match self {
+            Target::Pssmlt { max_depth } => max_depth,
+            Target::Mmlt { depth } => depth,
+        }
+    }
+}
+
+/// n_k = depth + 2: the strategies (s, t), t >= 1, of an mmlt target of `depth` bounces.
+pub fn strategies_at(depth: u32) -> usize {
+    depth as usize + 2
+}
+
 /// Evaluate the state of `smp` into `out`.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate<S: Sampler>(
@@ -120,7 +135,7 @@ fn multiplexed<S: Sampler>(
     c: &mut Counters,
     out: &mut Contributions,
 ) {
-    let n_k = depth as usize + 2;
+    let n_k = strategies_at(depth);
     smp.start_stream(Stream::Connection);
     let s = ((smp.next_1d() * n_k as f32) as usize).min(n_k - 1);
     out.strategy = s as u16;

@@ -112,14 +112,10 @@ impl SmallStepKind {
     /// The kernel with its sizes (Kelemen's s1 and s2, the Gaussian's sigma) times `scale`.
     pub fn kernel(self, scale: f32) -> SmallStep {
         match self {
-            SmallStepKind::Kelemen => SmallStep::Kelemen {
-                s1: scale / 1024.0,
-                s2: scale / 64.0,
-            },
-            SmallStepKind::Gaussian => SmallStep::Gaussian {
-                sigma: 0.01 * scale,
-            },
+            SmallStepKind::Kelemen => SmallStep::KELEMEN,
+            SmallStepKind::Gaussian => SmallStep::GAUSSIAN,
         }
+        .scaled(scale)
     }
 }
 
@@ -177,7 +173,8 @@ pub fn render(
     let alloc = allocate_chains(&boots, ms.chains, ms.keep_groups);
     let total_chains: usize = alloc.iter().sum();
     stats.chains = total_chains;
-    let mut groups = start_chains(&setup, &boots, &alloc, &mut counters, &mut stats);
+    let (mut groups, distinct_starts) =
+        start_chains(&setup, &boots, &alloc, &mut counters, &mut stats);
     warn_about(&stats);
 
     let per_chain = mutations_per_chain(run, setup.wh, total_chains);
@@ -202,7 +199,15 @@ pub fn render(
     let mutations = done * total_chains as u64;
     let refined = Refined::new(&boots, &groups, ps, mutations);
     chain_stats(&mut stats, &groups, &alloc, done, &mut counters);
-    refined_stats(&mut stats, &boots, &groups, &alloc, &refined, done);
+    refined_stats(
+        &mut stats,
+        &boots,
+        &groups,
+        &alloc,
+        &distinct_starts,
+        &refined,
+        done,
+    );
     let (pixels, layers, debug) = images(&setup, &groups, &refined, targets.len(), done);
     Ok(Output {
         rendered: rendered(
@@ -280,14 +285,6 @@ fn targets(variant: Variant, max_depth: u32) -> Vec<Target> {
     }
 }
 
-/// The path depth a target stands for (pssmlt's: its maximum).
-fn depth_of(t: Target) -> u32 {
-    match t {
-        Target::Pssmlt { max_depth } => max_depth,
-        Target::Mmlt { depth } => depth,
-    }
-}
-
 /// One bootstrap per target, the samples shared out equally; or mmlt's all-strategies one.
 fn bootstrap_targets(setup: &Setup, targets: &[Target], counters: &mut Counters) -> Vec<Bootstrap> {
     if setup.ps.mmlt_bootstrap == MmltBootstrap::Bdpt
@@ -332,7 +329,7 @@ fn bootstrap_stats(boots: &[Bootstrap]) -> MltStats {
         depths_without_light: boots
             .iter()
             .filter(|b| b.b == 0.0)
-            .map(|b| depth_of(b.target))
+            .map(|b| b.target.depth())
             .collect(),
         b: boots.iter().map(|x| x.b).sum(),
         b_se: boots.iter().map(|x| x.b_se * x.b_se).sum::<f64>().sqrt(),
@@ -378,14 +375,15 @@ fn allocate_chains(boots: &[Bootstrap], chains: usize, keep_groups: bool) -> Vec
 }
 
 /// The groups with their chains, each started from a bootstrap sample chosen in proportion
-/// to f and replayed (a replay that does not reproduce its f is counted in `stats`).
+/// to f and replayed (a replay that does not reproduce its f is counted in `stats`), and
+/// per target the number of distinct start candidates its chains use.
 fn start_chains(
     setup: &Setup,
     boots: &[Bootstrap],
     alloc: &[usize],
     counters: &mut Counters,
     stats: &mut MltStats,
-) -> Vec<Group> {
+) -> (Vec<Group>, Vec<usize>) {
     let (w, h) = setup.wh;
     let seed = setup.run.seed;
     let layout = group_layout(alloc, setup.ms.keep_groups);
@@ -454,7 +452,7 @@ fn start_chains(
         }
         first_group += gn;
     }
-    stats.distinct_starts = starts
+    let distinct = starts
         .iter_mut()
         .map(|v| {
             v.sort_unstable();
@@ -462,7 +460,7 @@ fn start_chains(
             v.len()
         })
         .collect();
-    groups
+    (groups, distinct)
 }
 
 /// The image and figures after `done` mutations per chain (a `--snapshots` budget passed):
@@ -524,11 +522,13 @@ fn chain_stats(
 
 /// b and b_k as refined by the large steps into `stats` (the bootstrap's kept beside them),
 /// with the per-target figures.
+#[allow(clippy::too_many_arguments)]
 fn refined_stats(
     stats: &mut MltStats,
     boots: &[Bootstrap],
     groups: &[Group],
     alloc: &[usize],
+    distinct: &[usize],
     refined: &Refined,
     done: u64,
 ) {
@@ -548,7 +548,6 @@ fn refined_stats(
         a[5] += g.strategy_change.1;
     }
     let ratio = |a: u64, n: u64| a as f64 / n.max(1) as f64;
-    let distinct = std::mem::take(&mut stats.distinct_starts);
     stats.targets = boots
         .iter()
         .zip(alloc)
@@ -559,8 +558,8 @@ fn refined_stats(
             strategy_changes: acc[i][4],
             acceptance_strategy_change: ratio(acc[i][5], acc[i][4]),
             start_candidates: bt.f.iter().filter(|&&f| f > 0.0).count(),
-            distinct_starts: distinct.get(i).copied().unwrap_or(0),
-            depth: depth_of(bt.target),
+            distinct_starts: distinct[i],
+            depth: bt.target.depth(),
             b: refined.b[i],
             b_se: refined.b_se[i],
             b_bootstrap: bt.b,

@@ -42,6 +42,20 @@ impl SmallStep {
     };
     /// pbrt-v3's default: sigma = 0.01.
     pub const GAUSSIAN: SmallStep = SmallStep::Gaussian { sigma: 0.01 };
+
+    /// The same kernel with its sizes (Kelemen's s1 and s2, the Gaussian's sigma) times
+    /// `scale`.
+    pub fn scaled(self, scale: f32) -> SmallStep {
+        match self {
+            SmallStep::Kelemen { s1, s2 } => SmallStep::Kelemen {
+                s1: s1 * scale,
+                s2: s2 * scale,
+            },
+            SmallStep::Gaussian { sigma } => SmallStep::Gaussian {
+                sigma: sigma * scale,
+            },
+        }
+    }
 }
 
 /// `modified` of a coordinate whose slot exists but which has never been drawn.
@@ -76,7 +90,6 @@ const CONTROL: usize = 3;
 /// keeps the previous proposal, as `accept` would.)
 ///
 /// Steady state allocates nothing except when the coordinate vector grows.
-#[derive(Clone)]
 pub struct PrimarySample {
     /// Coordinates, indexed 3 i + stream.
     x: Vec<Coord>,
@@ -112,21 +125,6 @@ impl PrimarySample {
     ///
     /// Panics if `large_step_probability` is not in [0, 1] or the kernel's parameters are
     /// out of range (see [`SmallStep`]).
-    /// The vector [`new`](Self::new) would make from `seed` with this one's step settings,
-    /// keeping this one's buffers: no allocation once they have grown (the bootstrap replays
-    /// one sample's connection stream per strategy with it).
-    pub fn restart(&mut self, seed: u64) {
-        let (mut x, mut touched) = (
-            std::mem::take(&mut self.x),
-            std::mem::take(&mut self.touched),
-        );
-        x.clear();
-        touched.clear();
-        *self = Self::new(seed, self.large_step_probability, self.kernel);
-        self.x = x;
-        self.touched = touched;
-    }
-
     pub fn new(seed: u64, large_step_probability: f32, kernel: SmallStep) -> Self {
         assert!(
             (0.0..=1.0).contains(&large_step_probability),
@@ -165,6 +163,21 @@ impl PrimarySample {
             log_ratio,
             uniform_after,
         }
+    }
+
+    /// The vector [`new`](Self::new) would make from `seed` with this one's step settings,
+    /// keeping this one's buffers: no allocation once they have grown (the bootstrap replays
+    /// one sample's connection stream per strategy with it).
+    pub fn restart(&mut self, seed: u64) {
+        let (mut x, mut touched) = (
+            std::mem::take(&mut self.x),
+            std::mem::take(&mut self.touched),
+        );
+        x.clear();
+        touched.clear();
+        *self = Self::new(seed, self.large_step_probability, self.kernel);
+        self.x = x;
+        self.touched = touched;
     }
 
     /// Give the vector new generators (for everything drawn from now on), keeping its

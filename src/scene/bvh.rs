@@ -35,9 +35,6 @@ pub struct Hit {
     pub b: [f32; 3],
 }
 
-/// No light.
-pub const NONE: u32 = u32::MAX;
-
 /// One triangle in BVH order, one 64-byte cache line. Row `k` holds coordinate `k` of the
 /// three vertices in lanes 0-2, so that the test loads the rows its ray's axis permutation
 /// names and works on the three vertices at once; the rows' fourth lanes hold the bits of
@@ -80,10 +77,12 @@ impl TriRecord {
         self.rows[0].w.to_bits()
     }
 
-    /// Index into the light set, or [`NONE`].
+    /// Index into the light set, if the triangle emits (stored as `u32::MAX` when not, as
+    /// in `TriangleAttr::light`).
     #[inline]
-    pub fn light(&self) -> u32 {
-        self.rows[1].w.to_bits()
+    pub fn light(&self) -> Option<u32> {
+        let l = self.rows[1].w.to_bits();
+        (l != u32::MAX).then_some(l)
     }
 
     /// The triangle's index in the scene (`Scene::positions`, `Scene::attrs`).

@@ -228,7 +228,7 @@ impl Scene {
             uv,
             tri: h.tri,
             material: r.material(),
-            light: (r.light() != bvh::NONE).then_some(r.light()),
+            light: r.light(),
             t: h.t,
         }
     }
