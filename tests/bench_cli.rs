@@ -5,6 +5,7 @@
 mod common;
 
 use common::{mlt, scenes_dir, stderr, temp_dir};
+use mlt::bench::html;
 use mlt::bench::report::CSV_HEADER;
 use mlt::color::Rgb;
 use mlt::image_io::{Image, read_exr, write_exr};
@@ -167,10 +168,13 @@ fn snapshots_leave_the_final_image_unchanged() {
     assert!(stderr(&o).contains("--time"), "{}", stderr(&o));
 }
 
-/// A tiny bench: one scene, two modes (one with parameters), budgets 0.4 and 0.8 s, one
-/// seed, 16x16, with a given 32x32 reference (averaged down): the CSV has one row per mode
-/// and budget with every column, the report names the modes and its plot, the plot is
-/// labelled, the crops exist.
+/// A tiny bench: the furnace twice (labels furnace and furnace-2), two modes (one with
+/// parameters), budgets 0.4 and 0.8 s, two seeds, 16x16; furnace has a given 32x32
+/// reference (averaged down), furnace-2 renders its own as two halves. The CSV has a row
+/// per scene, mode, seed and budget with every column; report.md names the modes and the
+/// plot; the plot is labelled; the crops, diagnostics.csv, report.html and its images
+/// exist, and the page passes [`html::check`], which fails on a page without a scene's
+/// section, its plot, its viewer or a mode.
 #[test]
 fn bench_writes_results_report_and_plot() {
     let d = temp_dir("bench");
@@ -183,18 +187,21 @@ fn bench_writes_results_report_and_plot() {
         &[
             "bench",
             &f,
+            &f,
             "--modes",
             "pt,pssmlt:bootstrap=2000;chains=32",
             "--times",
             "0.8,0.4",
             "--seeds",
-            "1",
+            "2",
             "--width",
             "16",
             "--height",
             "16",
             "--reference",
             &r,
+            "--reference-factor",
+            "1",
             "--out",
             "out",
         ],
@@ -206,17 +213,26 @@ fn bench_writes_results_report_and_plot() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines[0], CSV_HEADER);
     let cols = CSV_HEADER.split(',').count();
-    let rows: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 4, "2 modes x 2 budgets x 1 seed:\n{csv}");
+    let all: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
+    assert_eq!(
+        all.len(),
+        16,
+        "2 scenes x 2 modes x 2 seeds x 2 budgets:\n{csv}"
+    );
     let col = |name: &str| CSV_HEADER.split(',').position(|c| c == name).unwrap();
+    let rows: Vec<&Vec<&str>> = all
+        .iter()
+        .filter(|r| r[col("scene")] == "furnace" && r[col("seed")] == "0")
+        .collect();
+    assert_eq!(rows.len(), 4);
     for (i, r) in rows.iter().enumerate() {
         assert_eq!(r.len(), cols, "{r:?}");
-        assert_eq!(r[col("scene")], "furnace");
         let (mode, budget) = (["pt", "pt", "pssmlt", "pssmlt"][i], ["0.4", "0.8"][i % 2]);
         assert_eq!(r[col("mode")], mode);
         assert_eq!(r[col("budget")], budget);
-        assert_eq!(r[col("seed")], "0");
         let relmse: f64 = r[col("relmse")].parse().unwrap();
+        // One given image: its noise is unknown, so nothing is taken out.
+        assert_eq!(r[col("relmse_raw")], r[col("relmse")]);
         // The budgets are wall time, so only what holds for any amount of work is asserted:
         // pt's furnace pixels are nearly exact from the first sample; an MLT chain's error
         // depends on how many mutations the machine made in time, so it is only finite
@@ -233,12 +249,23 @@ fn bench_writes_results_report_and_plot() {
         assert!((mean - FURNACE).abs() < 0.03, "{r:?}");
     }
     assert_eq!(rows[2][col("parameters")], "bootstrap=2000;chains=32");
+    // furnace-2's reference has halves: its noise comes out of every relMSE.
+    for r in all.iter().filter(|r| r[col("scene")] == "furnace-2") {
+        let (raw, c): (f64, f64) = (
+            r[col("relmse_raw")].parse().unwrap(),
+            r[col("relmse")].parse().unwrap(),
+        );
+        assert!(c < raw, "{r:?}");
+    }
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for needle in [
         "furnace.relmse.svg",
         "furnace.crops.png",
+        "furnace-2.relmse.svg",
         "| pt |",
         "pssmlt:bootstrap",
+        "two halves",
+        "Verdict by budget",
     ] {
         assert!(report.contains(needle), "{needle} in:\n{report}");
     }
@@ -257,6 +284,57 @@ fn bench_writes_results_report_and_plot() {
     }
     assert_eq!(plot.matches("<polyline").count(), 2, "a curve per mode");
     assert!(image::open(out.join("furnace.crops.png")).is_ok());
+    let diag = std::fs::read_to_string(out.join("diagnostics.csv")).unwrap();
+    assert!(diag.starts_with("scene,mode,parameters,seed,name,value"));
+    assert!(
+        diag.contains(",pssmlt,") && diag.contains(",b,") && diag.contains(",acceptance_large,")
+    );
+    assert!(!diag.contains(",pt,"), "pt has no chain figures:\n{diag}");
+    for f in [
+        "furnace-2-16x16.a.exr",
+        "furnace-2-16x16.b.exr",
+        "furnace-2-16x16.json",
+    ] {
+        assert!(out.join("references").join(f).is_file(), "{f}");
+    }
+
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let (scenes, modes) = (
+        ["furnace", "furnace-2"],
+        ["pt", "pssmlt:bootstrap=2000;chains=32"],
+    );
+    html::check(&page, &scenes, &modes).unwrap();
+    for img in [
+        "furnace.reference",
+        "furnace.pt",
+        "furnace.pt.heatmap",
+        "furnace-2.pssmlt_bootstrap_2000_chains_32",
+    ] {
+        let p = out.join("images").join(format!("{img}.png"));
+        assert!(image::open(&p).is_ok(), "{}", p.display());
+        assert!(
+            page.contains(&format!("\"images/{img}.png\"")),
+            "{img} in the page"
+        );
+    }
+    // A page that lost a scene, a plot, a viewer or a mode's rows fails the check, naming it.
+    let section = page
+        .find("<section class=\"scene\" id=\"scene-furnace-2\"")
+        .unwrap();
+    let end = section + page[section..].find("</section>").unwrap() + "</section>".len();
+    let no_scene = format!("{}{}", &page[..section], &page[end..]);
+    let no_plot = page.replacen("<svg class=\"plot\" data-scene=\"furnace\"", "<svg", 1);
+    let no_viewer = page.replacen("<div class=\"viewer\" data-scene=\"furnace-2\"", "<div", 1);
+    let no_mode = page.replace("<tr data-mode=\"pt\"", "<tr");
+    for (broken, what) in [
+        (no_scene, "scene furnace-2"),
+        (no_plot, "plot of furnace"),
+        (no_viewer, "image viewer of furnace-2"),
+        (no_mode, "pt in the table of furnace"),
+    ] {
+        let e = html::check(&broken, &scenes, &modes).unwrap_err();
+        assert!(e.contains(what), "{what} in {e}");
+    }
 }
 
 /// Bad input to `mlt bench`: one line, exit status 2, no panic.
@@ -282,6 +360,13 @@ fn bench_bad_input_exits_2() {
         (vec!["missing.toml", "--modes", "pt"], "missing.toml"),
         (vec![f.as_str(), "--times", "0,1"], "--times"),
         (vec![f.as_str(), "--reference", "other=x.exr"], "other"),
+        (
+            vec![f.as_str(), "--reference", "furnace=a.exr,b.exr,c.exr"],
+            "two halves",
+        ),
+        (vec![f.as_str(), "--reference-dir", "nowhere"], "nowhere"),
+        (vec![f.as_str(), "--reference-mode", "nope"], "nope"),
+        (vec![f.as_str(), "--reference-check", "pt,bdpt"], "one mode"),
     ] {
         let mut a = vec!["bench", "--out", "out", "--seeds", "1"];
         a.extend_from_slice(&args);
@@ -327,10 +412,11 @@ fn bench_caches_rendered_references() {
     };
     let cached = |report: &str| report.contains("; cached in `cache/furnace-");
     let cache_files = || std::fs::read_dir(d.join("out/cache")).unwrap().count();
+    // A reference is its two halves and its provenance: three files.
     assert!(!cached(&run("0.2")), "first run renders");
-    assert_eq!(cache_files(), 1);
+    assert_eq!(cache_files(), 3);
     assert!(cached(&run("0.2")), "second run reads the cache");
-    assert_eq!(cache_files(), 1);
+    assert_eq!(cache_files(), 3);
     assert!(!cached(&run("0.3")), "another budget, another reference");
-    assert_eq!(cache_files(), 2);
+    assert_eq!(cache_files(), 6);
 }

@@ -1,7 +1,7 @@
 //! The `mlt bench` command line: its arguments and their checks, turned into a
 //! [`BenchConfig`].
 
-use super::{BenchConfig, BenchError, parse_modes};
+use super::{BenchConfig, BenchError, ModeSpec, parse_modes};
 use crate::app::load::parse_define;
 use crate::scene::toml::MAX_RESOLUTION;
 use clap::Args;
@@ -17,22 +17,42 @@ pub struct BenchArgs {
     /// large-step, small-step, bootstrap, chains, kelemen-weights=true, mutations, direct).
     #[arg(long, default_value = "pt,bdpt,pssmlt,mmlt,veach")]
     pub modes: String,
-    /// Time budgets in seconds.
-    #[arg(long, value_delimiter = ',', default_value = "5,10,20,40")]
-    pub times: Vec<f64>,
-    /// Runs per mode and scene (seeds 0..N).
-    #[arg(long, default_value_t = 3)]
-    pub seeds: u64,
+    /// Time budgets in seconds [default: 5,10,20,40,60; --quick: 1,3,10].
+    #[arg(long, value_delimiter = ',')]
+    pub times: Option<Vec<f64>>,
+    /// Runs per mode and scene (seeds 0..N): at least 4 for intervals worth reading
+    /// [default: 4].
+    #[arg(long)]
+    pub seeds: Option<u64>,
+    /// A preset that answers in minutes: budgets 1,3,10 s, 4 seeds, 72 pixels high, a
+    /// reference of 60 s (each explicit flag still wins).
+    #[arg(long)]
+    pub quick: bool,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
-    /// SCENE=REF.exr: the scene's reference (SCENE: its label, the file stem or for
-    /// .../NAME/scene.xml the folder name, or its path); otherwise bdpt renders one.
+    /// SCENE=REF.exr or SCENE=A.exr,B.exr: the scene's reference, or two independent halves
+    /// of it (their noise is then estimated and taken out of every relMSE). SCENE: its
+    /// label (the file stem, or for .../NAME/scene.xml the folder name) or its path.
     #[arg(long, value_parser = parse_define)]
     pub reference: Vec<(String, String)>,
-    /// Rendered references run bdpt for this many times the largest budget.
-    #[arg(long, default_value_t = 16.0)]
-    pub reference_factor: f64,
+    /// A folder of references, LABEL-WxH.a.exr and LABEL-WxH.b.exr (as the bench writes to
+    /// OUT/references/), used where they match the scene and size; e.g. benches/references.
+    #[arg(long)]
+    pub reference_dir: Option<PathBuf>,
+    /// The mode (with parameters, as in --modes) that renders missing references.
+    #[arg(long, default_value = "bdpt")]
+    pub reference_mode: String,
+    /// A second mode that cross-checks each rendered reference (for the same time).
+    #[arg(long)]
+    pub reference_check: Option<String>,
+    /// Rendered references take this many times the largest budget, both halves together
+    /// [default: 16; --quick: 6].
+    #[arg(long)]
+    pub reference_factor: Option<f64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
     /// Worker threads for every run (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -44,8 +64,29 @@ pub struct BenchArgs {
     pub height: Option<u32>,
 }
 
+/// One mode specification (`--reference-mode`, `--reference-check`).
+fn one_mode(flag: &str, text: &str) -> Result<ModeSpec, BenchError> {
+    let mut m = parse_modes(text).map_err(|e| BenchError::Input(format!("{flag}: {e}")))?;
+    if m.len() != 1 {
+        return Err(BenchError::Input(format!(
+            "{flag}: give one mode, got {text:?}"
+        )));
+    }
+    Ok(m.remove(0))
+}
+
 pub fn run(a: BenchArgs) -> Result<(), BenchError> {
-    for (v, name) in [(a.width, "--width"), (a.height, "--height")] {
+    let quick = a.quick;
+    let times = a.times.clone().unwrap_or_else(|| {
+        if quick {
+            vec![1.0, 3.0, 10.0]
+        } else {
+            vec![5.0, 10.0, 20.0, 40.0, 60.0]
+        }
+    });
+    let height = a.height.or((quick && a.width.is_none()).then_some(72));
+    let reference_factor = a.reference_factor.unwrap_or(if quick { 6.0 } else { 16.0 });
+    for (v, name) in [(a.width, "--width"), (height, "--height")] {
         if let Some(v) = v
             && (v == 0 || v > MAX_RESOLUTION)
         {
@@ -54,7 +95,7 @@ pub fn run(a: BenchArgs) -> Result<(), BenchError> {
             )));
         }
     }
-    if !(a.reference_factor > 0.0) {
+    if !(reference_factor > 0.0) {
         return Err(BenchError::Input(
             "--reference-factor must be positive".into(),
         ));
@@ -62,18 +103,25 @@ pub fn run(a: BenchArgs) -> Result<(), BenchError> {
     let cfg = BenchConfig {
         scenes: a.scenes,
         modes: parse_modes(&a.modes).map_err(|e| BenchError::Input(e.to_string()))?,
-        times: a.times,
-        seeds: a.seeds,
+        times,
+        seeds: a.seeds.unwrap_or(4),
         out: a.out,
         references: a
             .reference
             .into_iter()
-            .map(|(k, v)| (k, PathBuf::from(v)))
+            .map(|(k, v)| (k, super::reference::parse_files(&v)))
             .collect(),
+        reference_dir: a.reference_dir,
+        reference_mode: one_mode("--reference-mode", &a.reference_mode)?,
+        reference_check: a
+            .reference_check
+            .map(|c| one_mode("--reference-check", &c))
+            .transpose()?,
         threads: a.threads,
         width: a.width,
-        height: a.height,
-        reference_factor: a.reference_factor,
+        height,
+        reference_factor,
+        progress: !a.no_progress,
         command_line: std::iter::once("mlt".to_string())
             .chain(std::env::args().skip(1))
             .collect::<Vec<_>>()

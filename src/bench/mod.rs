@@ -2,32 +2,37 @@
 //! parameters) once per seed up to the largest time budget, on one thread pool, with a
 //! snapshot at each budget ([`crate::render::render_with_snapshots`]); each snapshot is
 //! compared with the scene's reference ([`image_io::compare`]: mean, RMSE, relMSE). The
-//! results go to `DIR/results.csv`, a log-log plot of relMSE against time per scene, crops
-//! of the images with their error heatmaps, and `DIR/report.md`, which ranks the modes per
-//! scene by efficiency 1 / (relMSE x time) at each budget.
+//! results go to `DIR/results.csv` and `DIR/diagnostics.csv`, a log-log plot of relMSE
+//! against time per scene, crops of the images with their error heatmaps, `DIR/report.md`
+//! and `DIR/report.html`, which rank the modes per scene by efficiency 1 / (relMSE x time)
+//! at each budget.
 //!
-//! References: `--reference SCENE=REF.exr`, or rendered by `bdpt` for a multiple of the
-//! largest budget and cached in `DIR/cache/` under a hash of the files the scene read, the
-//! renderer's version, the resolution and the reference's settings ([`cache::key`]).
+//! References ([`reference`]): given, committed (`--reference-dir`), or rendered as two
+//! independent halves, whose noise is taken out of every relMSE; cached in `DIR/cache/`
+//! under a hash of the files the scene read, the renderer's version, the resolution and the
+//! reference's settings ([`cache::key`]). Figures over seeds carry 95% intervals and a
+//! winner is named only where its interval excludes a tie ([`stats`]); `report.html`
+//! ([`html`]) shows it all with the images.
 
 pub mod cache;
 pub mod cli;
+pub mod diagnostics;
+pub mod html;
 pub mod modes;
 pub mod plot;
+pub mod reference;
 pub mod report;
+pub mod stats;
 
 use crate::driver::snapshot::Snapshot;
 use crate::error::InputError;
 use crate::image_io::{self, Image};
 use crate::render;
-use crate::render::Mode;
 use crate::scene::Scene;
+pub use diagnostics::Diagnostics;
 pub use modes::{ModeSpec, parse_modes};
+pub use reference::Reference;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
-
-/// Seed of rendered references: apart from the bench seeds, so their noise is independent.
-const REFERENCE_SEED: u64 = 0x5EF_E7E7CE;
 
 /// What `mlt bench` was asked to do.
 #[derive(Clone, Debug)]
@@ -38,13 +43,20 @@ pub struct BenchConfig {
     pub times: Vec<f64>,
     pub seeds: u64,
     pub out: PathBuf,
-    /// `(scene label or path, reference EXR)`.
-    pub references: Vec<(String, PathBuf)>,
+    /// `(scene label or path, reference EXR or its two halves)`.
+    pub references: Vec<(String, Vec<PathBuf>)>,
+    /// Committed references: `DIR/LABEL-WxH.{a,b}.exr` ([`reference`]).
+    pub reference_dir: Option<PathBuf>,
+    /// The mode that renders missing references, and the one that cross-checks them.
+    pub reference_mode: ModeSpec,
+    pub reference_check: Option<ModeSpec>,
     pub threads: usize,
     pub width: Option<u32>,
     pub height: Option<u32>,
-    /// Rendered references run `bdpt` for this many times the largest budget.
+    /// Rendered references run for this many times the largest budget (both halves).
     pub reference_factor: f64,
+    /// Draw a progress bar on the terminal.
+    pub progress: bool,
     /// The command line, for the report.
     pub command_line: String,
 }
@@ -70,6 +82,19 @@ pub struct Row {
     pub seed: u64,
     pub snapshot: Snapshot,
     pub comparison: image_io::Comparison,
+    /// relMSE less the reference's noise ([`Reference::corrected`]), and whether the
+    /// reference's noise is most of the raw figure.
+    pub relmse: f64,
+    pub reference_limited: bool,
+    /// The run's final figures (the same for every budget of a run).
+    pub diagnostics: Diagnostics,
+}
+
+impl Row {
+    /// Efficiency 1 / (relMSE x seconds) of this snapshot (corrected relMSE).
+    pub fn efficiency(&self) -> f64 {
+        1.0 / (self.relmse * self.snapshot.seconds).max(1e-300)
+    }
 }
 
 /// A scene with its reference, as the report needs it.
@@ -79,9 +104,7 @@ pub struct SceneResult {
     pub width: usize,
     pub height: usize,
     pub max_depth: u32,
-    /// Where the reference came from, for the report.
-    pub reference_note: String,
-    pub reference: Image,
+    pub reference: Reference,
     /// Seed 0's images at the smallest and largest budget, per mode (for the crops).
     pub images: Vec<(ModeSpec, Image, Image)>,
     /// Runs that failed (mode, seed, message).
@@ -146,13 +169,18 @@ fn validate(cfg: &BenchConfig) -> Result<Vec<(String, PathBuf, Scene)>, BenchErr
         }
         let scene = load(p, cfg)?;
         let max = *cfg.times.last().expect("checked");
-        for m in &cfg.modes {
+        for m in cfg
+            .modes
+            .iter()
+            .chain([&cfg.reference_mode])
+            .chain(&cfg.reference_check)
+        {
             m.settings(&scene.defaults, 0, max, cfg.threads)
                 .map_err(|e| BenchError::Input(format!("{}: {e}", p.display())))?;
         }
         scenes.push((label, p.clone(), scene));
     }
-    for (key, r) in &cfg.references {
+    for (key, files) in &cfg.references {
         if !scenes
             .iter()
             .any(|(l, p, _)| l == key || p.to_string_lossy() == key.as_str())
@@ -161,9 +189,19 @@ fn validate(cfg: &BenchConfig) -> Result<Vec<(String, PathBuf, Scene)>, BenchErr
                 "--reference {key}: no such scene among those given"
             ));
         }
-        if !r.is_file() {
+        if files.is_empty() || files.len() > 2 {
+            return bad(format!(
+                "--reference {key}: give one image or its two halves, A.exr,B.exr"
+            ));
+        }
+        if let Some(r) = files.iter().find(|r| !r.is_file()) {
             return bad(format!("{}: reference not found", r.display()));
         }
+    }
+    if let Some(d) = &cfg.reference_dir
+        && !d.is_dir()
+    {
+        return bad(format!("{}: --reference-dir is not a folder", d.display()));
     }
     std::fs::create_dir_all(cfg.out.join("cache"))
         .map_err(|e| BenchError::Input(format!("{}: cannot create: {e}", cfg.out.display())))?;
@@ -172,7 +210,31 @@ fn validate(cfg: &BenchConfig) -> Result<Vec<(String, PathBuf, Scene)>, BenchErr
     Ok(scenes)
 }
 
-/// Run the bench: renders, comparisons, `results.csv`, plots, crops, `report.md`.
+/// Runs to make: a reference per scene (its halves and check counted as runs) and every
+/// mode and seed per scene.
+fn total_runs(cfg: &BenchConfig, scenes: usize) -> u64 {
+    let refs = 2 + 2 * cfg.reference_check.is_some() as u64;
+    scenes as u64 * (refs + cfg.modes.len() as u64 * cfg.seeds)
+}
+
+/// A progress bar over every run (hidden without a terminal or with `progress` off): the
+/// position counts runs, the message names the current one.
+fn progress_bar(cfg: &BenchConfig, runs: u64) -> indicatif::ProgressBar {
+    use std::io::IsTerminal;
+    if !cfg.progress || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(runs);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:30}] {pos}/{len} runs (eta {eta}) {msg}",
+    ) {
+        b.set_style(style.progress_chars("=> "));
+    }
+    b
+}
+
+/// Run the bench: renders, comparisons, `results.csv`, plots, crops, `report.md`,
+/// `report.html`.
 pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
     let mut cfg = cfg.clone();
     cfg.times.sort_by(f64::total_cmp);
@@ -184,27 +246,39 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
         .map_err(|e| BenchError::Failed(format!("cannot start threads: {e}")))?;
     let max = *cfg.times.last().expect("validated");
     let (first, last) = (cfg.times[0], max);
+    let bar = progress_bar(&cfg, total_runs(&cfg, scenes.len()));
     let mut rows: Vec<Row> = Vec::new();
     let mut results = Vec::new();
     for (label, path, scene) in &scenes {
-        let (reference, reference_note) = reference(&cfg, label, path, scene, &pool)?;
+        let announce = |what: &str| {
+            bar.set_message(format!("{label}: reference {what}"));
+            bar.inc(1);
+        };
+        let reference = reference::reference(&cfg, label, path, scene, &pool, &announce)?;
+        let line = format!("{label}: reference {}", reference.note);
+        if bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
         let mut res = SceneResult {
             label: label.clone(),
             path: path.clone(),
             width: scene.camera.width as usize,
             height: scene.camera.height as usize,
             max_depth: scene.defaults.max_depth,
-            reference_note,
             reference,
             images: Vec::new(),
             failures: Vec::new(),
         };
         for spec in &cfg.modes {
             for seed in 0..cfg.seeds {
+                bar.set_message(format!("{label} {} seed {seed}", spec.label()));
                 let s = spec.settings(&scene.defaults, seed, max, cfg.threads)?;
-                let out = match pool
-                    .install(|| render::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times))
-                {
+                let out = pool
+                    .install(|| render::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times));
+                bar.inc(1);
+                let out = match out {
                     Ok(o) => o,
                     Err(e) => {
                         log::warn!("{label} {} seed {seed}: failed: {e}", spec.label());
@@ -215,19 +289,23 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
                 if out.interrupted {
                     return Err(BenchError::Failed("interrupted".into()));
                 }
+                let diagnostics = diagnostics::of(&out);
                 let (w, h) = (res.width, res.height);
                 for snap in out.snapshots {
                     let img = Image::new(w, h, snap.pixels.clone());
-                    let comparison = image_io::compare(&img, &res.reference)
+                    let comparison = image_io::compare(&img, &res.reference.image)
                         .map_err(|e| BenchError::Failed(format!("{label}: {e}")))?;
-                    eprintln!(
-                        "{label} {} seed {seed} {:>5} s: {:.2} s, {:.1} spp, relMSE {:.4e}",
-                        spec.label(),
-                        snap.budget,
-                        snap.seconds,
-                        snap.spp,
-                        comparison.relmse
-                    );
+                    let (relmse, reference_limited) = res.reference.corrected(comparison.relmse);
+                    if bar.is_hidden() {
+                        eprintln!(
+                            "{label} {} seed {seed} {:>5} s: {:.2} s, {:.1} spp, relMSE {:.4e}",
+                            spec.label(),
+                            snap.budget,
+                            snap.seconds,
+                            snap.spp,
+                            relmse
+                        );
+                    }
                     if seed == 0 && snap.budget == first {
                         res.images.push((spec.clone(), img.clone(), img.clone()));
                     }
@@ -246,77 +324,16 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
                             ..snap
                         },
                         comparison,
+                        relmse,
+                        reference_limited,
+                        diagnostics: diagnostics.clone(),
                     });
                 }
             }
         }
         results.push(res);
     }
-    report::write_all(&cfg, &rows, &results).map_err(|e| BenchError::Failed(format!("{e:#}")))
-}
-
-/// The scene's reference at its (bench) resolution, and a note on where it came from.
-fn reference(
-    cfg: &BenchConfig,
-    label: &str,
-    path: &Path,
-    scene: &Scene,
-    pool: &rayon::ThreadPool,
-) -> Result<(Image, String), BenchError> {
-    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
-    let given = cfg
-        .references
-        .iter()
-        .find(|(k, _)| k == label || path.to_string_lossy() == k.as_str());
-    if let Some((_, r)) = given {
-        let img = image_io::read_exr(r).map_err(|e| BenchError::Input(format!("{e:#}")))?;
-        let img = image_io::fit_reference(w, h, img)
-            .map_err(|e| BenchError::Input(format!("{}: {e}", r.display())))?;
-        return Ok((img, format!("given: `{}`", r.display())));
-    }
-    let seconds = cfg.reference_factor * cfg.times.last().expect("validated");
-    let s = ModeSpec::plain(Mode::Bdpt).settings(
-        &scene.defaults,
-        REFERENCE_SEED,
-        seconds,
-        cfg.threads,
-    )?;
-    let key = cache::key(&scene.inputs, &s, scene.camera.width, scene.camera.height)
-        .map_err(|e| BenchError::Input(e.to_string()))?;
-    let file = cfg.out.join("cache").join(format!("{label}-{key}.exr"));
-    let note = format!(
-        "rendered by bdpt for {seconds:.0} s ({}x the largest budget, seed {REFERENCE_SEED:#x}) at {w}x{h}, max depth {}",
-        cfg.reference_factor, scene.defaults.max_depth
-    );
-    if let Ok(img) = image_io::read_exr(&file)
-        && img.width == w
-        && img.height == h
-    {
-        return Ok((
-            img,
-            format!("{note}; cached in `cache/{}`", file_name(&file)),
-        ));
-    }
-    eprintln!("{label}: rendering the reference (bdpt, {seconds:.0} s)");
-    let t0 = Instant::now();
-    let out = pool
-        .install(|| render::render(scene, &s, &|_, _| {}))
-        .map_err(|e| BenchError::Failed(format!("{label}: reference: {e}")))?;
-    if out.interrupted {
-        return Err(BenchError::Failed("interrupted".into()));
-    }
-    let img = Image::new(w, h, out.pixels);
-    image_io::write_exr(&file, &img, &[]).map_err(|e| BenchError::Failed(format!("{e:#}")))?;
-    eprintln!(
-        "{label}: reference done, {} spp in {:.1} s",
-        out.spp_done,
-        t0.elapsed().as_secs_f64()
-    );
-    Ok((img, format!("{note}, {} spp", out.spp_done)))
-}
-
-fn file_name(p: &Path) -> String {
-    p.file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default()
+    bar.finish_and_clear();
+    report::write_all(&cfg, &rows, &results).map_err(|e| BenchError::Failed(format!("{e:#}")))?;
+    html::write(&cfg, &rows, &results).map_err(|e| BenchError::Failed(format!("{e:#}")))
 }

@@ -21,7 +21,7 @@ pub const PALETTE: [(&str, (u8, u8, u8)); 10] = [
     ("cyan", (23, 190, 207)),
 ];
 
-/// One mode's curve: its label, and (seconds, mean, min, max relMSE) per budget.
+/// One mode's curve: its label, and (seconds, centre, low, high relMSE) per budget.
 pub struct Curve {
     pub label: String,
     pub points: Vec<(f64, f64, f64, f64)>,
@@ -126,7 +126,8 @@ fn xml(text: &str) -> String {
 
 /// The plot as SVG text: `title` above, time (s) against relMSE, both logarithmic, with
 /// gridlines at every decade (darker, labelled) and at 2x and 5x (lighter; labelled on the
-/// time axis), a line through each curve's means with a bar from min to max at each budget,
+/// time axis), a line through each curve's centres with a bar from its low to its high value
+/// at each budget (the bench gives geometric means and 95% intervals over seeds),
 /// and a legend of the curves' labels in their colours ([`PALETTE`], in order). Hand-written
 /// rather than drawn by plotters, whose text needs system fonts: this has `<text>` elements
 /// that any viewer draws with its own fonts.
@@ -243,7 +244,7 @@ fn grid(o: &mut String, f: &Frame) {
     }
 }
 
-/// One curve: the line through the means, a dot at each, a capped bar from min to max.
+/// One curve: the line through the centres, a dot at each, a capped bar from low to high.
 fn curve(o: &mut String, f: &Frame, c: &Curve, i: usize) {
     let (r, g, b) = PALETTE[i % PALETTE.len()].1;
     let stroke = format!(r#"stroke="rgb({r},{g},{b})" stroke-width="2""#);
@@ -291,7 +292,7 @@ fn crop(img: &image::RgbImage, cw: u32, ch: u32) -> image::RgbImage {
 pub fn crops(path: &Path, res: &SceneResult) -> Result<()> {
     let (cw, ch) = (CROP.0, CROP.1);
     let tiles_x = 1 + res.images.len() as u32;
-    let first = crop(&image_io::to_srgb8(&res.reference), cw, ch);
+    let first = crop(&image_io::to_srgb8(&res.reference.image), cw, ch);
     let (tw, th) = (first.width(), first.height());
     let gap = 4;
     let mut sheet = image::RgbImage::from_pixel(
@@ -313,7 +314,7 @@ pub fn crops(path: &Path, res: &SceneResult) -> Result<()> {
         let col = i as u32 + 1;
         for (row, img) in [(0, a), (2, b)] {
             put(&crop(&image_io::to_srgb8(img), cw, ch), col, row);
-            let heat = image_io::heatmap(img, &res.reference);
+            let heat = image_io::heatmap(img, &res.reference.image);
             put(&crop(&heat, cw, ch), col, row + 1);
         }
     }

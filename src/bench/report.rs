@@ -1,15 +1,19 @@
-//! The bench's written results: `results.csv` (one row per run and budget), the plots and
-//! crop sheets, and `report.md` (the machine, the command, the references, a table per
-//! scene and the ranking of the modes by efficiency 1 / (relMSE x time) at each budget).
+//! The bench's written results: `results.csv` (one row per run and budget),
+//! `diagnostics.csv` (one row per run and figure), the plots and crop sheets, and
+//! `report.md` (the machine, the command, the references, a table per scene with 95%
+//! intervals over seeds, and at each budget the winner by efficiency 1 / (relMSE x time)
+//! where its interval against the runner-up excludes a tie).
 
+use super::diagnostics::{self, Diagnostics};
 use super::plot::{self, Axes, Curve};
+use super::stats::{self, LogInterval, Verdict};
 use super::{BenchConfig, Row, SceneResult};
 use crate::image_io::write_atomically;
 use anyhow::Result;
 use std::fmt::Write as _;
 
 /// The header of `results.csv`.
-pub const CSV_HEADER: &str = "scene,mode,parameters,seed,budget,seconds,samples,spp,rays,shadow_rays,mean_r,mean_g,mean_b,rmse_r,rmse_g,rmse_b,relmse,acceptance";
+pub const CSV_HEADER: &str = "scene,mode,parameters,seed,budget,seconds,samples,spp,rays,shadow_rays,mean_r,mean_g,mean_b,rmse_r,rmse_g,rmse_b,relmse_raw,relmse,reference_limited,acceptance";
 
 /// One line of `results.csv`; the field names are the header ([`CSV_HEADER`]). Numbers are
 /// written at the precision the report shows, so they go in as formatted text.
@@ -31,7 +35,11 @@ struct CsvRow<'a> {
     rmse_r: String,
     rmse_g: String,
     rmse_b: String,
+    /// Against the reference as it is.
+    relmse_raw: String,
+    /// With the reference's noise taken out (what the report uses).
     relmse: String,
+    reference_limited: bool,
     /// Empty for pt and bdpt.
     acceptance: String,
 }
@@ -57,7 +65,9 @@ impl<'a> CsvRow<'a> {
             rmse_r: f6(c.rmse[0]),
             rmse_g: f6(c.rmse[1]),
             rmse_b: f6(c.rmse[2]),
-            relmse: format!("{:.6e}", c.relmse),
+            relmse_raw: format!("{:.6e}", c.relmse),
+            relmse: format!("{:.6e}", r.relmse),
+            reference_limited: r.reference_limited,
             acceptance: s.acceptance.map(|a| format!("{a:.4}")).unwrap_or_default(),
         }
     }
@@ -81,17 +91,35 @@ pub fn csv(rows: &[Row]) -> Result<String> {
 pub struct Summary {
     pub mode: String,
     pub budget: f64,
+    /// Means over seeds.
     pub seconds: f64,
     pub spp: f64,
-    pub relmse: f64,
-    pub relmse_min: f64,
-    pub relmse_max: f64,
+    /// Corrected relMSE: geometric mean and 95% interval over seeds.
+    pub relmse: LogInterval,
+    /// Efficiency 1 / (relMSE x seconds) per seed, and its interval.
+    pub efficiencies: Vec<f64>,
+    pub efficiency: LogInterval,
     pub acceptance: Option<f64>,
-    /// 1 / (mean relMSE x mean seconds).
-    pub efficiency: f64,
+    /// Seeds whose figure the reference's noise dominates.
+    pub reference_limited: usize,
+    /// Means over seeds of the runs' figures.
+    pub diagnostics: Diagnostics,
 }
 
-/// Means over seeds per mode (in `--modes` order) and budget, for one scene.
+/// A point interval for one seed (the plot needs finite bars).
+fn finite(i: LogInterval) -> LogInterval {
+    if i.lo.is_finite() && i.hi.is_finite() && i.lo > 0.0 {
+        i
+    } else {
+        LogInterval {
+            lo: i.mean,
+            hi: i.mean,
+            ..i
+        }
+    }
+}
+
+/// Per mode (in `--modes` order) and budget, for one scene, the seeds summarised.
 pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summary>> {
     cfg.modes
         .iter()
@@ -111,22 +139,24 @@ pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summar
                     }
                     let n = sel.len() as f64;
                     let mean = |f: &dyn Fn(&Row) -> f64| sel.iter().map(|r| f(r)).sum::<f64>() / n;
-                    let relmse = mean(&|r| r.comparison.relmse);
-                    let seconds = mean(&|r| r.snapshot.seconds);
-                    let rel = sel.iter().map(|r| r.comparison.relmse);
+                    let rel: Vec<f64> = sel.iter().map(|r| r.relmse).collect();
+                    let eff: Vec<f64> = sel.iter().map(|r| r.efficiency()).collect();
                     Some(Summary {
                         mode: label.clone(),
                         budget: b,
-                        seconds,
+                        seconds: mean(&|r| r.snapshot.seconds),
                         spp: mean(&|r| r.snapshot.spp),
-                        relmse,
-                        relmse_min: rel.clone().fold(f64::MAX, f64::min),
-                        relmse_max: rel.fold(f64::MIN, f64::max),
+                        relmse: LogInterval::of(&rel)?,
+                        efficiency: LogInterval::of(&eff)?,
+                        efficiencies: eff,
                         acceptance: sel[0]
                             .snapshot
                             .acceptance
                             .map(|_| mean(&|r| r.snapshot.acceptance.unwrap_or(0.0))),
-                        efficiency: 1.0 / (relmse * seconds).max(1e-300),
+                        reference_limited: sel.iter().filter(|r| r.reference_limited).count(),
+                        diagnostics: diagnostics::mean(
+                            &sel.iter().map(|r| &r.diagnostics).collect::<Vec<_>>(),
+                        ),
                     })
                 })
                 .collect()
@@ -134,19 +164,95 @@ pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summar
         .collect()
 }
 
-/// The modes at `budget`, most efficient first.
+/// The modes at `budget`, most efficient (geometric mean over seeds) first.
 pub fn ranking(summaries: &[Vec<Summary>], budget: f64) -> Vec<&Summary> {
     let mut at: Vec<&Summary> = summaries
         .iter()
         .flatten()
         .filter(|s| s.budget == budget)
         .collect();
-    at.sort_by(|a, b| b.efficiency.total_cmp(&a.efficiency));
+    at.sort_by(|a, b| b.efficiency.mean.total_cmp(&a.efficiency.mean));
     at
 }
 
+/// The verdict at `budget` ([`stats::verdict`] over the modes' per-seed efficiencies).
+pub fn verdict_at(summaries: &[Vec<Summary>], budget: f64) -> Option<Verdict> {
+    let modes: Vec<(String, Vec<f64>)> = summaries
+        .iter()
+        .flatten()
+        .filter(|s| s.budget == budget)
+        .map(|s| (s.mode.clone(), s.efficiencies.clone()))
+        .collect();
+    stats::verdict(&modes)
+}
+
+/// A verdict in words: "**veach** wins over bdpt: 2.31x as efficient (95% 1.80-2.96x)" or
+/// "tie: a, b (a / b = 1.10x, 95% 0.80-1.51x)".
+pub fn verdict_text(v: &Verdict) -> String {
+    let iv = |r: &LogInterval| format!("{:.2}x, 95% {:.2}-{:.2}x", r.mean, r.lo, r.hi);
+    match v {
+        Verdict::Wins {
+            winner,
+            over,
+            ratio,
+        } => format!("**{winner}** wins over {over}: {}", iv(ratio)),
+        Verdict::Tie { modes, ratio } => match (ratio, modes.as_slice()) {
+            (Some(r), [a, b, ..]) => format!("tie: {} ({a} / {b} = {})", modes.join(", "), iv(r)),
+            _ => format!("tie: {} (too few seeds to tell)", modes.join(", ")),
+        },
+        Verdict::Alone(m) => format!("{m} (the only mode)"),
+    }
+}
+
+/// An interval as "1.23e-2 (1.01e-2-1.50e-2)".
+pub fn fmt_interval(i: &LogInterval) -> String {
+    if i.n < 2 {
+        return format!("{} (one seed)", fmt_e(i.mean));
+    }
+    format!("{} ({}-{})", fmt_e(i.mean), fmt_e(i.lo), fmt_e(i.hi))
+}
+
+/// The relMSE curves of one scene's modes: geometric means with their 95% intervals.
+pub fn curves(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<Curve> {
+    cfg.modes
+        .iter()
+        .zip(sum)
+        .map(|(spec, m)| Curve {
+            label: spec.label(),
+            points: m
+                .iter()
+                .map(|x| {
+                    let i = finite(x.relmse);
+                    (x.seconds, i.mean, i.lo, i.hi)
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// `diagnostics.csv`: scene, mode, parameters, seed, name, value, one row per run and
+/// figure (the final figures of the run, taken at its largest budget).
+pub fn diagnostics_csv(cfg: &BenchConfig, rows: &[Row]) -> Result<String> {
+    let last = cfg.times.last().copied().unwrap_or(0.0);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["scene", "mode", "parameters", "seed", "name", "value"])?;
+    for r in rows.iter().filter(|r| r.snapshot.budget == last) {
+        for (k, v) in &r.diagnostics {
+            w.write_record([
+                r.scene.as_str(),
+                r.mode.mode.name(),
+                &r.mode.parameters(),
+                &r.seed.to_string(),
+                k,
+                &format!("{v:.6e}"),
+            ])?;
+        }
+    }
+    Ok(String::from_utf8(w.into_inner()?)?)
+}
+
 /// The CPU model from `/proc/cpuinfo` (as `lscpu` names it) and the number of cores.
-fn machine() -> String {
+pub fn machine() -> String {
     let model = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {
@@ -160,15 +266,20 @@ fn machine() -> String {
     format!("{cores} cores (`nproc`), {model}")
 }
 
-fn fmt_e(v: f64) -> String {
+pub fn fmt_e(v: f64) -> String {
     format!("{v:.3e}")
 }
 
-/// Write `results.csv`, the pictures and `report.md` into the bench's folder.
+/// Write `results.csv`, `diagnostics.csv`, the pictures and `report.md` into the bench's
+/// folder.
 pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<()> {
     let dir = &cfg.out;
     let text = csv(rows)?;
     write_atomically(&dir.join("results.csv"), |t| Ok(std::fs::write(t, &text)?))?;
+    let diag = diagnostics_csv(cfg, rows)?;
+    write_atomically(&dir.join("diagnostics.csv"), |t| {
+        Ok(std::fs::write(t, &diag)?)
+    })?;
     let all: Vec<_> = scenes
         .iter()
         .map(|s| (s, summarise(cfg, rows, &s.label)))
@@ -177,83 +288,139 @@ pub fn write_all(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Res
     for (s, sum) in &all {
         md.push_str(&scene_section(cfg, s, sum)?);
     }
-    if scenes
-        .iter()
-        .any(|s| s.reference_note.starts_with("rendered"))
-    {
-        let _ = writeln!(
-            md,
-            "References rendered by bdpt (not the shared scenes' reference.exr files) because the shared references carry a colour floor of 1-3%. A rendered reference has noise of its own, which adds about the same amount to every mode's expected relMSE: where it dominates (look at the reference column of the crop sheets) the differences between modes are compressed, and the lowest errors are upper bounds."
-        );
-    }
     write_atomically(&dir.join("report.md"), |t| Ok(std::fs::write(t, &md)?))
 }
 
-/// The report's opening: the command, the machine and the method, the headline table (the
-/// three most efficient modes per scene at the largest budget), and how to read the pictures.
-fn introduction(cfg: &BenchConfig, all: &[(&SceneResult, Vec<Vec<Summary>>)]) -> String {
-    let mut md = String::new();
+/// How the figures are made, in one paragraph (the markdown and the HTML report share it).
+pub fn method(cfg: &BenchConfig) -> String {
     let threads = if cfg.threads == 0 {
         "one per core".to_string()
     } else {
         cfg.threads.to_string()
     };
-    let _ = writeln!(md, "# Time against error\n");
-    let _ = writeln!(md, "Command: `{}`\n", cfg.command_line);
-    let _ = writeln!(
-        md,
-        "Machine: {}; threads: {threads}. Budgets {:?} s, seeds 0..{} per mode. Each run renders up to the largest budget and is snapshotted at the first pass (pt, bdpt) or round (MLT) boundary after each budget; time is wall-clock from the start of rendering (scene loaded, BVH built; the MLT bootstrap counts). relMSE = mean((x - r)^2 / (r^2 + 0.01)) over pixels and channels; efficiency = 1 / (relMSE x seconds), higher is better; spp counts camera samples (pt, bdpt) or mutations (MLT modes) per pixel; time and spp are means over seeds. All rows: `results.csv`.\n",
+    format!(
+        "Machine: {}; threads: {threads}. Budgets {:?} s, seeds 0..{} per mode. Each run renders up to the largest budget and is snapshotted at the first pass (pt, bdpt) or round (MLT) boundary after each budget; time is wall-clock from the start of rendering (scene loaded, BVH built; the MLT bootstrap counts). relMSE = mean((x - r)^2 / (r^2 + 0.01)) over pixels and channels, less the reference's own noise (estimated from its two independent halves: E[(x - r)^2] = error + Var(r)); efficiency = 1 / (relMSE x seconds), higher is better. Figures over seeds are geometric means with 95% t-intervals on the logarithm; a mode is named the winner at a budget only where the 95% Welch interval of its efficiency ratio to the runner-up excludes 1, and the modes are called a tie otherwise. spp counts camera samples (pt, bdpt) or mutations (MLT modes) per pixel. All rows: `results.csv` (one per seed and budget) and `diagnostics.csv`.",
         machine(),
         cfg.times,
         cfg.seeds
-    );
+    )
+}
+
+/// The report's opening: the command, the machine and the method, the headline (the
+/// verdict per scene at the largest budget), and how to read the pictures.
+fn introduction(cfg: &BenchConfig, all: &[(&SceneResult, Vec<Vec<Summary>>)]) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Time against error\n");
+    let _ = writeln!(md, "Command: `{}`\n", cfg.command_line);
+    let _ = writeln!(md, "{}\n", method(cfg));
     let last = *cfg.times.last().unwrap_or(&0.0);
-    let _ = writeln!(md, "## Headline: the most efficient mode at {last} s\n");
-    let _ = writeln!(md, "| scene | 1st | 2nd | 3rd |\n|---|---|---|---|");
+    let _ = writeln!(md, "## Headline: the verdict at {last} s\n");
+    let _ = writeln!(
+        md,
+        "| scene | verdict | most efficient, in order |\n|---|---|---|"
+    );
     for (s, sum) in all {
-        let r = ranking(sum, last);
-        let cell = |i: usize| {
-            r.get(i)
-                .map(|x| format!("{} (relMSE {})", x.mode, fmt_e(x.relmse)))
-                .unwrap_or_default()
-        };
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} |",
-            s.label,
-            cell(0),
-            cell(1),
-            cell(2)
-        );
+        let v = verdict_at(sum, last)
+            .map(|v| verdict_text(&v))
+            .unwrap_or_default();
+        let order: Vec<String> = ranking(sum, last).iter().map(|x| x.mode.clone()).collect();
+        let _ = writeln!(md, "| {} | {v} | {} |", s.label, order.join(" > "));
     }
     let _ = writeln!(
         md,
-        "\nPlots (SVG): relMSE against seconds, both logarithmic, one colour per mode as the legend says; gridlines at each power of ten (labelled) and at 2 and 5 times it. A line joins the means over seeds, the bars span min to max.\n"
+        "\nPlots (SVG): relMSE against seconds, both logarithmic, one colour per mode as the legend says; gridlines at each power of ten (labelled) and at 2 and 5 times it. A line joins the geometric means over seeds, the bars are their 95% intervals.\n"
     );
     let _ = writeln!(
         md,
-        "Crop sheets: columns the reference, then each mode in order (seed 0); rows the image and its relative-squared-error heatmap (log scale, 1e-4 black to 1 white, as `mlt compare --heatmap`) at {} s, then the same at {last} s.\n",
+        "Crop sheets: columns the reference, then each mode in order (seed 0); rows the image and its relative-squared-error heatmap (log scale, 1e-4 black to 1 white, as `mlt compare --heatmap`) at {} s, then the same at {last} s. `report.html` shows the whole images, to flip and zoom.\n",
         cfg.times.first().unwrap_or(&0.0)
     );
     md
 }
 
+/// The diagnostics of a summary as "b 0.972, b_se 1.07e-2, ess 123, ..." (three
+/// significant digits), leaving out figures a mode does not compute (0) and depths that
+/// hold under 1% of the chains' time.
+pub fn diagnostics_text(d: &Diagnostics) -> String {
+    d.iter()
+        .filter(|(k, v)| *v != 0.0 && !(k.starts_with("share_depth") && *v < 0.01))
+        .map(|(k, v)| {
+            if v.abs() >= 0.1 && v.abs() < 1e4 {
+                format!("{k} {v:.3}")
+            } else {
+                format!("{k} {v:.2e}")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The verdict in words at each budget.
+pub fn verdicts(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(f64, String)> {
+    cfg.times
+        .iter()
+        .filter_map(|&b| verdict_at(sum, b).map(|v| (b, verdict_text(&v))))
+        .collect()
+}
+
+/// Each mode's run figures at the largest budget (modes without any left out).
+pub fn figures(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(String, String)> {
+    let last = *cfg.times.last().unwrap_or(&0.0);
+    sum.iter()
+        .flatten()
+        .filter(|x| x.budget == last && !x.diagnostics.is_empty())
+        .map(|x| (x.mode.clone(), diagnostics_text(&x.diagnostics)))
+        .collect()
+}
+
+/// The columns of a scene's table ([`table`]).
+pub const TABLE_HEADER: [&str; 8] = [
+    "mode",
+    "budget s",
+    "time s",
+    "spp",
+    "relMSE (95%)",
+    "efficiency (95%)",
+    "acceptance",
+    "rank",
+];
+
+/// A scene's table, a row per mode and budget: the summary and its cells as text (in
+/// [`TABLE_HEADER`] order; the markdown and the HTML report lay them out).
+pub fn table(sum: &[Vec<Summary>]) -> Vec<(&Summary, [String; 8])> {
+    sum.iter()
+        .flatten()
+        .map(|x| {
+            let rank = ranking(sum, x.budget)
+                .iter()
+                .position(|y| y.mode == x.mode)
+                .map_or(0, |p| p + 1);
+            let limited = if x.reference_limited > 0 {
+                format!(" (reference-limited in {} seeds)", x.reference_limited)
+            } else {
+                String::new()
+            };
+            let cells = [
+                x.mode.clone(),
+                x.budget.to_string(),
+                format!("{:.2}", x.seconds),
+                format!("{:.1}", x.spp),
+                format!("{}{limited}", fmt_interval(&x.relmse)),
+                fmt_interval(&x.efficiency),
+                x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default(),
+                rank.to_string(),
+            ];
+            (x, cells)
+        })
+        .collect()
+}
+
 /// One scene's section: its plot and crop sheet (written beside the report), the table of
-/// every mode at every budget, the ranking at each budget and the runs that failed.
+/// every mode at every budget with intervals, the verdict at each budget, the figures of
+/// each mode at the largest budget, and the runs that failed.
 fn scene_section(cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>]) -> Result<String> {
     let mut md = String::new();
-    let curves: Vec<Curve> = cfg
-        .modes
-        .iter()
-        .zip(sum)
-        .map(|(spec, m)| Curve {
-            label: spec.label(),
-            points: m
-                .iter()
-                .map(|x| (x.seconds, x.relmse, x.relmse_min, x.relmse_max))
-                .collect(),
-        })
-        .collect();
+    let curves = curves(cfg, sum);
     let axes = Axes::around(&curves);
     let plot_name = format!("{}.relmse.svg", s.label);
     let title = format!("{}: relMSE against time", s.label);
@@ -268,36 +435,25 @@ fn scene_section(cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>]) -> Re
         s.width,
         s.height,
         s.max_depth,
-        s.reference_note
+        s.reference.note
     );
     let _ = writeln!(md, "![relMSE against time]({plot_name})\n");
-    let _ = writeln!(
-        md,
-        "| mode | budget s | time s | spp | relMSE mean | min | max | acceptance | efficiency | rank |\n|---|---|---|---|---|---|---|---|---|---|"
-    );
-    for x in sum.iter().flatten() {
-        let rank = ranking(sum, x.budget)
-            .iter()
-            .position(|y| y.mode == x.mode)
-            .map_or(0, |p| p + 1);
-        let acc = x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default();
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.2} | {:.1} | {} | {} | {} | {acc} | {:.3} | {rank} |",
-            x.mode,
-            x.budget,
-            x.seconds,
-            x.spp,
-            fmt_e(x.relmse),
-            fmt_e(x.relmse_min),
-            fmt_e(x.relmse_max),
-            x.efficiency,
-        );
+    let _ = writeln!(md, "| {} |", TABLE_HEADER.join(" | "));
+    let _ = writeln!(md, "|{}", "---|".repeat(TABLE_HEADER.len()));
+    for (_, cells) in table(sum) {
+        let _ = writeln!(md, "| {} |", cells.join(" | "));
     }
-    let _ = writeln!(md, "\nRanking by efficiency:\n");
-    for &b in &cfg.times {
-        let r: Vec<String> = ranking(sum, b).iter().map(|x| x.mode.clone()).collect();
-        let _ = writeln!(md, "- {b} s: {}", r.join(" > "));
+    let _ = writeln!(md, "\nVerdict by budget:\n");
+    for (b, v) in verdicts(cfg, sum) {
+        let _ = writeln!(md, "- {b} s: {v}");
+    }
+    let f = figures(cfg, sum);
+    if !f.is_empty() {
+        let last = *cfg.times.last().unwrap_or(&0.0);
+        let _ = writeln!(md, "\nRun figures at {last} s (means over seeds):\n");
+        for (mode, text) in f {
+            let _ = writeln!(md, "- {mode}: {text}");
+        }
     }
     let _ = writeln!(md, "\n![crops]({crops_name})\n");
     for (m, seed, e) in &s.failures {
@@ -336,6 +492,9 @@ mod tests {
                 relmse: 1.5e-3,
                 max_abs_diff: 0.0,
             },
+            relmse: 1.25e-3,
+            reference_limited: false,
+            diagnostics: Vec::new(),
         }
     }
 
@@ -357,11 +516,11 @@ mod tests {
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(
             lines[1],
-            "\"a\"\"b\",pt,,2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,"
+            "\"a\"\"b\",pt,,2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,1.250000e-3,false,"
         );
         assert_eq!(
             lines[2],
-            "c,veach,\"mutations=bidir=1,lens=1\",2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,0.2500"
+            "c,veach,\"mutations=bidir=1,lens=1\",2,5,5.1235,1234,1.235,99,77,0.100000,0.200000,0.300000,0.010000,0.020000,0.030000,1.500000e-3,1.250000e-3,false,0.2500"
         );
     }
 }

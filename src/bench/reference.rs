@@ -1,0 +1,456 @@
+//! A scene's reference for the bench: the mean r = (a + b) / 2 of two independent renders
+//! (halves), with the noise it adds to every relMSE measured against it.
+//!
+//! For an image x independent of r, E[(x - r)^2] = E[(x - E r)^2] + Var(r), so relMSE
+//! against a noisy reference reads high by mean over pixels and channels of
+//! Var(r) / (r^2 + 0.01). Two independent halves of equal variance give the unbiased
+//! per-pixel estimate Var(r) = E[(a - b)^2] / 4; [`Reference::noise`] is that mean, and the
+//! bench subtracts it ([`Reference::corrected`]). With one image (`--reference SCENE=R.exr`)
+//! the noise is unknown and nothing is subtracted.
+//!
+//! Where references come from, first match wins: `--reference SCENE=A.exr[,B.exr]`;
+//! `--reference-dir DIR` holding `LABEL-WxH.a.exr` and `LABEL-WxH.b.exr` (the bench writes
+//! every reference it uses that way into `OUT/references/`, so committing one is a copy);
+//! else `--reference-mode` (default bdpt) renders the halves with seeds of their own for
+//! `--reference-factor` times the largest budget in all, cached in `OUT/cache/` under
+//! [`super::cache::key`]. `--reference-check MODE` renders a second mode the same way and
+//! reports how far it is from the reference beyond both noises (a converged, unbiased pair
+//! gives an excess near zero).
+
+use super::cache;
+use super::{BenchConfig, BenchError, ModeSpec};
+use crate::image_io::{self, Image};
+use crate::render;
+use crate::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Seeds of rendered references: apart from the bench seeds (0..), so their noise is
+/// independent of every run's; the second half takes the next seed, a check the two after.
+pub const REFERENCE_SEED: u64 = 0x5EF_E7E7CE;
+
+/// How a reference was made, written beside it as `LABEL-WxH.json`.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct Provenance {
+    /// `mlt render` equivalent of each half (mode with parameters, seed, seconds).
+    pub mode: String,
+    pub seeds: Vec<u64>,
+    pub seconds: Vec<f64>,
+    pub spp: Vec<u32>,
+    pub width: usize,
+    pub height: usize,
+    pub max_depth: u32,
+    /// Mean of Var(r) / (r^2 + 0.01): what the reference adds to every relMSE.
+    pub noise: Option<f64>,
+    pub check: Option<Check>,
+    /// The bench command that made it, and the renderer's version.
+    pub command: String,
+    pub version: String,
+}
+
+/// A second mode's render against the reference.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Check {
+    pub mode: String,
+    pub seconds: f64,
+    /// relMSE of the check's mean against the reference, raw.
+    pub relmse: f64,
+    /// The check's own noise, estimated from its two halves like the reference's.
+    pub noise: f64,
+    /// relMSE - noise(check) - noise(reference): about zero when both converge to the same
+    /// image; its size against `relmse` is the verdict.
+    pub excess: f64,
+    /// Mean luminance of the check over the reference's.
+    pub mean_ratio: f64,
+}
+
+/// The reference of one scene at the bench's resolution.
+pub struct Reference {
+    pub image: Image,
+    /// Mean over pixels and channels of Var(r) / (r^2 + 0.01); `None` for a single image.
+    pub noise: Option<f64>,
+    pub provenance: Provenance,
+    /// Where it came from, for the report.
+    pub note: String,
+}
+
+impl Reference {
+    /// relMSE with the reference's share taken out: `relmse - noise`, but never below a
+    /// twentieth of `relmse` (a run as good as the reference cannot be measured by it), with
+    /// whether the reference's share is half the figure or more (the report marks such rows
+    /// "reference-limited": what remains is then as much the correction's error as the
+    /// image's, the noisy r in the denominator leaving a second-order excess).
+    pub fn corrected(&self, relmse: f64) -> (f64, bool) {
+        match self.noise {
+            None => (relmse, false),
+            Some(n) => ((relmse - n).max(relmse / 20.0), n >= 0.5 * relmse),
+        }
+    }
+}
+
+/// The mean of two halves, and the noise estimate of that mean.
+pub fn combine(a: &Image, b: &Image) -> Result<(Image, f64), String> {
+    if (a.width, a.height) != (b.width, b.height) {
+        return Err(format!(
+            "halves differ in size: {}x{} and {}x{}",
+            a.width, a.height, b.width, b.height
+        ));
+    }
+    let mut pixels = Vec::with_capacity(a.pixels.len());
+    let mut noise = 0.0f64;
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        let (pa, qa) = (p.to_array(), q.to_array());
+        let mut m = [0.0f32; 3];
+        for c in 0..3 {
+            let (x, y) = (pa[c] as f64, qa[c] as f64);
+            let r = 0.5 * (x + y);
+            m[c] = r as f32;
+            noise += 0.25 * (x - y) * (x - y) / (r * r + 0.01);
+        }
+        pixels.push(crate::color::Rgb::new(m[0], m[1], m[2]));
+    }
+    let n = (3 * a.pixels.len()).max(1) as f64;
+    Ok((Image::new(a.width, a.height, pixels), noise / n))
+}
+
+/// The file stem under which a reference of `label` at `w` x `h` is kept.
+pub fn stem(label: &str, w: usize, h: usize) -> String {
+    format!("{label}-{w}x{h}")
+}
+
+fn read(path: &Path, w: usize, h: usize) -> Result<Image, BenchError> {
+    let img = image_io::read_exr(path).map_err(|e| BenchError::Input(format!("{e:#}")))?;
+    image_io::fit_reference(w, h, img)
+        .map_err(|e| BenchError::Input(format!("{}: {e}", path.display())))
+}
+
+/// Write the reference's halves and provenance as `DIR/STEM.{a,b}.exr` and `DIR/STEM.json`.
+fn save(dir: &Path, stem: &str, a: &Image, b: &Image, p: &Provenance) -> Result<(), BenchError> {
+    let fail = |e: anyhow::Error| BenchError::Failed(format!("{e:#}"));
+    std::fs::create_dir_all(dir)
+        .map_err(|e| BenchError::Failed(format!("{}: cannot create: {e}", dir.display())))?;
+    image_io::write_exr(&dir.join(format!("{stem}.a.exr")), a, &[]).map_err(fail)?;
+    image_io::write_exr(&dir.join(format!("{stem}.b.exr")), b, &[]).map_err(fail)?;
+    let json = serde_json::to_string_pretty(p).expect("provenance serialises");
+    image_io::write_atomically(&dir.join(format!("{stem}.json")), |t| {
+        Ok(std::fs::write(t, json)?)
+    })
+    .map_err(fail)
+}
+
+/// Halves found in `dir` under `stem`, with their provenance if it is there.
+fn from_dir(
+    dir: &Path,
+    stem: &str,
+    w: usize,
+    h: usize,
+) -> Result<Option<(Image, Image, Provenance)>, BenchError> {
+    let (pa, pb) = (
+        dir.join(format!("{stem}.a.exr")),
+        dir.join(format!("{stem}.b.exr")),
+    );
+    if !pa.is_file() || !pb.is_file() {
+        return Ok(None);
+    }
+    let p = std::fs::read_to_string(dir.join(format!("{stem}.json")))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    Ok(Some((read(&pa, w, h)?, read(&pb, w, h)?, p)))
+}
+
+/// The two halves of `spec` rendered for `seconds` in all, from `seed` and `seed + 1`.
+fn render_halves(
+    scene: &Scene,
+    spec: &ModeSpec,
+    seed: u64,
+    seconds: f64,
+    cfg: &BenchConfig,
+    pool: &rayon::ThreadPool,
+    progress: &dyn Fn(&str),
+) -> Result<[(Image, f64, u32); 2], BenchError> {
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let half = |k: u64| -> Result<(Image, f64, u32), BenchError> {
+        progress(&format!(
+            "{} half {} ({:.0} s)",
+            spec.label(),
+            k + 1,
+            seconds / 2.0
+        ));
+        let s = spec.settings(&scene.defaults, seed + k, seconds / 2.0, cfg.threads)?;
+        let t0 = Instant::now();
+        let out = pool
+            .install(|| render::render(scene, &s, &|_, _| {}))
+            .map_err(|e| BenchError::Failed(format!("reference: {e}")))?;
+        if out.interrupted {
+            return Err(BenchError::Failed("interrupted".into()));
+        }
+        Ok((
+            Image::new(w, h, out.pixels),
+            t0.elapsed().as_secs_f64(),
+            out.spp_done,
+        ))
+    };
+    Ok([half(0)?, half(1)?])
+}
+
+/// The scene's reference at its bench resolution; what it renders is announced through
+/// `progress`. Every reference used is also written to `OUT/references/`.
+pub fn reference(
+    cfg: &BenchConfig,
+    label: &str,
+    path: &Path,
+    scene: &Scene,
+    pool: &rayon::ThreadPool,
+    progress: &dyn Fn(&str),
+) -> Result<Reference, BenchError> {
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let stem = stem(label, w, h);
+    let out_dir = cfg.out.join("references");
+    let given = cfg
+        .references
+        .iter()
+        .find(|(k, _)| k == label || path.to_string_lossy() == k.as_str());
+    if let Some((_, files)) = given {
+        let images: Vec<Image> = files
+            .iter()
+            .map(|f| read(f, w, h))
+            .collect::<Result<_, _>>()?;
+        let names: Vec<String> = files.iter().map(|f| format!("`{}`", f.display())).collect();
+        let note = format!("given: {}", names.join(" and "));
+        return Ok(match images.as_slice() {
+            [a, b] => {
+                let (image, noise) = combine(a, b).map_err(BenchError::Input)?;
+                let provenance = Provenance {
+                    mode: note.clone(),
+                    noise: Some(noise),
+                    ..Provenance::default()
+                };
+                save(&out_dir, &stem, a, b, &provenance)?;
+                Reference {
+                    image,
+                    noise: Some(noise),
+                    provenance,
+                    note,
+                }
+            }
+            _ => Reference {
+                image: images.into_iter().next().expect("one file at least"),
+                noise: None,
+                provenance: Provenance::default(),
+                note: format!("{note} (one image: its noise is not estimated)"),
+            },
+        });
+    }
+    if let Some(dir) = &cfg.reference_dir
+        && let Some((a, b, p)) = from_dir(dir, &stem, w, h)?
+    {
+        let (image, noise) = combine(&a, &b).map_err(BenchError::Input)?;
+        save(&out_dir, &stem, &a, &b, &p)?;
+        let note = format!("`{}/{stem}.{{a,b}}.exr` ({})", dir.display(), describe(&p));
+        return Ok(Reference {
+            image,
+            noise: Some(noise),
+            provenance: p,
+            note,
+        });
+    }
+    let seconds = cfg.reference_factor * cfg.times.last().expect("validated");
+    let spec = &cfg.reference_mode;
+    let s = spec.settings(&scene.defaults, REFERENCE_SEED, seconds, cfg.threads)?;
+    let key = cache::key(&scene.inputs, &s, scene.camera.width, scene.camera.height)
+        .map_err(|e| BenchError::Input(e.to_string()))?;
+    let check_key = cfg
+        .reference_check
+        .as_ref()
+        .map(|c| c.label())
+        .unwrap_or_default();
+    let cache_dir = cfg.out.join("cache");
+    let cached = format!("{label}-{key}");
+    if let Some((a, b, p)) = from_dir(&cache_dir, &cached, w, h)?
+        && p.check.as_ref().map(|c| c.mode.clone()).unwrap_or_default() == check_key
+    {
+        let (image, noise) = combine(&a, &b).map_err(BenchError::Input)?;
+        save(&out_dir, &stem, &a, &b, &p)?;
+        let note = format!("{}; cached in `cache/{cached}.*`", describe(&p));
+        return Ok(Reference {
+            image,
+            noise: Some(noise),
+            provenance: p,
+            note,
+        });
+    }
+    let halves = render_halves(scene, spec, REFERENCE_SEED, seconds, cfg, pool, progress)?;
+    let (image, noise) = combine(&halves[0].0, &halves[1].0).map_err(BenchError::Failed)?;
+    let check = match &cfg.reference_check {
+        None => None,
+        Some(c) => {
+            let ch = render_halves(scene, c, REFERENCE_SEED + 2, seconds, cfg, pool, progress)?;
+            let (mean, cnoise) = combine(&ch[0].0, &ch[1].0).map_err(BenchError::Failed)?;
+            let cmp = image_io::compare(&mean, &image)
+                .map_err(|e| BenchError::Failed(format!("{e:#}")))?;
+            let lum = |m: [f64; 3]| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];
+            Some(Check {
+                mode: c.label(),
+                seconds: ch[0].1 + ch[1].1,
+                relmse: cmp.relmse,
+                noise: cnoise,
+                excess: cmp.relmse - cnoise - noise,
+                mean_ratio: lum(cmp.mean) / lum(cmp.reference_mean).max(1e-300),
+            })
+        }
+    };
+    let provenance = Provenance {
+        mode: spec.label(),
+        seeds: vec![REFERENCE_SEED, REFERENCE_SEED + 1],
+        seconds: halves.iter().map(|x| x.1).collect(),
+        spp: halves.iter().map(|x| x.2).collect(),
+        width: w,
+        height: h,
+        max_depth: scene.defaults.max_depth,
+        noise: Some(noise),
+        check,
+        command: cfg.command_line.clone(),
+        version: env!("CARGO_PKG_VERSION").into(),
+    };
+    save(&cache_dir, &cached, &halves[0].0, &halves[1].0, &provenance)?;
+    save(&out_dir, &stem, &halves[0].0, &halves[1].0, &provenance)?;
+    let note = describe(&provenance);
+    Ok(Reference {
+        image,
+        noise: Some(noise),
+        provenance,
+        note,
+    })
+}
+
+/// One line on how a reference was made and how good it is.
+pub fn describe(p: &Provenance) -> String {
+    if p.seeds.is_empty() {
+        return format!(
+            "{} (noise {})",
+            p.mode,
+            p.noise.map_or("unknown".into(), |n| format!("{n:.2e}"))
+        );
+    }
+    let mut s = format!(
+        "{} at {}x{}, max depth {}, two halves (seeds {:#x}, {:#x}; {:.0} s and {:.0} s; {} and {} spp); its noise adds {} to every relMSE",
+        p.mode,
+        p.width,
+        p.height,
+        p.max_depth,
+        p.seeds[0],
+        p.seeds.get(1).copied().unwrap_or(0),
+        p.seconds.first().copied().unwrap_or(0.0),
+        p.seconds.get(1).copied().unwrap_or(0.0),
+        p.spp.first().copied().unwrap_or(0),
+        p.spp.get(1).copied().unwrap_or(0),
+        p.noise
+            .map_or("an unknown amount".into(), |n| format!("{n:.2e}"))
+    );
+    if let Some(c) = &p.check {
+        s.push_str(&format!(
+            "; cross-checked by {} ({:.0} s): relMSE {:.2e} of which {:.2e} is unexplained by the two noises, mean {:.4}x",
+            c.mode, c.seconds, c.relmse, c.excess, c.mean_ratio
+        ));
+    }
+    s
+}
+
+/// `A.exr[,B.exr]` as paths (the value of `--reference SCENE=...`).
+pub fn parse_files(text: &str) -> Vec<PathBuf> {
+    text.split(',')
+        .filter(|s| !s.is_empty())
+        .map(PathBuf::from)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::color::Rgb;
+    use rand::{Rng, SeedableRng};
+
+    fn image(v: impl Fn(usize) -> f32, n: usize) -> Image {
+        Image::new(n, 1, (0..n).map(|i| Rgb::splat(v(i))).collect())
+    }
+
+    #[test]
+    fn combine_averages_and_estimates_the_noise_of_the_mean() {
+        // a = 0.6, b = 0.4 everywhere: r = 0.5, Var(r) estimate (0.2)^2 / 4 = 0.01,
+        // over r^2 + 0.01 = 0.26.
+        let (r, noise) = combine(&image(|_| 0.6, 4), &image(|_| 0.4, 4)).unwrap();
+        assert!(r.pixels.iter().all(|p| (p.g - 0.5).abs() < 1e-7));
+        assert!((noise - 0.01 / 0.26).abs() < 1e-7, "{noise}");
+        assert!(combine(&image(|_| 0.6, 4), &image(|_| 0.4, 3)).is_err());
+    }
+
+    /// The correction takes out what the reference's noise adds, and only that: an image
+    /// with noise sd 0.05 against a reference made of two halves with sd 0.05 each (so the
+    /// reference's own sd is 0.035) reads raw about (0.05^2 + 0.035^2) / (r^2 + 0.01), 1.5x
+    /// the truth, and corrected 0.05^2 / (r^2 + 0.01). What remains is second order in the
+    /// reference's relative noise (the noisy r in the denominator: about 3 sigma_r^2 / r^2,
+    /// under 0.5% here). Gaussian noise from a fixed seed; with 200,000 pixels the sampling
+    /// error of either figure is under 1%, so 2% fails a correction off by a tenth (or one
+    /// that forgets the 1/4 in (a - b)^2 / 4, which doubles it). A reference four times as
+    /// noisy is flagged as limiting the figure.
+    #[test]
+    fn corrected_relmse_is_the_image_error_alone() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut normal = move || {
+            let mut unit = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+            let (u1, u2) = (1.0 - unit(), unit());
+            ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+        };
+        let n = 200_000;
+        let truth = 1.0f32;
+        let mut draw = |sd: f32| -> Image {
+            Image::new(
+                n,
+                1,
+                (0..n).map(|_| Rgb::splat(truth + sd * normal())).collect(),
+            )
+        };
+        let reference = |a: &Image, b: &Image| {
+            let (image, noise) = combine(a, b).unwrap();
+            Reference {
+                image,
+                noise: Some(noise),
+                provenance: Provenance::default(),
+                note: String::new(),
+            }
+        };
+        let (a, b, x) = (draw(0.05), draw(0.05), draw(0.05));
+        let (a4, b4) = (draw(0.2), draw(0.2));
+        let want = 0.05f64.powi(2) / ((truth * truth) as f64 + 0.01);
+        let reference4 = reference(&a4, &b4);
+        let reference = reference(&a, &b);
+        let raw = image_io::compare(&x, &reference.image).unwrap().relmse;
+        let (corrected, limited) = reference.corrected(raw);
+        assert!(
+            raw > 1.4 * want,
+            "the reference's noise adds half: {raw} vs {want}"
+        );
+        assert!(
+            (corrected / want - 1.0).abs() < 0.02,
+            "{corrected} vs {want}"
+        );
+        assert!(!limited);
+        let raw4 = image_io::compare(&x, &reference4.image).unwrap().relmse;
+        let (corrected4, limited4) = reference4.corrected(raw4);
+        assert!(
+            limited4,
+            "a reference with 8x the image's variance limits the figure"
+        );
+        assert!(
+            corrected4 < raw4 / 3.0,
+            "and most of it is taken out: {corrected4}"
+        );
+        let (one, _) = Reference {
+            noise: None,
+            ..reference
+        }
+        .corrected(raw);
+        assert_eq!(one, raw, "no halves, nothing taken out");
+    }
+}
