@@ -305,10 +305,10 @@ fn bench_writes_results_report_and_plot() {
     );
     html::check(&page, &scenes, &modes).unwrap();
     for img in [
-        "furnace.reference",
-        "furnace.pt",
-        "furnace.pt.heatmap",
-        "furnace-2.pssmlt_bootstrap_2000_chains_32",
+        "0-furnace.reference",
+        "0-furnace.0-pt",
+        "0-furnace.0-pt.heatmap",
+        "1-furnace-2.1-pssmlt_bootstrap_2000_chains_32",
     ] {
         let p = out.join("images").join(format!("{img}.png"));
         assert!(image::open(&p).is_ok(), "{}", p.display());

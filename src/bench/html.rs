@@ -24,10 +24,10 @@ fn esc(text: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// A file name for an image of `scene` and `what` (a mode label may hold `:;=,`).
-fn image_name(scene: &str, what: &str) -> String {
-    let clean: String = format!("{scene}.{what}")
-        .chars()
+/// `text` with every character but ASCII letters, digits, `-` and `.` as `_` (a mode label
+/// may hold `:;=,`, a scene label anything).
+fn clean(text: &str) -> String {
+    text.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '.' {
                 c
@@ -35,8 +35,13 @@ fn image_name(scene: &str, what: &str) -> String {
                 '_'
             }
         })
-        .collect();
-    format!("images/{clean}.png")
+        .collect()
+}
+
+/// A file name for image `what` of scene number `scene` (labels that clean to the same
+/// text, `a:b` and `a;b`, still get files of their own through the numbers).
+fn image_name(scene: usize, label: &str, what: &str) -> String {
+    format!("images/{scene}-{}.{}.png", clean(label), clean(what))
 }
 
 const STYLE: &str = r#"
@@ -54,8 +59,9 @@ section.scene { border-top: 2px solid #999; margin-top: 2em; }
 "#;
 
 /// The viewer's script: each viewer keeps sides A and B (images chosen in its selects), shows
-/// one, flips on the button or the `f` key (the viewer under the pointer), zooms by powers of
-/// two. Written to throw on nothing the page lacks.
+/// one, flips on the button or the `f` key (the viewer under the pointer; not with a
+/// modifier or in a select), zooms by powers of two (starting where the image is 320 px wide
+/// or more). Written to throw on nothing the page lacks.
 const SCRIPT: &str = r#"
 (function () {
   var active = null;
@@ -77,11 +83,13 @@ const SCRIPT: &str = r#"
     a.addEventListener('change', function () { side = 'a'; show(); });
     b.addEventListener('change', function () { side = 'b'; show(); });
     v.addEventListener('mouseenter', function () { active = v; });
+    v.addEventListener('mouseleave', function () { if (active === v) { active = null; } });
     v.flip = function () { side = side === 'a' ? 'b' : 'a'; show(); };
     show();
   });
   document.addEventListener('keydown', function (e) {
-    if (e.key === 'f' && active) { active.flip(); }
+    var t = e.target && e.target.tagName;
+    if (e.key === 'f' && active && !e.ctrlKey && !e.metaKey && !e.altKey && t !== 'SELECT' && t !== 'INPUT') { active.flip(); }
   });
   document.body.dataset.ready = '1';
 })();
@@ -123,15 +131,16 @@ pub fn write(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<
             .collect();
         let _ = writeln!(
             h,
-            "<tr><td><a href=\"#scene-{0}\">{0}</a></td><td>{1}</td><td>{2}</td></tr>",
+            "<tr><td><a href=\"#scene-{3}\">{0}</a></td><td>{1}</td><td>{2}</td></tr>",
             esc(&s.label),
             bold(&esc(&v)),
-            esc(&order.join(" > "))
+            esc(&order.join(" > ")),
+            clean(&s.label)
         );
     }
     let _ = writeln!(h, "</table>");
-    for (s, sum) in &all {
-        scene(&mut h, cfg, s, sum)?;
+    for (i, (s, sum)) in all.iter().enumerate() {
+        scene(&mut h, cfg, i, s, sum)?;
     }
     let _ = writeln!(h, "<script>{SCRIPT}</script>\n</body>\n</html>");
     write_atomically(&cfg.out.join("report.html"), |t| Ok(std::fs::write(t, &h)?))
@@ -150,11 +159,18 @@ fn bold(text: &str) -> String {
     out
 }
 
-fn scene(h: &mut String, cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>]) -> Result<()> {
+fn scene(
+    h: &mut String,
+    cfg: &BenchConfig,
+    index: usize,
+    s: &SceneResult,
+    sum: &[Vec<Summary>],
+) -> Result<()> {
     let label = esc(&s.label);
     let _ = writeln!(
         h,
-        "<section class=\"scene\" id=\"scene-{label}\" data-scene=\"{label}\">\n<h2>{label}</h2>"
+        "<section class=\"scene\" id=\"scene-{}\" data-scene=\"{label}\">\n<h2>{label}</h2>",
+        clean(&s.label)
     );
     let _ = writeln!(
         h,
@@ -183,7 +199,7 @@ fn scene(h: &mut String, cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>
         .collect();
     let _ = writeln!(h, "<table class=\"modes\">\n<tr>{}</tr>", head.concat());
     for (x, cells) in report::table(sum) {
-        let best = cells[7] == "1";
+        let best = report::winner_at(sum, x.budget, &x.mode);
         let tds: Vec<String> = cells
             .iter()
             .map(|c| format!("<td>{}</td>", esc(c)))
@@ -218,7 +234,7 @@ fn scene(h: &mut String, cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>
         }
         let _ = writeln!(h, "</ul>");
     }
-    viewer(h, cfg, s)?;
+    viewer(h, cfg, index, s)?;
     for (m, seed, e) in &s.failures {
         let _ = writeln!(h, "<p>failed: {} seed {seed}: {}</p>", esc(m), esc(e));
     }
@@ -228,20 +244,20 @@ fn scene(h: &mut String, cfg: &BenchConfig, s: &SceneResult, sum: &[Vec<Summary>
 
 /// The image viewer of one scene: the reference, each mode's seed-0 image at the largest
 /// budget and its heatmap, written as PNGs; A starts on the reference, B on the first mode.
-fn viewer(h: &mut String, cfg: &BenchConfig, s: &SceneResult) -> Result<()> {
+fn viewer(h: &mut String, cfg: &BenchConfig, index: usize, s: &SceneResult) -> Result<()> {
     let mut options: Vec<(String, String)> = Vec::new();
-    let reference = image_name(&s.label, "reference");
+    let reference = image_name(index, &s.label, "reference");
     image_io::write_png(
         &cfg.out.join(&reference),
         &image_io::to_srgb8(&s.reference.image),
     )?;
     options.push(("reference".into(), reference));
-    for (spec, _, img) in &s.images {
+    for (m, (spec, _, img)) in s.images.iter().enumerate() {
         let l = spec.label();
-        let name = image_name(&s.label, &l);
+        let name = image_name(index, &s.label, &format!("{m}-{l}"));
         image_io::write_png(&cfg.out.join(&name), &image_io::to_srgb8(img))?;
         options.push((l.clone(), name));
-        let heat = image_name(&s.label, &format!("{l}.heatmap"));
+        let heat = image_name(index, &s.label, &format!("{m}-{l}.heatmap"));
         image_io::write_png(
             &cfg.out.join(&heat),
             &image_io::heatmap(img, &s.reference.image),
@@ -286,7 +302,10 @@ pub fn check(html: &str, scenes: &[&str], modes: &[&str]) -> Result<(), String> 
     }
     for s in scenes {
         let s = esc(s);
-        let open = format!("<section class=\"scene\" id=\"scene-{s}\" data-scene=\"{s}\">");
+        let open = format!(
+            "<section class=\"scene\" id=\"scene-{}\" data-scene=\"{s}\">",
+            clean(&s)
+        );
         let Some(start) = html.find(&open) else {
             missing.push(format!("scene {s}"));
             continue;

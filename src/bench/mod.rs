@@ -251,6 +251,9 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
     let mut results = Vec::new();
     for (label, path, scene) in &scenes {
         let announce = |what: &str| {
+            if bar.is_hidden() {
+                eprintln!("{label}: rendering the reference: {what}");
+            }
             bar.set_message(format!("{label}: reference {what}"));
             bar.inc(1);
         };
@@ -271,8 +274,10 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
             images: Vec::new(),
             failures: Vec::new(),
         };
-        for spec in &cfg.modes {
-            for seed in 0..cfg.seeds {
+        // Seeds outside, modes inside: a drift of the machine's speed during the bench then
+        // falls on every mode alike instead of on the modes that ran late.
+        for seed in 0..cfg.seeds {
+            for spec in &cfg.modes {
                 bar.set_message(format!("{label} {} seed {seed}", spec.label()));
                 let s = spec.settings(&scene.defaults, seed, max, cfg.threads)?;
                 let out = pool

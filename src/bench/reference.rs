@@ -3,10 +3,14 @@
 //!
 //! For an image x independent of r, E[(x - r)^2] = E[(x - E r)^2] + Var(r), so relMSE
 //! against a noisy reference reads high by mean over pixels and channels of
-//! Var(r) / (r^2 + 0.01). Two independent halves of equal variance give the unbiased
-//! per-pixel estimate Var(r) = E[(a - b)^2] / 4; [`Reference::noise`] is that mean, and the
-//! bench subtracts it ([`Reference::corrected`]). With one image (`--reference SCENE=R.exr`)
-//! the noise is unknown and nothing is subtracted.
+//! Var(r) / (r^2 + 0.01). Two independent halves with equal expectations give the unbiased
+//! per-pixel estimate Var(r) = E[(a - b)^2] / 4 (whatever their variances:
+//! E[(a - b)^2] / 4 = (Var a + Var b) / 4); [`Reference::noise`] is that mean, and the
+//! bench subtracts it ([`Reference::corrected`]). r also sits in the denominator, which
+//! leaves an excess second order in r's relative noise per pixel: small where the
+//! reference is good, not in its dark or firefly pixels, which is what the
+//! reference-limited mark is for. With one image (`--reference SCENE=R.exr`) the noise is
+//! unknown and nothing is subtracted.
 //!
 //! Where references come from, first match wins: `--reference SCENE=A.exr[,B.exr]`;
 //! `--reference-dir DIR` holding `LABEL-WxH.a.exr` and `LABEL-WxH.b.exr` (the bench writes
@@ -57,9 +61,16 @@ pub struct Check {
     pub relmse: f64,
     /// The check's own noise, estimated from its two halves like the reference's.
     pub noise: f64,
-    /// relMSE - noise(check) - noise(reference): about zero when both converge to the same
-    /// image; its size against `relmse` is the verdict.
+    /// What the two noises leave of `relmse`: an estimate of the squared difference of the
+    /// two modes' expectations (their bias against each other), mean over pixels and
+    /// channels of (c_1 - a)(c_2 - b) / (r^2 + 0.01) for check halves c_1, c_2 and
+    /// reference halves a, b (four independent images, so the mean of each product is the
+    /// squared difference), with its standard error from the spread over pixels (an
+    /// underestimate where neighbouring pixels correlate). Near zero, within a few standard
+    /// errors, when both converge to the same image.
     pub excess: f64,
+    #[serde(default)]
+    pub excess_se: f64,
     /// Mean luminance of the check over the reference's.
     pub mean_ratio: f64,
 }
@@ -111,6 +122,29 @@ pub fn combine(a: &Image, b: &Image) -> Result<(Image, f64), String> {
     }
     let n = (3 * a.pixels.len()).max(1) as f64;
     Ok((Image::new(a.width, a.height, pixels), noise / n))
+}
+
+/// The squared difference of two modes' expectations from two independent halves of each
+/// ([`Check::excess`]): the mean over pixels and channels of (c_1 - a)(c_2 - b) /
+/// (r^2 + 0.01), and its standard error over pixels.
+pub fn cross_bias(reference: [&Image; 2], check: [&Image; 2], r: &Image) -> (f64, f64) {
+    let (mut sum, mut sq, mut n) = (0.0f64, 0.0f64, 0usize);
+    for i in 0..r.pixels.len() {
+        let [a, b] = reference.map(|h| h.pixels[i].to_array());
+        let [c1, c2] = check.map(|h| h.pixels[i].to_array());
+        let rr = r.pixels[i].to_array();
+        for k in 0..3 {
+            let v = (c1[k] as f64 - a[k] as f64) * (c2[k] as f64 - b[k] as f64)
+                / ((rr[k] as f64).powi(2) + 0.01);
+            sum += v;
+            sq += v * v;
+            n += 1;
+        }
+    }
+    let n = n.max(1) as f64;
+    let m = sum / n;
+    let var = (sq / n - m * m).max(0.0) * n / (n - 1.0).max(1.0);
+    (m, (var / n).sqrt())
 }
 
 /// The file stem under which a reference of `label` at `w` x `h` is kept.
@@ -290,12 +324,15 @@ pub fn reference(
             let cmp = image_io::compare(&mean, &image)
                 .map_err(|e| BenchError::Failed(format!("{e:#}")))?;
             let lum = |m: [f64; 3]| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];
+            let (excess, excess_se) =
+                cross_bias([&halves[0].0, &halves[1].0], [&ch[0].0, &ch[1].0], &image);
             Some(Check {
                 mode: c.label(),
                 seconds: ch[0].1 + ch[1].1,
                 relmse: cmp.relmse,
                 noise: cnoise,
-                excess: cmp.relmse - cnoise - noise,
+                excess,
+                excess_se,
                 mean_ratio: lum(cmp.mean) / lum(cmp.reference_mean).max(1e-300),
             })
         }
@@ -350,8 +387,8 @@ pub fn describe(p: &Provenance) -> String {
     );
     if let Some(c) = &p.check {
         s.push_str(&format!(
-            "; cross-checked by {} ({:.0} s): relMSE {:.2e} of which {:.2e} is unexplained by the two noises, mean {:.4}x",
-            c.mode, c.seconds, c.relmse, c.excess, c.mean_ratio
+            "; cross-checked by {} ({:.0} s): relMSE {:.2e} against it, of which the two modes' difference (beyond both noises) is {:.2e} +- {:.1e}, mean luminance {:.4}x",
+            c.mode, c.seconds, c.relmse, c.excess, c.excess_se, c.mean_ratio
         ));
     }
     s

@@ -94,8 +94,13 @@ pub struct Summary {
     /// Means over seeds.
     pub seconds: f64,
     pub spp: f64,
-    /// Corrected relMSE: geometric mean and 95% interval over seeds.
+    /// Corrected relMSE: geometric mean and 95% interval over seeds, and the arithmetic
+    /// mean (the MSE; above the geometric mean by about exp(s^2 / 2)).
     pub relmse: LogInterval,
+    pub relmse_mean: f64,
+    /// Seeds left out because their relMSE was not a positive number (an exact image, or a
+    /// NaN), named in the table.
+    pub dropped: usize,
     /// Efficiency 1 / (relMSE x seconds) per seed, and its interval.
     pub efficiencies: Vec<f64>,
     pub efficiency: LogInterval,
@@ -137,11 +142,21 @@ pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summar
                     if sel.is_empty() {
                         return None;
                     }
+                    let all = sel.len();
+                    let sel: Vec<&Row> = sel
+                        .into_iter()
+                        .filter(|r| r.relmse > 0.0 && r.relmse.is_finite())
+                        .collect();
+                    if sel.is_empty() {
+                        return None;
+                    }
                     let n = sel.len() as f64;
                     let mean = |f: &dyn Fn(&Row) -> f64| sel.iter().map(|r| f(r)).sum::<f64>() / n;
                     let rel: Vec<f64> = sel.iter().map(|r| r.relmse).collect();
                     let eff: Vec<f64> = sel.iter().map(|r| r.efficiency()).collect();
                     Some(Summary {
+                        relmse_mean: mean(&|r| r.relmse),
+                        dropped: all - sel.len(),
                         mode: label.clone(),
                         budget: b,
                         seconds: mean(&|r| r.snapshot.seconds),
@@ -200,7 +215,7 @@ pub fn verdict_text(v: &Verdict) -> String {
             (Some(r), [a, b, ..]) => format!("tie: {} ({a} / {b} = {})", modes.join(", "), iv(r)),
             _ => format!("tie: {} (too few seeds to tell)", modes.join(", ")),
         },
-        Verdict::Alone(m) => format!("{m} (the only mode)"),
+        Verdict::Alone(m) => format!("{m} (the only mode with two seeds or more)"),
     }
 }
 
@@ -355,12 +370,38 @@ pub fn diagnostics_text(d: &Diagnostics) -> String {
         .join(", ")
 }
 
-/// The verdict in words at each budget.
+/// The verdict in words at each budget, marked where a mode it names has seeds whose
+/// figure the reference's noise dominates, or where modes had too few seeds to take part.
 pub fn verdicts(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(f64, String)> {
     cfg.times
         .iter()
-        .filter_map(|&b| verdict_at(sum, b).map(|v| (b, verdict_text(&v))))
+        .filter_map(|&b| {
+            let v = verdict_at(sum, b)?;
+            let named: Vec<&str> = match &v {
+                Verdict::Wins { winner, over, .. } => vec![winner, over],
+                Verdict::Tie { modes, .. } => modes.iter().map(|m| m.as_str()).collect(),
+                Verdict::Alone(m) => vec![m],
+            };
+            let at = || sum.iter().flatten().filter(|x| x.budget == b);
+            let mut text = verdict_text(&v);
+            if at().any(|x| x.reference_limited > 0 && named.contains(&x.mode.as_str())) {
+                text.push_str(" [reference-limited: the reference's noise is half the figure or more in some seeds]");
+            }
+            let few: Vec<&str> = at()
+                .filter(|x| x.relmse.n < 2)
+                .map(|x| x.mode.as_str())
+                .collect();
+            if !few.is_empty() {
+                text.push_str(&format!(" [not compared, under two seeds: {}]", few.join(", ")));
+            }
+            Some((b, text))
+        })
         .collect()
+}
+
+/// Whether the mode ranked first at `budget` is the named winner (the tables mark it).
+pub fn winner_at(sum: &[Vec<Summary>], budget: f64, mode: &str) -> bool {
+    matches!(verdict_at(sum, budget), Some(Verdict::Wins { winner, .. }) if winner == mode)
 }
 
 /// Each mode's run figures at the largest budget (modes without any left out).
@@ -374,12 +415,13 @@ pub fn figures(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(String, String)>
 }
 
 /// The columns of a scene's table ([`table`]).
-pub const TABLE_HEADER: [&str; 8] = [
+pub const TABLE_HEADER: [&str; 9] = [
     "mode",
     "budget s",
     "time s",
     "spp",
-    "relMSE (95%)",
+    "relMSE: geometric mean (95%)",
+    "relMSE: mean",
     "efficiency (95%)",
     "acceptance",
     "rank",
@@ -387,7 +429,7 @@ pub const TABLE_HEADER: [&str; 8] = [
 
 /// A scene's table, a row per mode and budget: the summary and its cells as text (in
 /// [`TABLE_HEADER`] order; the markdown and the HTML report lay them out).
-pub fn table(sum: &[Vec<Summary>]) -> Vec<(&Summary, [String; 8])> {
+pub fn table(sum: &[Vec<Summary>]) -> Vec<(&Summary, [String; 9])> {
     sum.iter()
         .flatten()
         .map(|x| {
@@ -395,17 +437,20 @@ pub fn table(sum: &[Vec<Summary>]) -> Vec<(&Summary, [String; 8])> {
                 .iter()
                 .position(|y| y.mode == x.mode)
                 .map_or(0, |p| p + 1);
-            let limited = if x.reference_limited > 0 {
-                format!(" (reference-limited in {} seeds)", x.reference_limited)
-            } else {
-                String::new()
-            };
+            let mut notes = String::new();
+            if x.reference_limited > 0 {
+                notes += &format!(" (reference-limited in {} seeds)", x.reference_limited);
+            }
+            if x.dropped > 0 {
+                notes += &format!(" ({} seeds left out: relMSE not positive)", x.dropped);
+            }
             let cells = [
                 x.mode.clone(),
                 x.budget.to_string(),
                 format!("{:.2}", x.seconds),
                 format!("{:.1}", x.spp),
-                format!("{}{limited}", fmt_interval(&x.relmse)),
+                format!("{}{notes}", fmt_interval(&x.relmse)),
+                fmt_e(x.relmse_mean),
                 fmt_interval(&x.efficiency),
                 x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default(),
                 rank.to_string(),

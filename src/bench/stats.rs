@@ -5,9 +5,13 @@
 //! mode's relMSE spans 2x over seeds where BDPT's spans 10%), so both intervals are
 //! Student t-intervals on the logarithm: for per-seed values v_i, y_i = ln v_i, the interval
 //! exp(mean(y) +- t_{0.975, n-1} s_y / sqrt(n)) holds the geometric mean with 95%
-//! confidence when ln v is roughly normal. Two modes' runs are independent (their own
-//! seeds), so their log-efficiency difference gets Welch's interval (unequal variances,
-//! Welch-Satterthwaite degrees of freedom, rounded down: conservative).
+//! confidence when ln v is roughly normal. The geometric mean is the typical run's figure,
+//! exp E[ln v]; it sits below the arithmetic mean (for relMSE, the MSE) by about
+//! exp(s^2 / 2) for a log-spread s, so the report shows the arithmetic mean beside it. Two
+//! modes' runs are independent renders (the same seed numbers drive different algorithms;
+//! the bench interleaves modes within each seed so that drift of the machine's speed
+//! spreads over all of them), so their log-efficiency difference gets Welch's interval
+//! (unequal variances, Welch-Satterthwaite degrees of freedom, rounded down: conservative).
 
 /// A positive quantity over seeds: its geometric mean and 95% interval, from `n` values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,8 +22,9 @@ pub struct LogInterval {
     pub n: usize,
 }
 
-/// Two-sided 95% quantile of Student's t with `df` degrees of freedom (`df` >= 1; the table
-/// up to 30, then the values at 40, 60 and 120, then the normal's).
+/// Two-sided 95% quantile of Student's t with `df` degrees of freedom, rounded down to the
+/// nearest tabulated value (conservative): the table up to 30, then 30, 40, 60 and 120, and
+/// the normal's from 1000.
 pub fn t975(df: f64) -> f64 {
     const TABLE: [f64; 30] = [
         12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
@@ -35,6 +40,8 @@ pub fn t975(df: f64) -> f64 {
         2.021
     } else if d < 120.0 {
         2.000
+    } else if d < 1000.0 {
+        1.980
     } else {
         1.960
     }
@@ -124,16 +131,21 @@ pub enum Verdict {
         modes: Vec<String>,
         ratio: Option<LogInterval>,
     },
-    /// Only one mode ran.
+    /// Only one mode has at least two seeds.
     Alone(String),
 }
 
-/// The verdict among `modes` (label, per-seed efficiencies), the most efficient (by
-/// geometric mean) first: it wins only if its ratio to the runner-up excludes 1; otherwise
-/// every mode whose ratio to it holds 1 ties with it.
+/// The verdict among `modes` (label, per-seed efficiencies). Modes with fewer than two
+/// positive values take no part (one seed says nothing about the spread); the rest are
+/// ranked by geometric mean. The first wins only if its ratio to *every* other mode
+/// excludes 1 (`over` is the runner-up, `ratio` the ratio to it); otherwise every mode whose
+/// ratio to the first holds 1 ties with it. Each interval is 95% per comparison: over many
+/// budgets and scenes an occasional spurious winner is expected (about one in twenty
+/// comparisons of equally efficient modes).
 pub fn verdict(modes: &[(String, Vec<f64>)]) -> Option<Verdict> {
     let mut ranked: Vec<(&String, &Vec<f64>, f64)> = modes
         .iter()
+        .filter(|(_, v)| v.len() >= 2)
         .filter_map(|(l, v)| LogInterval::of(v).map(|i| (l, v, i.mean)))
         .collect();
     ranked.sort_by(|a, b| b.2.total_cmp(&a.2));
@@ -142,8 +154,11 @@ pub fn verdict(modes: &[(String, Vec<f64>)]) -> Option<Verdict> {
         return Some(Verdict::Alone(best.clone()));
     };
     let r = ratio(bv, sv);
+    let beats_all = ranked[1..]
+        .iter()
+        .all(|&(_, v, _)| ratio(bv, v).is_some_and(|q| q.lo > 1.0));
     match r {
-        Some(r) if r.lo > 1.0 => Some(Verdict::Wins {
+        Some(r) if beats_all => Some(Verdict::Wins {
             winner: best.clone(),
             over: second.clone(),
             ratio: r,
@@ -181,6 +196,7 @@ mod tests {
         assert_eq!(t975(1.0), 12.706);
         assert_eq!(t975(7.9), 2.365);
         assert_eq!(t975(1000.0), 1.96);
+        assert_eq!(t975(500.0), 1.98);
         assert!(LogInterval::of(&[1.0, 0.0]).is_none());
         assert!(LogInterval::of(&[2.0]).unwrap().hi.is_infinite());
     }
@@ -237,6 +253,26 @@ mod tests {
             }
             v => panic!("{v:?}"),
         }
+        // a beats the tight runner-up b2 but not the noisy c2 ranked below it: no winner.
+        let b2 = vec![8.0, 8.2, 7.9, 8.1];
+        let c2 = vec![2.0, 30.0, 4.0, 15.0];
+        match verdict(&[
+            ("a".into(), fast.clone()),
+            ("b2".into(), b2),
+            ("c2".into(), c2),
+        ])
+        .unwrap()
+        {
+            Verdict::Tie { modes, .. } => {
+                assert_eq!(modes, vec!["a".to_string(), "c2".to_string()])
+            }
+            v => panic!("{v:?}"),
+        }
+        // A one-seed mode takes no part, whatever its value.
+        assert_eq!(
+            verdict(&[("a".into(), fast.clone()), ("one".into(), vec![1e9])]).unwrap(),
+            Verdict::Alone("a".into())
+        );
         assert_eq!(
             verdict(&[("a".into(), fast)]).unwrap(),
             Verdict::Alone("a".into())
