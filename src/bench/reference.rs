@@ -73,6 +73,12 @@ pub struct Check {
     pub excess_se: f64,
     /// Mean luminance of the check over the reference's.
     pub mean_ratio: f64,
+    /// Mean luminance of each one's second half over its first: the spread of a global scale
+    /// (an MLT mode's normaliser b is one number per render), which the pixel-spread
+    /// `excess_se` cannot see. A `mean_ratio` off 1 by no more than these spreads is
+    /// normalisation noise, not bias.
+    #[serde(default)]
+    pub halves_ratio: [f64; 2],
 }
 
 /// The reference of one scene at the bench's resolution.
@@ -145,6 +151,12 @@ pub fn cross_bias(reference: [&Image; 2], check: [&Image; 2], r: &Image) -> (f64
     let m = sum / n;
     let var = (sq / n - m * m).max(0.0) * n / (n - 1.0).max(1.0);
     (m, (var / n).sqrt())
+}
+
+/// Mean luminance of `b` over `a`'s.
+fn halves_ratio(a: &Image, b: &Image) -> f64 {
+    let lum = |i: &Image| i.pixels.iter().map(|p| p.luminance() as f64).sum::<f64>();
+    lum(b) / lum(a).max(1e-300)
 }
 
 /// The file stem under which a reference of `label` at `w` x `h` is kept.
@@ -334,6 +346,10 @@ pub fn reference(
                 excess,
                 excess_se,
                 mean_ratio: lum(cmp.mean) / lum(cmp.reference_mean).max(1e-300),
+                halves_ratio: [
+                    halves_ratio(&halves[0].0, &halves[1].0),
+                    halves_ratio(&ch[0].0, &ch[1].0),
+                ],
             })
         }
     };
@@ -387,8 +403,15 @@ pub fn describe(p: &Provenance) -> String {
     );
     if let Some(c) = &p.check {
         s.push_str(&format!(
-            "; cross-checked by {} ({:.0} s): relMSE {:.2e} against it, of which the two modes' difference (beyond both noises) is {:.2e} +- {:.1e}, mean luminance {:.4}x",
-            c.mode, c.seconds, c.relmse, c.excess, c.excess_se, c.mean_ratio
+            "; cross-checked by {} ({:.0} s): relMSE {:.2e} against it, of which the two modes' difference (beyond both noises) is {:.2e} +- {:.1e} (pixel spread), mean luminance {:.4}x (second half over first: reference {:.4}x, check {:.4}x)",
+            c.mode,
+            c.seconds,
+            c.relmse,
+            c.excess,
+            c.excess_se,
+            c.mean_ratio,
+            c.halves_ratio[0],
+            c.halves_ratio[1]
         ));
     }
     s
