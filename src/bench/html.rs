@@ -122,9 +122,7 @@ pub fn write(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<
         "<h2>Headline: the verdict at {last} s</h2>\n<table class=\"headline\">\n<tr><th>scene</th><th>verdict</th><th>most efficient, in order</th></tr>"
     );
     for (s, sum) in &all {
-        let v = report::verdict_at(sum, last)
-            .map(|v| report::verdict_text(&v))
-            .unwrap_or_default();
+        let v = report::verdict_line(sum, last).unwrap_or_default();
         let order: Vec<String> = report::ranking(sum, last)
             .iter()
             .map(|x| x.mode.clone())

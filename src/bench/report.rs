@@ -314,7 +314,7 @@ pub fn method(cfg: &BenchConfig) -> String {
         cfg.threads.to_string()
     };
     format!(
-        "Machine: {}; threads: {threads}. Budgets {:?} s, seeds 0..{} per mode. Each run renders up to the largest budget and is snapshotted at the first pass (pt, bdpt) or round (MLT) boundary after each budget; time is wall-clock from the start of rendering (scene loaded, BVH built; the MLT bootstrap counts). relMSE = mean((x - r)^2 / (r^2 + 0.01)) over pixels and channels, less the reference's own noise (estimated from its two independent halves: E[(x - r)^2] = error + Var(r)); efficiency = 1 / (relMSE x seconds), higher is better. Figures over seeds are geometric means with 95% t-intervals on the logarithm; a mode is named the winner at a budget only where the 95% Welch interval of its efficiency ratio to the runner-up excludes 1, and the modes are called a tie otherwise. spp counts camera samples (pt, bdpt) or mutations (MLT modes) per pixel. All rows: `results.csv` (one per seed and budget) and `diagnostics.csv`.",
+        "Machine: {}; threads: {threads}. Budgets {:?} s, seeds 0..{} per mode. Each run renders up to the largest budget and is snapshotted at the first pass (pt, bdpt) or round (MLT) boundary after each budget; time is wall-clock from the start of rendering (scene loaded, BVH built; the MLT bootstrap counts). relMSE = mean((x - r)^2 / (r^2 + 0.01)) over pixels and channels, less the reference's own noise (estimated from its two independent halves: E[(x - r)^2] = error + Var(r)); efficiency = 1 / (relMSE x seconds), higher is better. Figures over seeds are geometric means with 95% t-intervals on the logarithm; a mode is named the winner at a budget only where the 95% Welch interval of its efficiency ratio to every other mode excludes 1 (95% per comparison), and the modes are called a tie otherwise; modes with under two usable seeds take no part. spp counts camera samples (pt, bdpt) or mutations (MLT modes) per pixel. All rows: `results.csv` (one per seed and budget) and `diagnostics.csv`.",
         machine(),
         cfg.times,
         cfg.seeds
@@ -335,9 +335,7 @@ fn introduction(cfg: &BenchConfig, all: &[(&SceneResult, Vec<Vec<Summary>>)]) ->
         "| scene | verdict | most efficient, in order |\n|---|---|---|"
     );
     for (s, sum) in all {
-        let v = verdict_at(sum, last)
-            .map(|v| verdict_text(&v))
-            .unwrap_or_default();
+        let v = verdict_line(sum, last).unwrap_or_default();
         let order: Vec<String> = ranking(sum, last).iter().map(|x| x.mode.clone()).collect();
         let _ = writeln!(md, "| {} | {v} | {} |", s.label, order.join(" > "));
     }
@@ -375,28 +373,37 @@ pub fn diagnostics_text(d: &Diagnostics) -> String {
 pub fn verdicts(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(f64, String)> {
     cfg.times
         .iter()
-        .filter_map(|&b| {
-            let v = verdict_at(sum, b)?;
-            let named: Vec<&str> = match &v {
-                Verdict::Wins { winner, over, .. } => vec![winner, over],
-                Verdict::Tie { modes, .. } => modes.iter().map(|m| m.as_str()).collect(),
-                Verdict::Alone(m) => vec![m],
-            };
-            let at = || sum.iter().flatten().filter(|x| x.budget == b);
-            let mut text = verdict_text(&v);
-            if at().any(|x| x.reference_limited > 0 && named.contains(&x.mode.as_str())) {
-                text.push_str(" [reference-limited: the reference's noise is half the figure or more in some seeds]");
-            }
-            let few: Vec<&str> = at()
-                .filter(|x| x.relmse.n < 2)
-                .map(|x| x.mode.as_str())
-                .collect();
-            if !few.is_empty() {
-                text.push_str(&format!(" [not compared, under two seeds: {}]", few.join(", ")));
-            }
-            Some((b, text))
-        })
+        .filter_map(|&b| verdict_line(sum, b).map(|v| (b, v)))
         .collect()
+}
+
+/// The verdict at `budget` in words, with the marks of [`verdicts`] (the headline uses it
+/// too, so that both say the same).
+pub fn verdict_line(sum: &[Vec<Summary>], b: f64) -> Option<String> {
+    let v = verdict_at(sum, b)?;
+    let named: Vec<&str> = match &v {
+        Verdict::Wins { winner, over, .. } => vec![winner, over],
+        Verdict::Tie { modes, .. } => modes.iter().map(|m| m.as_str()).collect(),
+        Verdict::Alone(m) => vec![m],
+    };
+    let at = || sum.iter().flatten().filter(|x| x.budget == b);
+    let mut text = verdict_text(&v);
+    if at().any(|x| x.reference_limited > 0 && named.contains(&x.mode.as_str())) {
+        text.push_str(
+            " [reference-limited: the reference's noise is half the figure or more in some seeds]",
+        );
+    }
+    let few: Vec<&str> = at()
+        .filter(|x| x.relmse.n < 2)
+        .map(|x| x.mode.as_str())
+        .collect();
+    if !few.is_empty() {
+        text.push_str(&format!(
+            " [not compared, under two seeds: {}]",
+            few.join(", ")
+        ));
+    }
+    Some(text)
 }
 
 /// Whether the mode ranked first at `budget` is the named winner (the tables mark it).
