@@ -10,7 +10,8 @@
 //! `svg.plot[data-scene]`, `tr[data-mode]` per mode and budget, the viewer
 //! `div.viewer[data-scene]`, and `body[data-ready]` set by the script once it has run.
 
-use super::report::{self, Summary};
+use super::report;
+use super::summary::{self, Summary};
 use super::{BenchConfig, Row, SceneResult};
 use crate::image_io::{self, write_atomically};
 use anyhow::Result;
@@ -100,7 +101,7 @@ pub fn write(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<
     std::fs::create_dir_all(cfg.out.join("images"))?;
     let all: Vec<_> = scenes
         .iter()
-        .map(|s| (s, report::summarise(cfg, rows, &s.label)))
+        .map(|s| (s, summary::summarise(cfg, rows, &s.label)))
         .collect();
     let mut h = String::new();
     let _ = writeln!(
@@ -122,8 +123,8 @@ pub fn write(cfg: &BenchConfig, rows: &[Row], scenes: &[SceneResult]) -> Result<
         "<h2>Headline: the verdict at {last} s</h2>\n<table class=\"headline\">\n<tr><th>scene</th><th>verdict</th><th>most efficient, in order</th></tr>"
     );
     for (s, sum) in &all {
-        let v = report::verdict_line(sum, last).unwrap_or_default();
-        let order: Vec<String> = report::ranking(sum, last)
+        let v = summary::verdict_line(sum, last).unwrap_or_default();
+        let order: Vec<String> = summary::ranking(sum, last)
             .iter()
             .map(|x| x.mode.clone())
             .collect();
@@ -179,7 +180,7 @@ fn scene(
         s.max_depth,
         esc(&s.reference.note)
     );
-    let curves = report::curves(cfg, sum);
+    let curves = summary::curves(cfg, sum);
     let axes = super::plot::Axes::around(&curves);
     let svg = super::plot::svg(&format!("{}: relMSE against time", s.label), &curves, &axes);
     let svg = svg.replacen(
@@ -191,13 +192,13 @@ fn scene(
         h,
         "<figure>{svg}<figcaption>Lines join the geometric means over seeds; bars are 95% intervals.</figcaption></figure>"
     );
-    let head: Vec<String> = report::TABLE_HEADER
+    let head: Vec<String> = summary::TABLE_HEADER
         .iter()
         .map(|c| format!("<th>{c}</th>"))
         .collect();
     let _ = writeln!(h, "<table class=\"modes\">\n<tr>{}</tr>", head.concat());
-    for (x, cells) in report::table(sum) {
-        let best = report::winner_at(sum, x.budget, &x.mode);
+    for (x, cells) in summary::table(sum) {
+        let best = summary::winner_at(sum, x.budget, &x.mode);
         let tds: Vec<String> = cells
             .iter()
             .map(|c| format!("<td>{}</td>", esc(c)))
@@ -212,7 +213,7 @@ fn scene(
         );
     }
     let _ = writeln!(h, "</table>\n<ul class=\"verdicts\">");
-    for (b, v) in report::verdicts(cfg, sum) {
+    for (b, v) in summary::verdicts(cfg, sum) {
         let _ = writeln!(
             h,
             "<li>{b} s: <span class=\"verdict\">{}</span></li>",
@@ -220,7 +221,7 @@ fn scene(
         );
     }
     let _ = writeln!(h, "</ul>");
-    let f = report::figures(cfg, sum);
+    let f = summary::figures(cfg, sum);
     if !f.is_empty() {
         let last = *cfg.times.last().unwrap_or(&0.0);
         let _ = writeln!(

@@ -23,6 +23,7 @@ pub mod plot;
 pub mod reference;
 pub mod report;
 pub mod stats;
+pub mod summary;
 
 use crate::driver::snapshot::Snapshot;
 use crate::error::InputError;

@@ -2,11 +2,13 @@
 //! `diagnostics.csv` (one row per run and figure), the plots and crop sheets, and
 //! `report.md` (the machine, the command, the references, a table per scene with 95%
 //! intervals over seeds, and at each budget the winner by efficiency 1 / (relMSE x time)
-//! where its interval against the runner-up excludes a tie).
+//! where its interval against every other mode excludes a tie), laid out from
+//! [`super::summary`].
 
-use super::diagnostics::{self, Diagnostics};
-use super::plot::{self, Axes, Curve};
-use super::stats::{self, LogInterval, Verdict};
+use super::plot::{self, Axes};
+use super::summary::{
+    Summary, TABLE_HEADER, curves, figures, ranking, summarise, table, verdict_line, verdicts,
+};
 use super::{BenchConfig, Row, SceneResult};
 use crate::image_io::write_atomically;
 use anyhow::Result;
@@ -86,165 +88,6 @@ pub fn csv(rows: &[Row]) -> Result<String> {
     Ok(String::from_utf8(w.into_inner()?)?)
 }
 
-/// The seeds of one (scene, mode, budget), summarised.
-#[derive(Clone, Debug)]
-pub struct Summary {
-    pub mode: String,
-    pub budget: f64,
-    /// Means over seeds.
-    pub seconds: f64,
-    pub spp: f64,
-    /// Corrected relMSE: geometric mean and 95% interval over seeds, and the arithmetic
-    /// mean (the MSE; above the geometric mean by about exp(s^2 / 2)).
-    pub relmse: LogInterval,
-    pub relmse_mean: f64,
-    /// Seeds left out because their relMSE was not a positive number (an exact image, or a
-    /// NaN), named in the table.
-    pub dropped: usize,
-    /// Efficiency 1 / (relMSE x seconds) per seed, and its interval.
-    pub efficiencies: Vec<f64>,
-    pub efficiency: LogInterval,
-    pub acceptance: Option<f64>,
-    /// Seeds whose figure the reference's noise dominates.
-    pub reference_limited: usize,
-    /// Means over seeds of the runs' figures.
-    pub diagnostics: Diagnostics,
-}
-
-/// A point interval for one seed (the plot needs finite bars).
-fn finite(i: LogInterval) -> LogInterval {
-    if i.lo.is_finite() && i.hi.is_finite() && i.lo > 0.0 {
-        i
-    } else {
-        LogInterval {
-            lo: i.mean,
-            hi: i.mean,
-            ..i
-        }
-    }
-}
-
-/// Per mode (in `--modes` order) and budget, for one scene, the seeds summarised.
-pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summary>> {
-    cfg.modes
-        .iter()
-        .map(|m| {
-            let label = m.label();
-            cfg.times
-                .iter()
-                .filter_map(|&b| {
-                    let sel: Vec<&Row> = rows
-                        .iter()
-                        .filter(|r| {
-                            r.scene == scene && r.mode.label() == label && r.snapshot.budget == b
-                        })
-                        .collect();
-                    if sel.is_empty() {
-                        return None;
-                    }
-                    let all = sel.len();
-                    let sel: Vec<&Row> = sel
-                        .into_iter()
-                        .filter(|r| r.relmse > 0.0 && r.relmse.is_finite())
-                        .collect();
-                    if sel.is_empty() {
-                        return None;
-                    }
-                    let n = sel.len() as f64;
-                    let mean = |f: &dyn Fn(&Row) -> f64| sel.iter().map(|r| f(r)).sum::<f64>() / n;
-                    let rel: Vec<f64> = sel.iter().map(|r| r.relmse).collect();
-                    let eff: Vec<f64> = sel.iter().map(|r| r.efficiency()).collect();
-                    Some(Summary {
-                        relmse_mean: mean(&|r| r.relmse),
-                        dropped: all - sel.len(),
-                        mode: label.clone(),
-                        budget: b,
-                        seconds: mean(&|r| r.snapshot.seconds),
-                        spp: mean(&|r| r.snapshot.spp),
-                        relmse: LogInterval::of(&rel)?,
-                        efficiency: LogInterval::of(&eff)?,
-                        efficiencies: eff,
-                        acceptance: sel[0]
-                            .snapshot
-                            .acceptance
-                            .map(|_| mean(&|r| r.snapshot.acceptance.unwrap_or(0.0))),
-                        reference_limited: sel.iter().filter(|r| r.reference_limited).count(),
-                        diagnostics: diagnostics::mean(
-                            &sel.iter().map(|r| &r.diagnostics).collect::<Vec<_>>(),
-                        ),
-                    })
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// The modes at `budget`, most efficient (geometric mean over seeds) first.
-pub fn ranking(summaries: &[Vec<Summary>], budget: f64) -> Vec<&Summary> {
-    let mut at: Vec<&Summary> = summaries
-        .iter()
-        .flatten()
-        .filter(|s| s.budget == budget)
-        .collect();
-    at.sort_by(|a, b| b.efficiency.mean.total_cmp(&a.efficiency.mean));
-    at
-}
-
-/// The verdict at `budget` ([`stats::verdict`] over the modes' per-seed efficiencies).
-pub fn verdict_at(summaries: &[Vec<Summary>], budget: f64) -> Option<Verdict> {
-    let modes: Vec<(String, Vec<f64>)> = summaries
-        .iter()
-        .flatten()
-        .filter(|s| s.budget == budget)
-        .map(|s| (s.mode.clone(), s.efficiencies.clone()))
-        .collect();
-    stats::verdict(&modes)
-}
-
-/// A verdict in words: "**veach** wins over bdpt: 2.31x as efficient (95% 1.80-2.96x)" or
-/// "tie: a, b (a / b = 1.10x, 95% 0.80-1.51x)".
-pub fn verdict_text(v: &Verdict) -> String {
-    let iv = |r: &LogInterval| format!("{:.2}x, 95% {:.2}-{:.2}x", r.mean, r.lo, r.hi);
-    match v {
-        Verdict::Wins {
-            winner,
-            over,
-            ratio,
-        } => format!("**{winner}** wins over {over}: {}", iv(ratio)),
-        Verdict::Tie { modes, ratio } => match (ratio, modes.as_slice()) {
-            (Some(r), [a, b, ..]) => format!("tie: {} ({a} / {b} = {})", modes.join(", "), iv(r)),
-            _ => format!("tie: {} (too few seeds to tell)", modes.join(", ")),
-        },
-        Verdict::Alone(m) => format!("{m} (the only mode with two seeds or more)"),
-    }
-}
-
-/// An interval as "1.23e-2 (1.01e-2-1.50e-2)".
-pub fn fmt_interval(i: &LogInterval) -> String {
-    if i.n < 2 {
-        return format!("{} (one seed)", fmt_e(i.mean));
-    }
-    format!("{} ({}-{})", fmt_e(i.mean), fmt_e(i.lo), fmt_e(i.hi))
-}
-
-/// The relMSE curves of one scene's modes: geometric means with their 95% intervals.
-pub fn curves(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<Curve> {
-    cfg.modes
-        .iter()
-        .zip(sum)
-        .map(|(spec, m)| Curve {
-            label: spec.label(),
-            points: m
-                .iter()
-                .map(|x| {
-                    let i = finite(x.relmse);
-                    (x.seconds, i.mean, i.lo, i.hi)
-                })
-                .collect(),
-        })
-        .collect()
-}
-
 /// `diagnostics.csv`: scene, mode, parameters, seed, name, value, one row per run and
 /// figure (the final figures of the run, taken at its largest budget).
 pub fn diagnostics_csv(cfg: &BenchConfig, rows: &[Row]) -> Result<String> {
@@ -279,10 +122,6 @@ pub fn machine() -> String {
         .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     format!("{cores} cores (`nproc`), {model}")
-}
-
-pub fn fmt_e(v: f64) -> String {
-    format!("{v:.3e}")
 }
 
 /// Write `results.csv`, `diagnostics.csv`, the pictures and `report.md` into the bench's
@@ -349,122 +188,6 @@ fn introduction(cfg: &BenchConfig, all: &[(&SceneResult, Vec<Vec<Summary>>)]) ->
         cfg.times.first().unwrap_or(&0.0)
     );
     md
-}
-
-/// The diagnostics of a summary as "b 0.972, b_se 1.07e-2, ess 123, ..." (three
-/// significant digits), leaving out figures a mode does not compute (0) and depths that
-/// hold under 1% of the chains' time.
-pub fn diagnostics_text(d: &Diagnostics) -> String {
-    d.iter()
-        .filter(|(k, v)| *v != 0.0 && !(k.starts_with("share_depth") && *v < 0.01))
-        .map(|(k, v)| {
-            if v.abs() >= 0.1 && v.abs() < 1e4 {
-                format!("{k} {v:.3}")
-            } else {
-                format!("{k} {v:.2e}")
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// The verdict in words at each budget, marked where a mode it names has seeds whose
-/// figure the reference's noise dominates, or where modes had too few seeds to take part.
-pub fn verdicts(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(f64, String)> {
-    cfg.times
-        .iter()
-        .filter_map(|&b| verdict_line(sum, b).map(|v| (b, v)))
-        .collect()
-}
-
-/// The verdict at `budget` in words, with the marks of [`verdicts`] (the headline uses it
-/// too, so that both say the same).
-pub fn verdict_line(sum: &[Vec<Summary>], b: f64) -> Option<String> {
-    let v = verdict_at(sum, b)?;
-    let named: Vec<&str> = match &v {
-        Verdict::Wins { winner, over, .. } => vec![winner, over],
-        Verdict::Tie { modes, .. } => modes.iter().map(|m| m.as_str()).collect(),
-        Verdict::Alone(m) => vec![m],
-    };
-    let at = || sum.iter().flatten().filter(|x| x.budget == b);
-    let mut text = verdict_text(&v);
-    if at().any(|x| x.reference_limited > 0 && named.contains(&x.mode.as_str())) {
-        text.push_str(
-            " [reference-limited: the reference's noise is half the figure or more in some seeds]",
-        );
-    }
-    let few: Vec<&str> = at()
-        .filter(|x| x.relmse.n < 2)
-        .map(|x| x.mode.as_str())
-        .collect();
-    if !few.is_empty() {
-        text.push_str(&format!(
-            " [not compared, under two seeds: {}]",
-            few.join(", ")
-        ));
-    }
-    Some(text)
-}
-
-/// Whether the mode ranked first at `budget` is the named winner (the tables mark it).
-pub fn winner_at(sum: &[Vec<Summary>], budget: f64, mode: &str) -> bool {
-    matches!(verdict_at(sum, budget), Some(Verdict::Wins { winner, .. }) if winner == mode)
-}
-
-/// Each mode's run figures at the largest budget (modes without any left out).
-pub fn figures(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(String, String)> {
-    let last = *cfg.times.last().unwrap_or(&0.0);
-    sum.iter()
-        .flatten()
-        .filter(|x| x.budget == last && !x.diagnostics.is_empty())
-        .map(|x| (x.mode.clone(), diagnostics_text(&x.diagnostics)))
-        .collect()
-}
-
-/// The columns of a scene's table ([`table`]).
-pub const TABLE_HEADER: [&str; 9] = [
-    "mode",
-    "budget s",
-    "time s",
-    "spp",
-    "relMSE: geometric mean (95%)",
-    "relMSE: mean",
-    "efficiency (95%)",
-    "acceptance",
-    "rank",
-];
-
-/// A scene's table, a row per mode and budget: the summary and its cells as text (in
-/// [`TABLE_HEADER`] order; the markdown and the HTML report lay them out).
-pub fn table(sum: &[Vec<Summary>]) -> Vec<(&Summary, [String; 9])> {
-    sum.iter()
-        .flatten()
-        .map(|x| {
-            let rank = ranking(sum, x.budget)
-                .iter()
-                .position(|y| y.mode == x.mode)
-                .map_or(0, |p| p + 1);
-            let mut notes = String::new();
-            if x.reference_limited > 0 {
-                notes += &format!(" (reference-limited in {} seeds)", x.reference_limited);
-            }
-            if x.dropped > 0 {
-                notes += &format!(" ({} seeds left out: relMSE not positive)", x.dropped);
-            }
-            let cells = [
-                x.mode.clone(),
-                x.budget.to_string(),
-                format!("{:.2}", x.seconds),
-                format!("{:.1}", x.spp),
-                format!("{}{notes}", fmt_interval(&x.relmse)),
-                fmt_e(x.relmse_mean),
-                fmt_interval(&x.efficiency),
-                x.acceptance.map(|a| format!("{a:.3}")).unwrap_or_default(),
-                rank.to_string(),
-            ];
-            (x, cells)
-        })
-        .collect()
 }
 
 /// One scene's section: its plot and crop sheet (written beside the report), the table of
