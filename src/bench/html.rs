@@ -17,13 +17,8 @@ use crate::image_io::{self, write_atomically};
 use anyhow::Result;
 use std::fmt::Write as _;
 
-/// Text with HTML's special characters escaped.
-fn esc(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+// HTML escapes the same characters as SVG.
+use super::plot::xml as esc;
 
 /// `text` with every character but ASCII letters, digits, `-` and `.` as `_` (a mode label
 /// may hold `:;=,`, a scene label anything).

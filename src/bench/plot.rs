@@ -117,7 +117,7 @@ fn tick(v: f64, decimal: bool) -> String {
 }
 
 /// `text` with XML's special characters escaped.
-fn xml(text: &str) -> String {
+pub fn xml(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -155,8 +155,7 @@ pub fn cross_bias(reference: [&Image; 2], check: [&Image; 2], r: &Image) -> (f64
 
 /// Mean luminance of `b` over `a`'s.
 fn halves_ratio(a: &Image, b: &Image) -> f64 {
-    let lum = |i: &Image| i.pixels.iter().map(|p| p.luminance() as f64).sum::<f64>();
-    lum(b) / lum(a).max(1e-300)
+    b.mean().luminance() as f64 / (a.mean().luminance() as f64).max(1e-300)
 }
 
 /// The file stem under which a reference of `label` at `w` x `h` is kept.
@@ -182,6 +181,27 @@ fn save(dir: &Path, stem: &str, a: &Image, b: &Image, p: &Provenance) -> Result<
         Ok(std::fs::write(t, json)?)
     })
     .map_err(fail)
+}
+
+/// The reference of halves `a` and `b` (their mean and its noise), also written to
+/// `OUT/references/` under `stem` so that it can be committed as it is.
+fn adopt(
+    cfg: &BenchConfig,
+    stem: &str,
+    a: &Image,
+    b: &Image,
+    mut provenance: Provenance,
+    note: impl FnOnce(&Provenance) -> String,
+) -> Result<Reference, BenchError> {
+    let (image, noise) = combine(a, b).map_err(BenchError::Input)?;
+    provenance.noise = Some(noise);
+    save(&cfg.out.join("references"), stem, a, b, &provenance)?;
+    Ok(Reference {
+        image,
+        noise: Some(noise),
+        note: note(&provenance),
+        provenance,
+    })
 }
 
 /// Halves found in `dir` under `stem`, with their provenance if it is there.
@@ -252,7 +272,6 @@ pub fn reference(
 ) -> Result<Reference, BenchError> {
     let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
     let stem = stem(label, w, h);
-    let out_dir = cfg.out.join("references");
     let given = cfg
         .references
         .iter()
@@ -264,41 +283,27 @@ pub fn reference(
             .collect::<Result<_, _>>()?;
         let names: Vec<String> = files.iter().map(|f| format!("`{}`", f.display())).collect();
         let note = format!("given: {}", names.join(" and "));
-        return Ok(match images.as_slice() {
+        return match images.as_slice() {
             [a, b] => {
-                let (image, noise) = combine(a, b).map_err(BenchError::Input)?;
                 let provenance = Provenance {
                     mode: note.clone(),
-                    noise: Some(noise),
                     ..Provenance::default()
                 };
-                save(&out_dir, &stem, a, b, &provenance)?;
-                Reference {
-                    image,
-                    noise: Some(noise),
-                    provenance,
-                    note,
-                }
+                adopt(cfg, &stem, a, b, provenance, |_| note)
             }
-            _ => Reference {
+            _ => Ok(Reference {
                 image: images.into_iter().next().expect("one file at least"),
                 noise: None,
                 provenance: Provenance::default(),
                 note: format!("{note} (one image: its noise is not estimated)"),
-            },
-        });
+            }),
+        };
     }
     if let Some(dir) = &cfg.reference_dir
         && let Some((a, b, p)) = from_dir(dir, &stem, w, h)?
     {
-        let (image, noise) = combine(&a, &b).map_err(BenchError::Input)?;
-        save(&out_dir, &stem, &a, &b, &p)?;
-        let note = format!("`{}/{stem}.{{a,b}}.exr` ({})", dir.display(), describe(&p));
-        return Ok(Reference {
-            image,
-            noise: Some(noise),
-            provenance: p,
-            note,
+        return adopt(cfg, &stem, &a, &b, p, |p| {
+            format!("`{}/{stem}.{{a,b}}.exr` ({})", dir.display(), describe(p))
         });
     }
     let seconds = cfg.reference_factor * cfg.times.last().expect("validated");
@@ -316,14 +321,8 @@ pub fn reference(
     if let Some((a, b, p)) = from_dir(&cache_dir, &cached, w, h)?
         && p.check.as_ref().map(|c| c.mode.clone()).unwrap_or_default() == check_key
     {
-        let (image, noise) = combine(&a, &b).map_err(BenchError::Input)?;
-        save(&out_dir, &stem, &a, &b, &p)?;
-        let note = format!("{}; cached in `cache/{cached}.*`", describe(&p));
-        return Ok(Reference {
-            image,
-            noise: Some(noise),
-            provenance: p,
-            note,
+        return adopt(cfg, &stem, &a, &b, p, |p| {
+            format!("{}; cached in `cache/{cached}.*`", describe(p))
         });
     }
     let halves = render_halves(scene, spec, REFERENCE_SEED, seconds, cfg, pool, progress)?;
@@ -367,14 +366,7 @@ pub fn reference(
         version: env!("CARGO_PKG_VERSION").into(),
     };
     save(&cache_dir, &cached, &halves[0].0, &halves[1].0, &provenance)?;
-    save(&out_dir, &stem, &halves[0].0, &halves[1].0, &provenance)?;
-    let note = describe(&provenance);
-    Ok(Reference {
-        image,
-        noise: Some(noise),
-        provenance,
-        note,
-    })
+    adopt(cfg, &stem, &halves[0].0, &halves[1].0, provenance, describe)
 }
 
 /// One line on how a reference was made and how good it is.
