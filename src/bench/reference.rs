@@ -133,6 +133,8 @@ pub fn combine(a: &Image, b: &Image) -> Result<(Image, f64), String> {
 /// The squared difference of two modes' expectations from two independent halves of each
 /// ([`Check::excess`]): the mean over pixels and channels of (c_1 - a)(c_2 - b) /
 /// (r^2 + 0.01), and its standard error over pixels.
+/// The noisy r in the denominator adds terms of second order, the largest about
+/// 2 D Var(a) / (r^2 + 0.01)^2 per pixel for a difference D (the test derives them).
 pub fn cross_bias(reference: [&Image; 2], check: [&Image; 2], r: &Image) -> (f64, f64) {
     let (mut sum, mut sq, mut n) = (0.0f64, 0.0f64, 0usize);
     for i in 0..r.pixels.len() {
@@ -497,6 +499,37 @@ mod tests {
         assert!(
             corrected4 < raw4 / 3.0,
             "and most of it is taken out: {corrected4}"
+        );
+        // The cross-check: halves of a mode converging to 1.1 against the reference's
+        // (converging to 1) estimate the squared difference D^2 = 0.01 over r^2 + 0.01, plus
+        // what the noisy r in the denominator adds: to second order, with reference halves
+        // of variance s^2 = 0.05^2 each, E = (D^2 (1 + 3 s^2 / 2) + 2 D s^2 / 1.01) / 1.01
+        // = 1.0428e-2 (the D s^2 term is the denominator's correlation with a and b). It
+        // must come out within 1.5% of that (the pixels' sampling error is 0.3%); reusing
+        // one half in both factors, (c1 - a)(c1 - b), adds Var(c1) / 1.01 = 2.5e-3 and
+        // fails. Halves of a mode converging to 1 give zero within 4 standard errors.
+        let (c1, c2) = (draw(0.05), draw(0.05));
+        let shift = |img: &Image, d: f32| {
+            Image::new(
+                n,
+                1,
+                img.pixels.iter().map(|p| Rgb::splat(p.g + d)).collect(),
+            )
+        };
+        let refs = [&a, &b];
+        let (biased, _) = cross_bias(refs, [&shift(&c1, 0.1), &shift(&c2, 0.1)], &reference.image);
+        let (same, se) = cross_bias(refs, [&c1, &c2], &reference.image);
+        let (d, s2) = (0.1f64, 0.05f64 * 0.05);
+        let want_bias = (d * d * (1.0 + 1.5 * s2) + 2.0 * d * s2 / 1.01) / 1.01;
+        assert!(
+            (biased / want_bias - 1.0).abs() < 0.015,
+            "{biased} vs {want_bias}"
+        );
+        // The channels here are copies, so the pixel-spread se is sqrt(3) too small.
+        let se = se * 3f64.sqrt();
+        assert!(
+            same.abs() < 4.0 * se && se < 0.05 * want_bias,
+            "{same} +- {se}"
         );
         let (one, _) = Reference {
             noise: None,
