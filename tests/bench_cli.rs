@@ -420,3 +420,58 @@ fn bench_caches_rendered_references() {
     assert!(!cached(&run("0.3")), "another budget, another reference");
     assert_eq!(cache_files(), 6);
 }
+
+/// A reference rendered by a Metropolis mode and cross-checked by pt takes the check's
+/// scale: the provenance records the check's mean luminance (the furnace's radiance, which
+/// pt's pixels hold to a fraction of a percent), and that it is the check's over the halves
+/// as rendered times their mean. A bdpt reference keeps its own scale.
+#[test]
+fn metropolis_references_are_scaled_to_the_check() {
+    let d = temp_dir("bench-scale");
+    let f = furnace();
+    let run = |reference: &str| {
+        let o = mlt(
+            &[
+                "bench",
+                &f,
+                "--modes",
+                "pt",
+                "--times",
+                "0.3",
+                "--seeds",
+                "1",
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--reference-mode",
+                reference,
+                "--reference-check",
+                "pt",
+                "--reference-factor",
+                "1",
+                "--out",
+                "out",
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let refs = d.join("out/references");
+        let halves =
+            ["a", "b"].map(|h| read_exr(&refs.join(format!("furnace-8x8.{h}.exr"))).unwrap());
+        (stats(&refs.join("furnace-8x8.json")), halves)
+    };
+    let (p, [a, b]) = run("pssmlt:bootstrap=200;chains=8");
+    let t = p["scale_to"].as_f64().expect("scaled to the check");
+    assert!((t - FURNACE).abs() < 0.01 * FURNACE, "{t}");
+    let rendered = 0.5 * (mean_se(&a).0 + mean_se(&b).0);
+    let ratio = p["check"]["mean_ratio"].as_f64().unwrap();
+    assert!(
+        (ratio * rendered / t - 1.0).abs() < 1e-4,
+        "{ratio} {rendered} {t}"
+    );
+    let report = std::fs::read_to_string(d.join("out/report.md")).unwrap();
+    assert!(report.contains("each half scaled to the check's mean luminance"));
+    let (p, _) = run("bdpt");
+    assert!(p["scale_to"].is_null(), "{p}");
+}

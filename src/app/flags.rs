@@ -196,7 +196,7 @@ pub fn applies(heading: Option<&str>, mode: Mode) -> bool {
     match heading {
         None => true,
         Some(BDPT) => mode == Mode::Bdpt,
-        Some(MLT) => matches!(mode, Mode::Pssmlt | Mode::Mmlt | Mode::Veach),
+        Some(MLT) => mode.is_metropolis(),
         Some(PSSMLT) => matches!(mode, Mode::Pssmlt | Mode::Mmlt),
         Some(VEACH) => mode == Mode::Veach,
         Some(_) => true,

@@ -47,6 +47,13 @@ pub struct Provenance {
     /// Mean of Var(r) / (r^2 + 0.01): what the reference adds to every relMSE.
     pub noise: Option<f64>,
     pub check: Option<Check>,
+    /// The mean luminance each half is scaled to where it is used (the halves are kept as
+    /// rendered): the check's, when the reference is by a Metropolis mode and the check by
+    /// pt or bdpt. Such a render's scale is one estimate b of the image's total, its least
+    /// precise figure (door-ajar's veach reference came out 4% dark against 720 s of bdpt,
+    /// whose mean is good to under 0.1%); [`scale_target`] says when it applies.
+    #[serde(default)]
+    pub scale_to: Option<f64>,
     /// The bench command that made it, and the renderer's version.
     pub command: String,
     pub version: String,
@@ -71,7 +78,10 @@ pub struct Check {
     pub excess: f64,
     #[serde(default)]
     pub excess_se: f64,
-    /// Mean luminance of the check over the reference's.
+    /// Mean luminance of the check over the reference's as rendered (before any
+    /// [`Provenance::scale_to`]: with a Metropolis reference, the error of its b). `relmse`
+    /// and `excess` are against the reference as used, so they judge where the energy
+    /// lands, not the scale.
     pub mean_ratio: f64,
     /// Mean luminance of each one's second half over its first: the spread of a global scale
     /// (an MLT mode's normaliser b is one number per render), which the pixel-spread
@@ -157,7 +167,42 @@ pub fn cross_bias(reference: [&Image; 2], check: [&Image; 2], r: &Image) -> (f64
 
 /// Mean luminance of `b` over `a`'s.
 fn halves_ratio(a: &Image, b: &Image) -> f64 {
-    b.mean().luminance() as f64 / (a.mean().luminance() as f64).max(1e-300)
+    luminance(b) / luminance(a).max(1e-300)
+}
+
+fn luminance(img: &Image) -> f64 {
+    img.mean().luminance() as f64
+}
+
+/// The mean luminance a reference's halves are scaled to ([`Provenance::scale_to`]): the
+/// recorded one, or, for a reference by a Metropolis mode cross-checked by pt or bdpt whose
+/// provenance predates the field, the check's mean as recorded (`mean_ratio` times the
+/// halves' mean). `None`: the halves are used as they are.
+pub fn scale_target(p: &Provenance, a: &Image, b: &Image) -> Option<f64> {
+    if p.scale_to.is_some() {
+        return p.scale_to;
+    }
+    let metropolis = |label: &str| {
+        super::modes::parse_modes(label)
+            .ok()
+            .and_then(|m| m.first().map(|s| s.mode.is_metropolis()))
+    };
+    let check = p.check.as_ref()?;
+    match (metropolis(&p.mode), metropolis(&check.mode)) {
+        (Some(true), Some(false)) => Some(check.mean_ratio * 0.5 * (luminance(a) + luminance(b))),
+        _ => None,
+    }
+}
+
+/// The halves as used: each scaled to mean luminance `target` when there is one.
+fn scaled(halves: [&Image; 2], target: Option<f64>) -> [Image; 2] {
+    halves.map(|h| match target {
+        Some(t) if luminance(h) > 0.0 => {
+            let k = (t / luminance(h)) as f32;
+            Image::new(h.width, h.height, h.pixels.iter().map(|&p| p * k).collect())
+        }
+        _ => h.clone(),
+    })
 }
 
 /// The file stem under which a reference of `label` at `w` x `h` is kept.
@@ -185,8 +230,9 @@ fn save(dir: &Path, stem: &str, a: &Image, b: &Image, p: &Provenance) -> Result<
     .map_err(fail)
 }
 
-/// The reference of halves `a` and `b` (their mean and its noise), also written to
-/// `OUT/references/` under `stem` so that it can be committed as it is.
+/// The reference of halves `a` and `b` (their mean and its noise, after the scaling of
+/// [`scale_target`]), also written as they are, with the provenance, to `OUT/references/`
+/// under `stem` so that it can be committed as it is.
 fn adopt(
     cfg: &BenchConfig,
     stem: &str,
@@ -195,7 +241,15 @@ fn adopt(
     mut provenance: Provenance,
     note: impl FnOnce(&Provenance) -> String,
 ) -> Result<Reference, BenchError> {
-    let (image, noise) = combine(a, b).map_err(BenchError::Input)?;
+    if (a.width, a.height) != (b.width, b.height) {
+        return Err(BenchError::Input(format!(
+            "reference halves differ in size: {}x{} and {}x{}",
+            a.width, a.height, b.width, b.height
+        )));
+    }
+    provenance.scale_to = scale_target(&provenance, a, b);
+    let [sa, sb] = scaled([a, b], provenance.scale_to);
+    let (image, noise) = combine(&sa, &sb).map_err(BenchError::Input)?;
     provenance.noise = Some(noise);
     save(&cfg.out.join("references"), stem, a, b, &provenance)?;
     Ok(Reference {
@@ -328,17 +382,29 @@ pub fn reference(
         });
     }
     let halves = render_halves(scene, spec, REFERENCE_SEED, seconds, cfg, pool, progress)?;
-    let (image, noise) = combine(&halves[0].0, &halves[1].0).map_err(BenchError::Failed)?;
-    let check = match &cfg.reference_check {
+    let raw = [&halves[0].0, &halves[1].0];
+    let checked = match &cfg.reference_check {
         None => None,
-        Some(c) => {
-            let ch = render_halves(scene, c, REFERENCE_SEED + 2, seconds, cfg, pool, progress)?;
+        Some(c) => Some((
+            c,
+            render_halves(scene, c, REFERENCE_SEED + 2, seconds, cfg, pool, progress)?,
+        )),
+    };
+    let scale_to = checked
+        .as_ref()
+        .filter(|(c, _)| spec.mode.is_metropolis() && !c.mode.is_metropolis())
+        .map(|(_, ch)| 0.5 * (luminance(&ch[0].0) + luminance(&ch[1].0)));
+    let used = scaled(raw, scale_to);
+    let (image, noise) = combine(&used[0], &used[1]).map_err(BenchError::Failed)?;
+    let check = match checked {
+        None => None,
+        Some((c, ch)) => {
             let (mean, cnoise) = combine(&ch[0].0, &ch[1].0).map_err(BenchError::Failed)?;
             let cmp = image_io::compare(&mean, &image)
                 .map_err(|e| BenchError::Failed(format!("{e:#}")))?;
-            let lum = |m: [f64; 3]| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];
             let (excess, excess_se) =
-                cross_bias([&halves[0].0, &halves[1].0], [&ch[0].0, &ch[1].0], &image);
+                cross_bias([&used[0], &used[1]], [&ch[0].0, &ch[1].0], &image);
+            let rendered_mean = 0.5 * (luminance(raw[0]) + luminance(raw[1]));
             Some(Check {
                 mode: c.label(),
                 seconds: ch[0].1 + ch[1].1,
@@ -346,7 +412,7 @@ pub fn reference(
                 noise: cnoise,
                 excess,
                 excess_se,
-                mean_ratio: lum(cmp.mean) / lum(cmp.reference_mean).max(1e-300),
+                mean_ratio: luminance(&mean) / rendered_mean.max(1e-300),
                 halves_ratio: [
                     halves_ratio(&halves[0].0, &halves[1].0),
                     halves_ratio(&ch[0].0, &ch[1].0),
@@ -364,6 +430,7 @@ pub fn reference(
         max_depth: scene.defaults.max_depth,
         noise: Some(noise),
         check,
+        scale_to,
         command: cfg.command_line.clone(),
         version: env!("CARGO_PKG_VERSION").into(),
     };
@@ -407,6 +474,11 @@ pub fn describe(p: &Provenance) -> String {
             c.halves_ratio[0],
             c.halves_ratio[1]
         ));
+        if let Some(t) = p.scale_to {
+            s.push_str(&format!(
+                "; each half scaled to the check's mean luminance {t:.4} (a Metropolis render's scale is its one estimate b)"
+            ));
+        }
     }
     s
 }
@@ -537,5 +609,51 @@ mod tests {
         }
         .corrected(raw);
         assert_eq!(one, raw, "no halves, nothing taken out");
+    }
+
+    /// A Metropolis reference checked by pt or bdpt takes the check's scale, each half on
+    /// its own: halves 0.5 and 0.52 (two renders' b off by 4%) whose check read 1.04x their
+    /// mean both become 1.04 x 0.51, so their difference, and the noise estimate, is what
+    /// the shapes differ by (here nothing). One factor for both halves would keep the 4% in
+    /// the noise; no scaling would keep the reference 4% dark. A recorded target wins; a
+    /// bdpt reference, or one checked by another Metropolis mode, is used as it is.
+    #[test]
+    fn metropolis_references_take_the_check_scale() {
+        let check = |mode: &str| Check {
+            mode: mode.into(),
+            seconds: 1.0,
+            relmse: 0.0,
+            noise: 0.0,
+            excess: 0.0,
+            excess_se: 0.0,
+            mean_ratio: 1.04,
+            halves_ratio: [1.04, 1.0],
+        };
+        let p = |mode: &str, by: &str| Provenance {
+            mode: mode.into(),
+            check: Some(check(by)),
+            ..Provenance::default()
+        };
+        let (a, b) = (image(|_| 0.5, 4), image(|_| 0.52, 4));
+        let t = scale_target(&p("veach", "bdpt"), &a, &b).expect("veach checked by bdpt");
+        assert!((t - 1.04 * 0.51).abs() < 1e-6, "{t}");
+        let [sa, sb] = scaled([&a, &b], Some(t));
+        let (r, noise) = combine(&sa, &sb).unwrap();
+        assert!(noise < 1e-12, "{noise}");
+        assert!((luminance(&r) - t).abs() < 1e-6);
+        let t2 = scale_target(&p("pssmlt:large-step=0.1", "pt"), &a, &b);
+        assert!(t2.is_some_and(|t2| (t2 - t).abs() < 1e-12));
+        for (mode, by) in [("bdpt", "pt"), ("veach", "pssmlt"), ("given: `x`", "pt")] {
+            assert_eq!(scale_target(&p(mode, by), &a, &b), None, "{mode} by {by}");
+        }
+        let recorded = Provenance {
+            scale_to: Some(0.7),
+            ..p("veach", "bdpt")
+        };
+        assert_eq!(scale_target(&recorded, &a, &b), Some(0.7));
+        assert_eq!(scaled([&a, &b], None)[1].pixels, b.pixels);
+        // A provenance written before the field reads as unscaled until derived.
+        let old: Provenance = serde_json::from_str(r#"{"mode": "veach", "seeds": [], "seconds": [], "spp": [], "width": 4, "height": 1, "max_depth": 5, "noise": null, "check": null, "command": "", "version": ""}"#).unwrap();
+        assert_eq!(old.scale_to, None);
     }
 }

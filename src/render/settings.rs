@@ -42,6 +42,13 @@ impl Mode {
         }
     }
 
+    /// Whether the mode is a Markov chain whose image is normalised by one estimate b of
+    /// the image's total per render (pssmlt, mmlt, veach), rather than an average of
+    /// independent pixel estimates (pt, bdpt).
+    pub fn is_metropolis(self) -> bool {
+        matches!(self, Mode::Pssmlt | Mode::Mmlt | Mode::Veach)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Mode::Pt => "pt",
