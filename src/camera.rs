@@ -128,6 +128,20 @@ impl Camera {
         Vec3::new(d.x, d.y, 0.0)
     }
 
+    /// The inverse of the lens sampling of [`Camera::generate_ray`] and
+    /// [`Camera::sample_lens`]: the lens sample of world lens point `p_lens`; `None` for a
+    /// pinhole, which reads the numbers but ignores them (any do). Its Jacobian is the lens
+    /// area (area per unit square).
+    pub fn lens_sample_of(&self, p_lens: Vec3) -> Option<Vec2> {
+        if self.is_pinhole() {
+            return None;
+        }
+        let l = self.frame.to_local(p_lens - self.pos) / self.lens_radius;
+        Some(crate::sampling::concentric_disk_inverse(Vec2::new(
+            l.x, l.y,
+        )))
+    }
+
     /// The primary ray through raster point `raster`, lens sample `u_lens`.
     pub fn generate_ray(&self, raster: Vec2, u_lens: Vec2) -> Ray {
         let dir = self.plane_point(raster);

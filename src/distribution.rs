@@ -46,6 +46,12 @@ impl Distribution1D {
         self.pmf[i]
     }
 
+    /// The numbers u that [`Distribution1D::sample`] maps to item `i`: [cdf_i, cdf_{i+1}),
+    /// width pmf_i (empty for an item of probability zero).
+    pub fn preimage(&self, i: usize) -> crate::sampling::Interval {
+        crate::sampling::Interval::new(self.cdf[i], self.cdf[i + 1])
+    }
+
     /// Returns (index, probability, u remapped to [0,1) within the chosen bin).
     pub fn sample(&self, u: f32) -> (usize, f32, f32) {
         // Largest i with cdf[i] <= u, skipping empty bins.

@@ -1,7 +1,65 @@
-//! Warps from the unit square with their densities, and MIS heuristics.
+//! Warps from the unit square with their densities and their inverses, and MIS heuristics.
+//!
+//! Each warp's inverse maps an outcome back to the numbers that produce it (Bitterli et al.
+//! 2017, "Reversible jump Metropolis light transport using inverse mappings", section 4;
+//! Otsu et al. 2017, "Fusing state spaces for Markov chain Monte Carlo rendering", section
+//! 4): what lets a chain hold a path and its primary samples at once. A warp's Jacobian
+//! determinant is its density's reciprocal (outcome measure per unit square), so the
+//! density functions here are the Jacobians too; `tests/inverse.rs` checks both against
+//! finite differences.
 
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI, TAU};
+
+/// The largest f32 below 1: primary sample numbers live in [0, 1).
+pub const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// The numbers in [lo, hi) that a routine maps to one discrete outcome (a light, a lobe, a
+/// side of a two-sided light, an mmlt strategy, surviving Russian roulette). A routine that
+/// reads a number only to choose is many-to-one, so its inverse is this interval: a state
+/// mapped back to primary samples draws the number uniformly in it, with density 1 / width
+/// in primary sample space, which the fused acceptance ratio carries (Otsu et al. 2017,
+/// section 4.2). [`Interval::UNIT`]: the number is not read at all.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    pub lo: f32,
+    pub hi: f32,
+}
+
+impl Interval {
+    pub const UNIT: Interval = Interval { lo: 0.0, hi: 1.0 };
+
+    pub fn new(lo: f32, hi: f32) -> Self {
+        Self { lo, hi }
+    }
+
+    pub fn width(self) -> f32 {
+        (self.hi - self.lo).max(0.0)
+    }
+
+    /// The number at fraction `v` in [0, 1) of the interval, kept in [lo, hi) despite
+    /// rounding (`lo` for an empty interval).
+    pub fn at(self, v: f32) -> f32 {
+        if self.hi <= self.lo {
+            return self.lo;
+        }
+        let below_hi = if self.hi > 0.0 {
+            f32::from_bits(self.hi.to_bits() - 1)
+        } else {
+            self.lo
+        };
+        (self.lo + v * (self.hi - self.lo)).clamp(self.lo, below_hi)
+    }
+
+    pub fn contains(self, u: f32) -> bool {
+        u >= self.lo && u < self.hi
+    }
+}
+
+/// A point of the unit square clamped into [0, 1)^2 (inverses computed in f32 can land on 1).
+fn unit(u: Vec2) -> Vec2 {
+    u.clamp(Vec2::ZERO, Vec2::splat(ONE_MINUS_EPSILON))
+}
 
 /// Concentric map of the unit square to the unit disc (Shirley & Chiu 1997); density 1/pi
 /// with respect to disc area.
@@ -18,12 +76,42 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
     r * Vec2::new(theta.cos(), theta.sin())
 }
 
+/// The inverse of [`concentric_disk`]: the point of the unit square that maps to `p` (in the
+/// closed unit disc). The map is one-to-one away from the centre and the wedge boundaries
+/// |x| = |y|, where either side's formula gives the same point.
+pub fn concentric_disk_inverse(p: Vec2) -> Vec2 {
+    let r = p.length();
+    if r == 0.0 {
+        return Vec2::splat(0.5);
+    }
+    // The wedge around the x axis (forward |o.x| > |o.y|) or around the y axis; `s` is the
+    // sign of the signed radius, which turns the point into the wedge's own angle.
+    let o = if p.x.abs() >= p.y.abs() {
+        let s = p.x.signum();
+        let theta = (s * p.y).atan2(s * p.x);
+        let ox = s * r;
+        Vec2::new(ox, ox * theta / FRAC_PI_4)
+    } else {
+        let s = p.y.signum();
+        let theta = (s * p.y).atan2(s * p.x);
+        let oy = s * r;
+        Vec2::new(oy * (FRAC_PI_2 - theta) / FRAC_PI_4, oy)
+    };
+    unit((o + Vec2::ONE) * 0.5)
+}
+
 /// Cosine-weighted direction in the +z hemisphere (Malley's method); density cos(theta)/pi
 /// with respect to solid angle ([`cosine_hemisphere_pdf`]).
 pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
     let d = concentric_disk(u);
     let z = (1.0 - d.length_squared()).max(0.0).sqrt();
     Vec3::new(d.x, d.y, z)
+}
+
+/// The inverse of [`cosine_hemisphere`] for a unit direction on either side (the samplers
+/// that use it mirror the hemisphere themselves): the disc point under it, unwarped.
+pub fn cosine_hemisphere_inverse(w: Vec3) -> Vec2 {
+    concentric_disk_inverse(Vec2::new(w.x, w.y))
 }
 
 /// Solid-angle density of [`cosine_hemisphere`].
@@ -40,6 +128,16 @@ pub fn uniform_sphere(u: Vec2) -> Vec3 {
     Vec3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
+/// The inverse of [`uniform_sphere`] for a unit direction: u.x from the height, u.y from the
+/// azimuth in [0, 2 pi).
+pub fn uniform_sphere_inverse(w: Vec3) -> Vec2 {
+    let mut phi = w.y.atan2(w.x);
+    if phi < 0.0 {
+        phi += TAU;
+    }
+    unit(Vec2::new(0.5 * (1.0 - w.z), phi / TAU))
+}
+
 /// Solid-angle density of [`uniform_sphere`].
 pub const UNIFORM_SPHERE_PDF: f32 = 0.25 * FRAC_1_PI;
 
@@ -54,6 +152,31 @@ pub fn uniform_triangle(u: Vec2) -> [f32; 3] {
         (u.x - b1, b1)
     };
     [b0, b1, 1.0 - b0 - b1]
+}
+
+/// The inverse of [`uniform_triangle`]: the forward map's two halves of the square meet
+/// on u.x = u.y, which is b0 = b1 in barycentrics.
+pub fn uniform_triangle_inverse(b: [f32; 3]) -> Vec2 {
+    unit(if b[0] < b[1] {
+        Vec2::new(2.0 * b[0], b[0] + b[1])
+    } else {
+        Vec2::new(b[0] + b[1], 2.0 * b[1])
+    })
+}
+
+/// Barycentrics (b0, b1, b2) of point `p` in the plane of triangle `t` (least squares off
+/// the plane): the inverse of p = b0 t0 + b1 t1 + b2 t2.
+pub fn barycentrics(t: &[Vec3; 3], p: Vec3) -> [f32; 3] {
+    let (e1, e2, v) = (t[1] - t[0], t[2] - t[0], p - t[0]);
+    let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let (d20, d21) = (v.dot(e1), v.dot(e2));
+    let denom = d00 * d11 - d01 * d01;
+    if denom == 0.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    let b1 = (d11 * d20 - d01 * d21) / denom;
+    let b2 = (d00 * d21 - d01 * d20) / denom;
+    [1.0 - b1 - b2, b1, b2]
 }
 
 /// Power heuristic with beta = 2 (Veach thesis eq. 9.13), for one sample of each strategy.

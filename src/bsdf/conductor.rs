@@ -141,6 +141,16 @@ pub fn pdf_rough(mf: &Microfacet, wo: Vec3, wi: Vec3) -> f32 {
     mf.pdf_visible(wo, h) / (4.0 * cos_oh)
 }
 
+/// The inverse of [`sample_rough`]: the sample whose visible micronormal, the half vector
+/// of (wo, wi), reflects `wo` into `wi`; `None` for a pair it never samples.
+pub fn sample_rough_inverse(mf: &Microfacet, wo: Vec3, wi: Vec3) -> Option<Vec2> {
+    let (wo, wi) = upper(wo, wi);
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return None;
+    }
+    mf.sample_visible_inverse(wo, (wo + wi).try_normalize()?)
+}
+
 /// Sample a visible micronormal and reflect about it; `None` when the reflection points
 /// below the surface (the sample is lost: that mass is what `pdf_rough` does not cover).
 pub fn sample_rough(

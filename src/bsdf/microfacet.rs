@@ -134,6 +134,94 @@ impl Microfacet {
         let m = m.try_normalize()?;
         (m.z > 0.0).then_some(m)
     }
+
+    /// The inverse of [`Microfacet::sample_visible`]: the sample that gives micronormal `m`
+    /// (upper hemisphere) seen from `w`; `None` for a normal that `w` cannot see (the
+    /// forward map never returns it) or degenerate input. Its Jacobian is
+    /// 1 / [`Microfacet::pdf_visible`] (solid angle of m per unit square).
+    pub fn sample_visible_inverse(&self, w: Vec3, m: Vec3) -> Option<Vec2> {
+        let w = if w.z < 0.0 { -w } else { w };
+        if m.z <= 0.0 || w.dot(m) <= 0.0 {
+            return None;
+        }
+        let ws = Vec3::new(self.alpha_x * w.x, self.alpha_y * w.y, w.z).try_normalize()?;
+        // Stretch the normal back (the inverse of the unstretch above).
+        let mu = Vec3::new(m.x / self.alpha_x, m.y / self.alpha_y, m.z);
+        match self.distribution {
+            Distribution::Ggx => ggx_visible_unit_inverse(ws, mu.try_normalize()?),
+            Distribution::Beckmann => Some(beckmann_visible_slopes_inverse(
+                ws,
+                -mu.x / mu.z,
+                -mu.y / mu.z,
+            )),
+        }
+    }
+}
+
+/// The inverse of [`ggx_visible_unit`]: project the unit-roughness normal `m` onto the view
+/// frame, undo the warp of the hidden half, and read the disk point's polar coordinates.
+/// `None` when `m` falls outside the visible projected disk (not visible from `v`).
+fn ggx_visible_unit_inverse(v: Vec3, m: Vec3) -> Option<Vec2> {
+    let len2 = v.x * v.x + v.y * v.y;
+    let t1 = if len2 > 0.0 {
+        Vec3::new(-v.y, v.x, 0.0) / len2.sqrt()
+    } else {
+        Vec3::X
+    };
+    let t2 = v.cross(t1);
+    let (p1, p2) = (m.dot(t1), m.dot(t2));
+    // s >= 1/2 for v in the upper hemisphere, so the warp inverts.
+    let s = 0.5 * (1.0 + v.z);
+    let disk_y = (p2 - (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt()) / s;
+    let r2 = p1 * p1 + disk_y * disk_y;
+    if r2 > 1.0 + 1e-4 {
+        return None;
+    }
+    let mut phi = disk_y.atan2(p1);
+    if phi < 0.0 {
+        phi += 2.0 * PI;
+    }
+    Some(
+        Vec2::new(r2, phi / (2.0 * PI))
+            .clamp(Vec2::ZERO, Vec2::splat(crate::sampling::ONE_MINUS_EPSILON)),
+    )
+}
+
+/// The inverse of [`beckmann_visible_slopes`]: rotate the slopes into the view azimuth's
+/// frame, then u.x is the slope CDF along the view azimuth (the forward Newton iteration's
+/// equation, evaluated) and u.y the Gaussian CDF of the other slope; seen from the normal,
+/// the polar form of the 2-D Gaussian.
+fn beckmann_visible_slopes_inverse(v: Vec3, sx: f32, sy: f32) -> Vec2 {
+    let len = f64::from(v.x).hypot(f64::from(v.y));
+    let (cos_p, sin_p) = if len > 0.0 {
+        (f64::from(v.x) / len, f64::from(v.y) / len)
+    } else {
+        (1.0, 0.0)
+    };
+    let (x, y) = (f64::from(sx), f64::from(sy));
+    let (sx, sy) = (cos_p * x + sin_p * y, -sin_p * x + cos_p * y);
+    let cos_t = f64::from(v.z).clamp(0.0, 1.0);
+    let (u1, u2) = if cos_t > 0.9999 {
+        let mut phi = sy.atan2(sx);
+        if phi < 0.0 {
+            phi += 2.0 * std::f64::consts::PI;
+        }
+        (
+            -(-(sx * sx + sy * sy)).exp_m1(),
+            phi / (2.0 * std::f64::consts::PI),
+        )
+    } else {
+        let sin_t = (1.0 - cos_t * cos_t).sqrt();
+        let (tan_t, cot_t) = (sin_t / cos_t, cos_t / sin_t);
+        let inv_sqrt_pi = 1.0 / std::f64::consts::PI.sqrt();
+        let norm = 1.0 / (1.0 + erf(cot_t) + inv_sqrt_pi * tan_t * (-cot_t * cot_t).exp());
+        (
+            norm * (1.0 + erf(sx) + inv_sqrt_pi * tan_t * (-sx * sx).exp()),
+            0.5 * (1.0 + erf(sy)),
+        )
+    };
+    Vec2::new(u1 as f32, u2 as f32)
+        .clamp(Vec2::ZERO, Vec2::splat(crate::sampling::ONE_MINUS_EPSILON))
 }
 
 /// Visible normal of the unit-roughness GGX (a hemisphere of normals projected onto the view

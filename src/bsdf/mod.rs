@@ -19,6 +19,7 @@ pub use specular::{fresnel_dielectric, refract};
 
 use crate::color::Rgb;
 use crate::geometry::Frame;
+use crate::sampling::{Interval, cosine_hemisphere_inverse};
 use glam::{Vec2, Vec3};
 
 /// Which quantity a walk carries: radiance (from the camera) or importance (from a light).
@@ -42,6 +43,18 @@ impl BsdfSample {
     pub fn weight(&self, cos_wi: f32) -> Rgb {
         self.f * (cos_wi.abs() / self.pdf)
     }
+}
+
+/// The numbers (uc, u) with which [`Bsdf::sample_local`] returns a given direction: `uc` any
+/// number of its interval (the chosen lobe's share; [`Interval::UNIT`] for a one-lobe BSDF,
+/// which ignores it), `u` the one point of the square where the direction depends on it, and
+/// `None` where any u gives the direction (a delta lobe ignores u). The u part's Jacobian
+/// (solid angle of wi per unit square) is uc's width over the BSDF's `pdf`, which is how the
+/// tests check it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfPreimage {
+    pub uc: Interval,
+    pub u: Option<Vec2>,
 }
 
 /// A BSDF with its parameters resolved at one surface point (textures already looked up).
@@ -111,6 +124,36 @@ impl Bsdf {
             Bsdf::RoughDielectric { eta, mf } => {
                 rough_dielectric::sample(*eta, mf, wo, uc, u, mode)
             }
+        }
+    }
+
+    /// The inverse of [`Bsdf::sample_local`] in the local frame: the numbers that sample `wi`
+    /// from `wo` ([`BsdfPreimage`]), `None` where none does. For a delta BSDF only the side
+    /// of `wi` is read (which lobe); the caller knows `wi` is that lobe's direction. The
+    /// lobe choice does not depend on the transport mode, so neither does the inverse.
+    pub fn sample_inverse_local(&self, wo: Vec3, wi: Vec3) -> Option<BsdfPreimage> {
+        let reflect = wo.z * wi.z > 0.0;
+        let one = |u: Option<Vec2>| {
+            Some(BsdfPreimage {
+                uc: Interval::UNIT,
+                u,
+            })
+        };
+        match self {
+            Bsdf::Diffuse { .. } if reflect => one(Some(cosine_hemisphere_inverse(wi))),
+            Bsdf::Conductor { .. } if reflect => one(None),
+            Bsdf::RoughConductor { mf, .. } => {
+                one(Some(conductor::sample_rough_inverse(mf, wo, wi)?))
+            }
+            Bsdf::Dielectric { eta } => {
+                let uc = specular::lobe_interval(fresnel_dielectric(wo.z, *eta), reflect)?;
+                Some(BsdfPreimage { uc, u: None })
+            }
+            Bsdf::RoughDielectric { eta, mf } => {
+                let (uc, u) = rough_dielectric::sample_inverse(*eta, mf, wo, wi)?;
+                Some(BsdfPreimage { uc, u: Some(u) })
+            }
+            _ => None,
         }
     }
 
@@ -246,6 +289,20 @@ impl SurfaceBsdf {
 
     pub fn is_delta(&self) -> bool {
         self.bsdf.is_delta()
+    }
+
+    /// The inverse of [`SurfaceBsdf::sample`]: the numbers that sample world direction `wi`
+    /// from `wo` (see [`Bsdf::sample_inverse_local`]), `None` where `sample` cannot return it
+    /// (the one-sided back, a direction the side checks reject).
+    pub fn sample_inverse(&self, wo: Vec3, wi: Vec3) -> Option<BsdfPreimage> {
+        if self.one_sided && wo.dot(self.ng) <= 0.0 {
+            return None;
+        }
+        let (lo, li) = (self.shading.to_local(wo), self.shading.to_local(wi));
+        if lo.z == 0.0 || !self.sides_agree(wo, wi, lo, li) {
+            return None;
+        }
+        self.bsdf.sample_inverse_local(lo, li)
     }
 
     /// The delta lobe that reflects (`reflect`) or transmits `wo`, in world space, with the

@@ -10,6 +10,7 @@ use super::microfacet::Microfacet;
 use super::specular::fresnel_dielectric;
 use super::{BsdfSample, TransportMode};
 use crate::color::Rgb;
+use crate::sampling::Interval;
 use glam::{Vec2, Vec3};
 
 /// What eval and pdf share for a pair (wo, wi): the index ratio across it, its half vector
@@ -152,6 +153,15 @@ pub fn sample(
         pdf,
         delta: false,
     })
+}
+
+/// The inverse of [`sample`]: the lobe numbers uc (reflection `[0, F)`, refraction
+/// `[F, 1)`, F at the pair's half vector) and the visible-normal sample of that half vector;
+/// `None` for a pair it never samples.
+pub fn sample_inverse(eta: f32, mf: &Microfacet, wo: Vec3, wi: Vec3) -> Option<(Interval, Vec2)> {
+    let pair = Pair::new(eta, wo, wi)?;
+    let uc = super::specular::lobe_interval(pair.fresnel, wo.z * wi.z > 0.0)?;
+    Some((uc, mf.sample_visible_inverse(wo, pair.h)?))
 }
 
 /// Refract `wo` through a micronormal `n` on its side (wo.n > 0); `etap` = transmitted index

@@ -69,6 +69,18 @@ pub fn sample_dielectric(eta: f32, wo: Vec3, uc: f32, mode: TransportMode) -> Op
     })
 }
 
+/// The numbers uc with which [`sample_dielectric`] (and the rough interface, per micronormal)
+/// picks reflection (`[0, F)`) or refraction (`[F, 1)`) for Fresnel reflectance `f`; `None`
+/// for a lobe of probability zero.
+pub fn lobe_interval(f: f32, reflect: bool) -> Option<crate::sampling::Interval> {
+    let i = if reflect {
+        crate::sampling::Interval::new(0.0, f)
+    } else {
+        crate::sampling::Interval::new(f, 1.0)
+    };
+    (i.width() > 0.0).then_some(i)
+}
+
 /// One chosen lobe of the smooth dielectric (`reflect` or refract), as a sample whose `pdf` is
 /// the probability [`sample_dielectric`] gives that lobe: the Veach mutations evaluate a kept
 /// or retraced specular vertex lobe by lobe. `None` when the lobe has probability zero.

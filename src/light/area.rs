@@ -2,7 +2,10 @@
 
 use crate::color::Rgb;
 use crate::geometry::{Frame, Ray, SpawnPoint, gamma};
-use crate::sampling::{cosine_hemisphere, uniform_triangle};
+use crate::sampling::{
+    ONE_MINUS_EPSILON, barycentrics, cosine_hemisphere, cosine_hemisphere_inverse,
+    uniform_triangle, uniform_triangle_inverse,
+};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -42,6 +45,30 @@ impl AreaLight {
         let p = self.p[0] * b[0] + self.p[1] * b[1] + self.p[2] * b[2];
         let p_err = (self.p[0] * b[0]).abs() + (self.p[1] * b[1]).abs() + (self.p[2] * b[2]).abs();
         (p, p_err * gamma(6))
+    }
+
+    /// The inverse of [`AreaLight::sample_point`]: the sample of point `p` on the triangle.
+    pub fn sample_point_inverse(&self, p: Vec3) -> Vec2 {
+        uniform_triangle_inverse(barycentrics(&self.p, p))
+    }
+
+    /// The inverse of [`AreaLight::sample_le`]'s direction: the sample that emits in unit
+    /// direction `w` (a two-sided light's side is the half of u.x it reads); `None` behind a
+    /// one-sided light.
+    pub fn sample_le_inverse(&self, w: Vec3) -> Option<Vec2> {
+        let c = self.n.dot(w);
+        if !self.two_sided && c <= 0.0 {
+            return None;
+        }
+        let side = if self.two_sided && c < 0.0 { -1.0 } else { 1.0 };
+        let u = cosine_hemisphere_inverse(Frame::from_z(self.n * side).to_local(w));
+        Some(if !self.two_sided {
+            u
+        } else if side > 0.0 {
+            Vec2::new(0.5 * u.x, u.y)
+        } else {
+            Vec2::new((0.5 * (u.x + 1.0)).min(ONE_MINUS_EPSILON), u.y)
+        })
     }
 
     /// Solid-angle density of [`AreaLight::sample_le`] emitting in unit direction `w`:

@@ -3,7 +3,7 @@
 
 use crate::color::Rgb;
 use crate::geometry::{Frame, Ray};
-use crate::sampling::concentric_disk;
+use crate::sampling::{concentric_disk, concentric_disk_inverse};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -50,5 +50,13 @@ impl ConstantLight {
         let d = concentric_disk(u) * self.radius;
         let o = self.center + frame.s * d.x + frame.t * d.y + w * self.radius;
         (Ray::new(o, -w), self.radiance / (pdf_dir * self.pdf_pos()))
+    }
+
+    /// The inverse of [`ConstantLight::sample_le`]: the disk sample of the ray arriving from
+    /// `w` that passes through `p` (its projection onto the disk; Jacobian pi r^2).
+    pub fn sample_le_inverse(&self, w: Vec3, p: Vec3) -> Vec2 {
+        let frame = Frame::from_z(w);
+        let d = p - self.center;
+        concentric_disk_inverse(Vec2::new(frame.s.dot(d), frame.t.dot(d)) / self.radius)
     }
 }

@@ -16,7 +16,7 @@ pub use point::PointLight;
 use crate::color::Rgb;
 use crate::distribution::Distribution1D;
 use crate::geometry::{Ray, SpawnPoint};
-use crate::sampling::{UNIFORM_SPHERE_PDF, uniform_sphere};
+use crate::sampling::{Interval, UNIFORM_SPHERE_PDF, uniform_sphere, uniform_sphere_inverse};
 use glam::{Vec2, Vec3};
 
 /// One emitter.
@@ -163,6 +163,38 @@ impl LightSet {
             light: i as u32,
             at,
             pdf,
+        }
+    }
+
+    /// The inverse of [`LightSet::sample`]: the numbers u_light that choose light `light`
+    /// (an interval of width p(light): selection is many-to-one) and the 2-D sample that
+    /// puts the emission at `at`; `None` for a point light, which reads the numbers but
+    /// ignores them. The 2-D map's Jacobian is the light's area (area lights) or 4 pi
+    /// (the environment's directions).
+    pub fn sample_inverse(&self, light: u32, at: &Emission) -> (Interval, Option<Vec2>) {
+        let u = match (&self.lights[light as usize], at) {
+            (Light::Area(l), Emission::Surface { p, .. }) => Some(l.sample_point_inverse(*p)),
+            (Light::Constant(_), Emission::Direction { w }) => Some(uniform_sphere_inverse(*w)),
+            _ => None,
+        };
+        (self.distribution.preimage(light as usize), u)
+    }
+
+    /// The inverse of [`LightSet::sample_le`]: the 2-D sample whose light ray leaves the
+    /// emission `lp` towards `next`, the first vertex it hits (a direction from the light's
+    /// point for area and point lights; for the environment, whose rays arrive parallel, the
+    /// ray's origin on the disk facing its direction, found by projecting `next` onto it).
+    /// `None` when no sample reaches `next` (behind a one-sided light).
+    pub fn sample_le_inverse(&self, lp: &LightPoint, next: Vec3) -> Option<Vec2> {
+        match (&self.lights[lp.light as usize], lp.at) {
+            (Light::Area(l), Emission::Surface { p, .. }) => {
+                l.sample_le_inverse((next - p).try_normalize()?)
+            }
+            (Light::Point(l), Emission::Point { .. }) => {
+                Some(uniform_sphere_inverse((next - l.p).try_normalize()?))
+            }
+            (Light::Constant(l), Emission::Direction { w }) => Some(l.sample_le_inverse(w, next)),
+            _ => None,
         }
     }
 

@@ -25,10 +25,22 @@ impl RasterWindow {
             area_ratio: ww * wh / (w * h),
         }
     }
+    /// The raster point of primary sample `u` (uniform over the window: Jacobian
+    /// width x height pixels per unit square).
     pub fn raster(&self, u: Vec2) -> Vec2 {
         Vec2::new(
             u.x * self.width - self.margin,
             u.y * self.height - self.margin,
         )
+    }
+
+    /// The inverse of [`RasterWindow::raster`]: the primary sample of a raster point in the
+    /// window.
+    pub fn unit(&self, raster: Vec2) -> Vec2 {
+        Vec2::new(
+            (raster.x + self.margin) / self.width,
+            (raster.y + self.margin) / self.height,
+        )
+        .clamp(Vec2::ZERO, Vec2::splat(crate::sampling::ONE_MINUS_EPSILON))
     }
 }

@@ -75,6 +75,39 @@ pub fn strategies_at(depth: u32) -> usize {
     depth as usize + 2
 }
 
+/// mmlt's choice of strategy s among `n_k` from the connection stream's first number u
+/// (s = floor(u n_k), as [`evaluate`] reads it).
+pub fn strategy_of(u: f32, n_k: usize) -> usize {
+    ((u * n_k as f32) as usize).min(n_k - 1)
+}
+
+/// The inverse of [`strategy_of`]: the numbers that choose strategy `s`, exactly as f32
+/// evaluates the forward map (each edge k / n_k moved to the first float that picks k), so
+/// the intervals of the n_k strategies tile [0, 1) with widths 1 / n_k to rounding.
+pub fn strategy_preimage(s: usize, n_k: usize) -> crate::sampling::Interval {
+    let edge = |k: usize| -> f32 {
+        if k == 0 {
+            return 0.0;
+        }
+        if k >= n_k {
+            return 1.0;
+        }
+        let (down, up) = (
+            |u: f32| f32::from_bits(u.to_bits() - 1),
+            |u: f32| f32::from_bits(u.to_bits() + 1),
+        );
+        let mut u = k as f32 / n_k as f32;
+        while u > 0.0 && strategy_of(down(u), n_k) >= k {
+            u = down(u);
+        }
+        while strategy_of(u, n_k) < k {
+            u = up(u);
+        }
+        u
+    };
+    crate::sampling::Interval::new(edge(s), edge(s + 1))
+}
+
 /// Evaluate the state of `smp` into `out`.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate<S: Sampler>(
@@ -137,7 +170,7 @@ fn multiplexed<S: Sampler>(
 ) {
     let n_k = strategies_at(depth);
     smp.start_stream(Stream::Connection);
-    let s = ((smp.next_1d() * n_k as f32) as usize).min(n_k - 1);
+    let s = strategy_of(smp.next_1d(), n_k);
     out.strategy = s as u16;
     let t = n_k - s;
     scratch.cam.clear();
