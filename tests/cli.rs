@@ -255,6 +255,7 @@ fn same_seed_is_bit_identical_for_any_thread_count() {
         &["--mode", "bdpt"][..],
         &["--mode", "pssmlt", "--bootstrap", "2000", "--chains", "64"][..],
         &["--mode", "mmlt", "--bootstrap", "2000", "--chains", "64"][..],
+        &["--mode", "fused", "--bootstrap", "2000", "--chains", "64"][..],
     ] {
         let a = render_pixels(&d, "m1.exr", &[extra, &["--threads", "1"][..]].concat());
         let b = render_pixels(&d, "m2.exr", &[extra, &["--threads", "2"][..]].concat());

@@ -43,7 +43,14 @@ use mlt::stats::RenderStats;
 use std::path::Path;
 use std::time::Instant;
 
-const MODES: [Mode; 5] = [Mode::Pt, Mode::Bdpt, Mode::Pssmlt, Mode::Mmlt, Mode::Veach];
+const MODES: [Mode; 6] = [
+    Mode::Pt,
+    Mode::Bdpt,
+    Mode::Pssmlt,
+    Mode::Mmlt,
+    Mode::Veach,
+    Mode::Fused,
+];
 
 const FURNACE_OBJ: &str = include_str!("../scenes/furnace.obj");
 const CUBE_OBJ: &str = include_str!("data/cube.obj");
@@ -197,7 +204,7 @@ fn furnace_spp(mode: Mode) -> u32 {
         Mode::Bdpt => 4,
         Mode::Pssmlt => 16,
         Mode::Mmlt => 256,
-        Mode::Veach => 16,
+        Mode::Veach | Mode::Fused => 16,
     }
 }
 
@@ -210,7 +217,7 @@ fn furnace_at_extreme_scales() {
         for (k, mode) in MODES.into_iter().enumerate() {
             let depth = match mode {
                 Mode::Mmlt => 10,
-                Mode::Veach => 64,
+                Mode::Veach | Mode::Fused => 64,
                 _ => 1000,
             };
             let s = stress_settings(mode, furnace_spp(mode), depth, 100 + k as u64);
@@ -239,7 +246,7 @@ fn depth_one_and_depth_1000() {
             Mode::Bdpt => 16,
             Mode::Pssmlt => 32,
             Mode::Mmlt => 64,
-            Mode::Veach => 32,
+            Mode::Veach | Mode::Fused => 32,
         };
         let s = stress_settings(mode, spp, depth, 210 + k as u64);
         check_furnace(
@@ -355,11 +362,11 @@ fn grazing_views_along_a_plane() {
             let what = format!("grazing h = {h:e} r = {r:e} {mode:?}");
             let spp = match mode {
                 Mode::Pt => 16,
-                Mode::Veach => 256,
+                Mode::Veach | Mode::Fused => 256,
                 _ => 64,
             };
             let mut s = stress_settings(mode, spp, 5, 400 + k as u64);
-            if mode == Mode::Veach {
+            if matches!(mode, Mode::Veach | Mode::Fused) {
                 // Path-space chains cross between sky (E L) and floor (E D L) only by
                 // bidirectional mutations: more chains, so the groups' batches agree.
                 s.metropolis.chains = 256;
@@ -408,7 +415,7 @@ fn degenerate_triangles_in_the_furnace() {
     for (k, mode) in MODES.into_iter().enumerate() {
         let depth = match mode {
             Mode::Mmlt => 10,
-            Mode::Veach => 64,
+            Mode::Veach | Mode::Fused => 64,
             _ => 1000,
         };
         let s = stress_settings(mode, furnace_spp(mode), depth, 500 + k as u64);

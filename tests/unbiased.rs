@@ -410,6 +410,10 @@ enum Estimator {
     Veach(Option<&'static str>),
     /// The default mixture with `--mutation-select applicable`.
     VeachApplicable,
+    /// The fused chain: `--fused-mix` primary-sample steps with the given Veach mixture
+    /// (`None`: the defaults; `Some("pss=1")`: primary-sample steps alone, which keep each
+    /// chain at its start depth).
+    Fused(Option<&'static str>),
 }
 
 impl Estimator {
@@ -423,6 +427,8 @@ impl Estimator {
             Estimator::Veach(None) => "veach default".into(),
             Estimator::Veach(Some(m)) => format!("veach {m}"),
             Estimator::VeachApplicable => "veach applicable".into(),
+            Estimator::Fused(None) => "fused default".into(),
+            Estimator::Fused(Some(m)) => format!("fused {m}"),
         }
     }
 
@@ -471,6 +477,11 @@ impl Estimator {
             Estimator::VeachApplicable => {
                 let mut s = Estimator::Veach(None).settings(max_depth, seed);
                 s.veach.mutation_select = MutationSelect::Applicable;
+                s
+            }
+            Estimator::Fused(mix) => {
+                let mut s = Estimator::Veach(mix).settings(max_depth, seed);
+                s.mode = Mode::Fused;
                 s
             }
         }
@@ -548,6 +559,8 @@ macro_rules! all_cases {
             veach_bidir_lens => Estimator::Veach(Some("bidir=1,lens=1")),
             veach_bidir_caustic => Estimator::Veach(Some("bidir=1,caustic=1")),
             veach_bidir_lenssubpath => Estimator::Veach(Some("bidir=1,lenssubpath=1")),
+            fused_default => Estimator::Fused(None),
+            fused_pss => Estimator::Fused(Some("pss=1")),
             $($extra => $est,)*
         });
     };
@@ -773,6 +786,11 @@ fn glass_mirror_pssmlt() {
 #[test]
 fn glass_mirror_mmlt() {
     check_against_reference(Estimator::Mmlt, SEEDS, MPP);
+}
+
+#[test]
+fn glass_mirror_fused_default() {
+    check_against_reference(Estimator::Fused(None), 32, 1024);
 }
 
 #[test]

@@ -491,6 +491,37 @@ fn veach_matches_bdpt() {
     }
 }
 
+/// The fused chain (primary-sample steps with probability 0.5, the Veach mixture the rest)
+/// against BDPT on the Cornell box, every proposal's acceptance recomputed by `--check`:
+/// the primary-sample steps' F(y) / F(x) from the paths' densities and vertex factors, not
+/// through mmlt's evaluation.
+#[test]
+fn fused_matches_bdpt() {
+    let mut scene = load("cornell-box.toml");
+    scene.set_resolution(32, 32);
+    let mut s = veach_settings(64, 6, 10, 512, 200_000);
+    s.mode = Mode::Fused;
+    let out = check_against_bdpt_with(&scene, &s, "cornell-box fused");
+    assert_checked(&out, "cornell-box fused");
+    let v = out.veach.as_ref().unwrap();
+    let pss = v.check.unwrap().of(Mutation::PrimarySample);
+    assert!(pss.checked > 1000, "{pss:?}");
+    let m = &v.mutations[Mutation::PrimarySample.index()];
+    // The multi-chain perturbation (0.05 of the fused mix) never applies here and is
+    // switched off; the rest renormalise.
+    assert!(
+        (m.probability - 0.5 / 0.95).abs() < 1e-6,
+        "{}",
+        m.probability
+    );
+    assert!(
+        m.accepted > 0 && m.accepted < m.proposed,
+        "{} of {}",
+        m.accepted,
+        m.proposed
+    );
+}
+
 /// `--check` on specular paths: on the caustic scene (a glass ball on a floor under a small
 /// lamp: L S S D E caustics, E S S D seen through the ball, and E S S D S S D, the
 /// multi-chain form), proposals with delta vertices of every mutation, multi-chain
@@ -506,7 +537,7 @@ fn check_covers_specular_paths_and_multi_chain() {
             .unwrap();
     let out = render(&scene, &s);
     assert_checked(&out, "caustic");
-    assert_delta_checked(&out, "caustic", &Mutation::ALL);
+    assert_delta_checked(&out, "caustic", &Mutation::VEACH);
     let c = out.veach.as_ref().unwrap().check.unwrap();
     let mc = c.of(Mutation::MultiChain);
     assert!(mc.checked >= 20, "{mc:?}");

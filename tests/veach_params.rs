@@ -96,7 +96,21 @@ fn log_uniform_densities_integrate_to_one() {
 #[test]
 fn mutation_mix_parses_and_restricts() {
     let d = MutationMix::default();
-    assert_eq!(d.p, [0.4, 0.2, 0.2, 0.1, 0.1]);
+    assert_eq!(d.p, [0.4, 0.2, 0.2, 0.1, 0.1, 0.0]);
+    // The fused chain's mixture: the primary-sample step at its probability, the rest in
+    // proportion; a probability outside [0, 1] is refused.
+    let f = d.fused(0.5).unwrap();
+    assert!((f.prob(Mutation::PrimarySample) - 0.5).abs() < 1e-6);
+    assert!((f.prob(Mutation::Bidirectional) - 0.2).abs() < 1e-6);
+    assert!((f.prob(Mutation::LensSubpath) - 0.05).abs() < 1e-6);
+    assert_eq!(d.fused(0.0).unwrap().p, d.p);
+    assert!(d.fused(1.5).is_err());
+    let only = MutationMix::parse("pss=1").unwrap().fused(0.3).unwrap();
+    assert_eq!(
+        only.prob(Mutation::PrimarySample),
+        1.0,
+        "nothing else to share"
+    );
     let m = MutationMix::parse("bidir=1, lens=1").unwrap();
     assert_eq!(m.prob(Mutation::Bidirectional), 0.5);
     assert_eq!(m.prob(Mutation::Caustic), 0.0);

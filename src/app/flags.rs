@@ -5,7 +5,7 @@
 //! become [`RenderSettings`].
 //!
 //! Each mode-specific flag carries the help heading of the modes it applies to
-//! ([`BDPT`], [`MLT`], [`PSSMLT`], [`VEACH`]): `mlt render --help` groups them so, and
+//! ([`BDPT`], [`MLT`], [`PSSMLT`], [`VEACH`], [`FUSED`]): `mlt render --help` groups them so, and
 //! [`applies`] reads the heading back to tell whether a flag means anything in a mode.
 
 use crate::bdpt::BdptSettings;
@@ -16,6 +16,7 @@ use crate::render::{Mode, RenderSettings, UNBOUNDED_SPP};
 use crate::scene::{RenderDefaults, SceneIntegrator};
 use crate::veach::lens_subpath::LensPoints;
 use crate::veach::params::MutationMix;
+use crate::veach::pss::PssStep;
 use crate::veach::select::MutationSelect;
 use crate::veach::{DirectKind, VeachSettings};
 use clap::Parser;
@@ -28,6 +29,8 @@ pub const MLT: &str = "MLT modes (pssmlt, mmlt, veach)";
 pub const PSSMLT: &str = "Primary-sample modes (pssmlt, mmlt)";
 /// Help heading of the flags for `veach` alone.
 pub const VEACH: &str = "veach";
+/// Help heading of the fused chain's own flag.
+pub const FUSED: &str = "fused";
 
 /// Every flag that becomes part of [`RenderSettings`], with its default.
 #[derive(Parser, Clone, Debug)]
@@ -124,6 +127,11 @@ pub struct RenderFlags {
     /// the direct way, delta vertices included) and report in the stats; on in debug builds.
     #[arg(long, help_heading = VEACH)]
     pub check: bool,
+    /// fused: the probability of a primary-sample step (a Kelemen step of mmlt's primary
+    /// sample, with --large-step and --small-step); the mutations of --mutations share the
+    /// rest in their proportions.
+    #[arg(long, default_value_t = VeachSettings::default().fused_mix, help_heading = FUSED)]
+    pub fused_mix: f32,
 }
 
 impl RenderFlags {
@@ -185,6 +193,11 @@ impl RenderFlags {
                 direct_spp: self.direct_spp,
                 check: self.check || cfg!(debug_assertions),
                 keep_inapplicable: false,
+                primary: PssStep {
+                    large_step: self.large_step,
+                    kernel: self.small_step.kernel(self.small_step_scale),
+                },
+                fused_mix: self.fused_mix,
             },
         }
     }
@@ -197,8 +210,9 @@ pub fn applies(heading: Option<&str>, mode: Mode) -> bool {
         None => true,
         Some(BDPT) => mode == Mode::Bdpt,
         Some(MLT) => mode.is_metropolis(),
-        Some(PSSMLT) => matches!(mode, Mode::Pssmlt | Mode::Mmlt),
-        Some(VEACH) => mode == Mode::Veach,
+        Some(PSSMLT) => matches!(mode, Mode::Pssmlt | Mode::Mmlt | Mode::Fused),
+        Some(VEACH) => matches!(mode, Mode::Veach | Mode::Fused),
+        Some(FUSED) => mode == Mode::Fused,
         Some(_) => true,
     }
 }

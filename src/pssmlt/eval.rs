@@ -23,6 +23,10 @@ pub struct Contributions {
     pub raster: Vec2,
     /// mmlt: the strategy s the state chose (0 for pssmlt).
     pub strategy: u16,
+    /// mmlt: the endpoint its connection sampled afresh (s = 1: the light vertex; t = 1:
+    /// the lens vertex), which the full path needs besides the subpaths
+    /// (the path-space chain joins them with `join_subpaths`).
+    pub sampled: Option<crate::path::Vertex>,
 }
 
 impl Contributions {
@@ -120,6 +124,7 @@ pub fn evaluate<S: Sampler>(
     out: &mut Contributions,
 ) {
     out.records.clear();
+    out.sampled = None;
     smp.start_stream(Stream::Camera);
     let raster = window.raster(smp.next_2d());
     out.raster = raster;
@@ -211,6 +216,7 @@ fn multiplexed<S: Sampler>(
         c,
     ) {
         let v = conn.l * (conn.weight * n_k as f32);
+        out.sampled = conn.sampled;
         if v.is_valid() {
             let (r, v) = match conn.raster {
                 Some(r) => (r, v),

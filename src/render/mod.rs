@@ -104,6 +104,18 @@ fn render_mode(
             let o = crate::veach::render(scene, &run, ms, &settings.veach, progress, plan)?;
             self::output(scene, o.rendered, Some(o.stats), Some(o.veach), o.debug)
         }
+        Mode::Fused => {
+            let vs = &settings.veach;
+            let fused = crate::veach::VeachSettings {
+                mutations: vs
+                    .mutations
+                    .fused(vs.fused_mix)
+                    .map_err(|e| e.to_string())?,
+                ..*vs
+            };
+            let o = crate::veach::render(scene, &run, ms, &fused, progress, plan)?;
+            self::output(scene, o.rendered, Some(o.stats), Some(o.veach), o.debug)
+        }
     })
 }
 

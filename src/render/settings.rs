@@ -25,6 +25,9 @@ pub enum Mode {
     Mmlt,
     /// Path-space MLT: Veach and Guibas 1997's mutations of an explicit path.
     Veach,
+    /// One chain in both spaces: Veach's mutations and Kelemen steps of mmlt's primary
+    /// sample, mapped to and from the path (Otsu et al. 2017).
+    Fused,
 }
 
 impl Mode {
@@ -46,7 +49,7 @@ impl Mode {
     /// the image's total per render (pssmlt, mmlt, veach), rather than an average of
     /// independent pixel estimates (pt, bdpt).
     pub fn is_metropolis(self) -> bool {
-        matches!(self, Mode::Pssmlt | Mode::Mmlt | Mode::Veach)
+        matches!(self, Mode::Pssmlt | Mode::Mmlt | Mode::Veach | Mode::Fused)
     }
 
     pub fn name(self) -> &'static str {
@@ -56,6 +59,7 @@ impl Mode {
             Mode::Pssmlt => "pssmlt",
             Mode::Mmlt => "mmlt",
             Mode::Veach => "veach",
+            Mode::Fused => "fused",
         }
     }
 }
@@ -113,7 +117,7 @@ impl Mode {
         match self {
             Mode::Pt => None,
             Mode::Bdpt | Mode::Pssmlt => Some(MAX_DEPTH_BDPT),
-            Mode::Mmlt | Mode::Veach => Some(MAX_DEPTH),
+            Mode::Mmlt | Mode::Veach | Mode::Fused => Some(MAX_DEPTH),
         }
     }
 }
@@ -167,6 +171,9 @@ impl RenderSettings {
                 self.mode.name(),
                 self.max_depth
             )));
+        }
+        if !(0.0..=1.0).contains(&self.veach.fused_mix) {
+            return Err(InputError::new("--fused-mix must be in [0, 1]"));
         }
         if !(0.0..=1.0).contains(&self.pssmlt.large_step) {
             return Err(InputError::new("--large-step must be in [0, 1]"));

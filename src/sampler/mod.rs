@@ -5,9 +5,11 @@
 //! more dimensions of one stream never shifts the numbers of another: that is what lets a
 //! primary-sample-space chain perturb one subpath without scrambling the others.
 
+mod explicit;
 mod independent;
 mod primary;
 
+pub use explicit::Explicit;
 pub use independent::{Independent, hash_u64, to_unit_f32};
 pub use primary::{PrimarySample, SmallStep};
 

@@ -279,22 +279,13 @@ impl PrimarySample {
 
     /// One Kelemen offset from generator `g`.
     fn kelemen_offset(&mut self, g: usize, s2: f32) -> f64 {
-        let bits = self.rngs[g].next_u64();
-        let mag = s2 * (-self.log_ratio * to_unit_f32(bits)).exp();
-        if bits & 1 == 0 {
-            mag as f64
-        } else {
-            -(mag as f64)
-        }
+        kelemen_offset(self.rngs[g].next_u64(), s2, self.log_ratio)
     }
 
-    /// A standard normal number from generator `g` (Box-Muller on 53-bit uniforms).
+    /// A standard normal number from generator `g`.
     fn normal(&mut self, g: usize) -> f64 {
         let a = self.rngs[g].next_u64();
-        let b = self.rngs[g].next_u64();
-        let u1 = 1.0 - (a >> 11) as f64 * (1.0 / (1u64 << 53) as f64); // (0, 1]
-        let u2 = (b >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        normal(a, self.rngs[g].next_u64())
     }
 
     /// Coordinate `index` brought up to the current proposal (pbrt-v3's `EnsureReady`), its
@@ -349,9 +340,27 @@ impl PrimarySample {
     }
 }
 
+/// A Kelemen offset from 64 random bits: magnitude s2 exp(-ln(s2 / s1) u) (log-uniform on
+/// [s1, s2]; `log_ratio` = ln(s2 / s1)), sign from the lowest bit.
+pub(crate) fn kelemen_offset(bits: u64, s2: f32, log_ratio: f32) -> f64 {
+    let mag = s2 * (-log_ratio * to_unit_f32(bits)).exp();
+    if bits & 1 == 0 {
+        mag as f64
+    } else {
+        -(mag as f64)
+    }
+}
+
+/// A standard normal number from two 64-bit draws (Box-Muller on 53-bit uniforms).
+pub(crate) fn normal(a: u64, b: u64) -> f64 {
+    let u1 = 1.0 - (a >> 11) as f64 * (1.0 / (1u64 << 53) as f64); // (0, 1]
+    let u2 = (b >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
 /// `x` modulo 1 as an f32 in [0, 1): a value that rounds up to 1.0 is 0.0 (the same point of
 /// the circle).
-fn wrap(x: f64) -> f32 {
+pub(crate) fn wrap(x: f64) -> f32 {
     let w = (x - x.floor()) as f32;
     if w >= 1.0 { 0.0 } else { w }
 }

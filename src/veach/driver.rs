@@ -88,18 +88,22 @@ struct Chains<'a> {
     /// b / chains: each splat's weight per unit acceptance.
     splat: f64,
     check: bool,
+    /// The primary-sample step's parameters and the deepest path (its buffers' size).
+    primary: super::pss::PssStep,
+    max_depth: u32,
 }
 
 impl Group {
     fn run(&mut self, run: &Chains, iterations: u64) {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
+        let mut pss = super::pss::PssScratch::new(run.primary, run.max_depth);
         let mut chains = std::mem::take(&mut self.chains);
         for ch in chains.iter_mut() {
             for _ in 0..iterations {
                 let u = ch.rng.uniform();
                 match run.select.choose(&run.mix, &ch.current, u) {
-                    Some((m, w_x)) => self.step(run, ch, m, w_x, &mut pdfs, &mut eye),
+                    Some((m, w_x)) => self.step(run, ch, m, w_x, &mut pdfs, &mut eye, &mut pss),
                     None => {
                         self.stats.none_applicable += 1;
                         splat(&mut self.film, &ch.current, run.splat);
@@ -125,6 +129,7 @@ impl Group {
     /// One proposal of mutation `m` from the chain's current path x: splat the proposal y
     /// with its acceptance probability a and x with 1 - a (expected values, Veach 11.3.2),
     /// then move to y with probability a.
+    #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
         run: &Chains,
@@ -133,6 +138,7 @@ impl Group {
         w_x: f64,
         pdfs: &mut PathPdfs,
         eye: &mut Vec<Vertex>,
+        pss: &mut super::pss::PssScratch,
     ) {
         let mi = m.index();
         let mut ctx = MutationContext {
@@ -145,6 +151,7 @@ impl Group {
             pdfs,
             eye,
             lens: &mut ch.lens,
+            pss,
             replaced: Default::default(),
             b_sample: None,
         };
@@ -240,6 +247,8 @@ pub fn render(
         // b / chains: each splat's weight per unit acceptance.
         splat: seeds.b / n_chains.max(1) as f64,
         check: vs.check,
+        primary: vs.primary,
+        max_depth: run.max_depth,
     };
     let per_chain = mutations_per_chain(run, (w, h), n_chains);
     let (done, was_interrupted) = run_rounds(
@@ -419,7 +428,7 @@ fn start_chains(
     seeds: &PathBootstrap,
     n_chains: usize,
     counters: &mut Counters,
-    p: [f32; 5],
+    p: [f32; Mutation::COUNT],
 ) -> Result<Vec<Group>, String> {
     let (w, h) = (scene.camera.width, scene.camera.height);
     let filter = Filter::new(run.filter);

@@ -50,6 +50,8 @@ pub struct MutationContext<'a> {
     pub eye: &'a mut Vec<Vertex>,
     /// The chain's raster points for lens subpath mutations.
     pub lens: &'a mut super::lens_subpath::LensCursor,
+    /// The primary-sample step's buffers (`--mode fused`).
+    pub pss: &'a mut super::pss::PssScratch,
     /// What the last proposal changed, for `--check`.
     pub replaced: Replaced,
     /// Set by a bidirectional mutation that deleted the whole path (both endpoints): then y

@@ -17,10 +17,12 @@ pub mod local;
 pub mod mutator;
 pub mod params;
 pub mod perturb;
+pub mod pss;
 pub mod seed;
 pub mod select;
 pub mod state;
 pub mod stats;
+pub mod technique;
 
 pub use driver::{Output, render};
 
@@ -39,6 +41,11 @@ pub struct VeachSettings {
     pub mutation_select: MutationSelect,
     /// The lens subpath mutation's raster points (`--lens-subpath-points`).
     pub lens_points: LensPoints,
+    /// The primary-sample step's parameters (`--mode fused`).
+    pub primary: pss::PssStep,
+    /// `--mode fused`: the probability of a primary-sample step (`--fused-mix`); the
+    /// mixture's other mutations share the rest.
+    pub fused_mix: f32,
     /// Who renders direct illumination (`--direct`).
     pub direct: DirectKind,
     /// `--direct separate`: samples per pixel of the direct-lighting pass.
@@ -57,6 +64,8 @@ impl Default for VeachSettings {
             mutations: MutationMix::default(),
             mutation_select: MutationSelect::default(),
             lens_points: LensPoints::default(),
+            primary: pss::PssStep::default(),
+            fused_mix: 0.5,
             direct: DirectKind::Mlt,
             direct_spp: 16,
             check: cfg!(debug_assertions),

@@ -8,7 +8,7 @@ use super::Outcome;
 use super::local::MutationContext;
 use super::params::Mutation;
 use super::state::VeachPath;
-use super::{bidir, lens_subpath, perturb};
+use super::{bidir, lens_subpath, perturb, pss};
 use crate::scene::Scene;
 
 /// One kind of path-space mutation.
@@ -43,6 +43,7 @@ impl Mutation {
             Mutation::Caustic => f.call::<perturb::CausticPerturbation>(),
             Mutation::MultiChain => f.call::<perturb::MultiChainPerturbation>(),
             Mutation::LensSubpath => f.call::<lens_subpath::LensSubpath>(),
+            Mutation::PrimarySample => f.call::<pss::PrimarySampleStep>(),
         }
     }
 

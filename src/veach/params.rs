@@ -187,7 +187,7 @@ pub fn angle_between(a: glam::DVec3, b: glam::DVec3) -> f64 {
     a.cross(b).length().atan2(a.dot(b))
 }
 
-/// The five mutations.
+/// Veach's five mutations, and the fused chain's primary-sample step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mutation {
     Bidirectional,
@@ -195,10 +195,26 @@ pub enum Mutation {
     Caustic,
     MultiChain,
     LensSubpath,
+    /// A Kelemen step in mmlt's primary sample space, taken from the path through the
+    /// inverse mappings (`--mode fused`; see [`super::pss`]).
+    PrimarySample,
 }
 
 impl Mutation {
-    pub const ALL: [Mutation; 5] = [
+    /// How many there are: the length of every per-mutation array.
+    pub const COUNT: usize = 6;
+
+    pub const ALL: [Mutation; Mutation::COUNT] = [
+        Mutation::Bidirectional,
+        Mutation::Lens,
+        Mutation::Caustic,
+        Mutation::MultiChain,
+        Mutation::LensSubpath,
+        Mutation::PrimarySample,
+    ];
+
+    /// Veach's own mutations (those of `--mode veach`'s default mixture).
+    pub const VEACH: [Mutation; 5] = [
         Mutation::Bidirectional,
         Mutation::Lens,
         Mutation::Caustic,
@@ -220,6 +236,7 @@ impl Mutation {
             Mutation::Caustic => "caustic",
             Mutation::MultiChain => "multichain",
             Mutation::LensSubpath => "lenssubpath",
+            Mutation::PrimarySample => "pss",
         }
     }
 }
@@ -228,14 +245,15 @@ impl Mutation {
 /// (a mutation that does not apply to it is a rejection), which keeps detailed balance.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct MutationMix {
-    pub p: [f32; 5],
+    pub p: [f32; Mutation::COUNT],
 }
 
 impl Default for MutationMix {
-    /// bidir 0.4, lens 0.2, caustic 0.2, multichain 0.1, lenssubpath 0.1.
+    /// bidir 0.4, lens 0.2, caustic 0.2, multichain 0.1, lenssubpath 0.1 (no primary-sample
+    /// steps: `veach` is the path-space chain alone).
     fn default() -> Self {
         Self {
-            p: [0.4, 0.2, 0.2, 0.1, 0.1],
+            p: [0.4, 0.2, 0.2, 0.1, 0.1, 0.0],
         }
     }
 }
@@ -253,7 +271,7 @@ impl fmt::Display for MixError {
 impl MutationMix {
     /// Parse `name=weight,...` (weights need not sum to one; unnamed mutations get 0).
     pub fn parse(s: &str) -> Result<Self, MixError> {
-        let mut p = [0.0f32; 5];
+        let mut p = [0.0f32; Mutation::COUNT];
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
             let (name, w) = item
                 .split_once('=')
@@ -263,7 +281,7 @@ impl MutationMix {
                 .position(|m| m.name() == name.trim())
                 .ok_or_else(|| {
                     MixError(format!(
-                        "unknown mutation '{}' (bidir, lens, caustic, multichain, lenssubpath)",
+                        "unknown mutation '{}' (bidir, lens, caustic, multichain, lenssubpath, pss)",
                         name.trim()
                     ))
                 })?;
@@ -309,6 +327,30 @@ impl MutationMix {
 
     pub fn prob(&self, m: Mutation) -> f32 {
         self.p[m.index()]
+    }
+
+    /// The fused chain's mixture: a primary-sample step with probability `pss`, this
+    /// mixture's other mutations in their proportions with 1 - pss (`--fused-mix`).
+    pub fn fused(&self, pss: f32) -> Result<Self, MixError> {
+        if !(0.0..=1.0).contains(&pss) {
+            return Err(MixError(format!("--fused-mix {pss}: not in [0, 1]")));
+        }
+        let i = Mutation::PrimarySample.index();
+        let rest: f32 = (0..Mutation::COUNT)
+            .filter(|&k| k != i)
+            .map(|k| self.p[k])
+            .sum();
+        let mut out = *self;
+        for k in 0..Mutation::COUNT {
+            out.p[k] = if k == i {
+                pss
+            } else if rest > 0.0 {
+                self.p[k] / rest * (1.0 - pss)
+            } else {
+                0.0
+            };
+        }
+        out.normalised()
     }
 
     /// Pick a mutation with `u` in [0, 1).

@@ -4,7 +4,7 @@
 //! paths in proportion to its MIS-weighted contribution w_{s,t} C*_{s,t}, which together
 //! distribute the start path in proportion to f as the bootstrap grows.
 
-use super::state::{VeachPath, as_light_endpoint, normalized};
+use super::state::{VeachPath, join_subpaths, normalized};
 use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
 use crate::distribution::Distribution1D;
@@ -98,20 +98,7 @@ fn bdpt_sample(
                 continue;
             }
             if build == Some(out.len()) {
-                path.clear();
-                path.extend_from_slice(&scratch.light[..s]);
-                path.extend(scratch.cam[..t].iter().rev());
-                if let Some(z) = conn.sampled {
-                    let at = if z.kind == crate::path::VertexKind::Camera {
-                        s
-                    } else {
-                        0
-                    };
-                    path[at] = z;
-                }
-                if s == 0 {
-                    path[0] = as_light_endpoint(&path[0])?;
-                }
+                join_subpaths(&scratch.light, &scratch.cam, s, t, conn.sampled, path)?;
                 built = Some(v);
             }
             out.push(lum);

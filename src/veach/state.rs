@@ -310,6 +310,39 @@ fn fin(v: f64) -> f64 {
     if v.is_finite() && v > 0.0 { v } else { 0.0 }
 }
 
+/// The full path of BDPT strategy (s, t), light to camera, from its subpaths: y_0..y_{s-1}
+/// then z_{t-1}..z_0, with the endpoint the connection sampled afresh (s = 1: the light
+/// vertex; t = 1: the lens vertex, also when no camera subpath was walked) in place of the
+/// walk's, and for s = 0 the emitter the camera walk hit made a light endpoint. `None` when
+/// that vertex emits nothing or a subpath is too short.
+pub fn join_subpaths(
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    sampled: Option<Vertex>,
+    path: &mut Vec<Vertex>,
+) -> Option<()> {
+    path.clear();
+    path.extend_from_slice(light.get(..s)?);
+    // mmlt's t = 1 walks no camera subpath at all: its lens vertex is the sampled one.
+    path.extend(cam[..t.min(cam.len())].iter().rev());
+    if path.len() < s + t {
+        match sampled {
+            Some(z) if t == 1 && z.kind == VertexKind::Camera => path.push(z),
+            _ => return None,
+        }
+    }
+    if let Some(z) = sampled {
+        let at = if z.kind == VertexKind::Camera { s } else { 0 };
+        path[at] = z;
+    }
+    if s == 0 {
+        path[0] = as_light_endpoint(&path[0])?;
+    }
+    Some(())
+}
+
 /// The emitter endpoint y_0 made from a surface vertex that lies on an area light (an eye
 /// walk that ended on an emitter): the canonical form of x_0, whose factor is Le.
 pub fn as_light_endpoint(v: &Vertex) -> Option<Vertex> {

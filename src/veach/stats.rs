@@ -48,7 +48,7 @@ pub struct CheckStats {
     /// should be none.
     pub unchecked: u64,
     /// The same counts per mutation, in the order of [`Mutation::ALL`].
-    pub by_mutation: [MutationCheck; 5],
+    pub by_mutation: [MutationCheck; Mutation::COUNT],
 }
 
 /// One mutation's part of [`CheckStats`].
@@ -155,7 +155,7 @@ pub struct VeachStats {
 }
 
 impl VeachStats {
-    pub fn new(probabilities: [f32; 5]) -> Self {
+    pub fn new(probabilities: [f32; Mutation::COUNT]) -> Self {
         Self {
             mutations: Mutation::ALL
                 .iter()

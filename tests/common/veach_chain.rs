@@ -10,6 +10,7 @@ use mlt::scene::Scene;
 use mlt::veach::Outcome;
 use mlt::veach::lens_subpath::{LensCursor, LensPoints};
 use mlt::veach::local::{ChainRng, MutationContext, Replaced};
+use mlt::veach::pss::{PssScratch, PssStep};
 use mlt::veach::seed::{BootstrapSpec, PathBootstrap};
 use mlt::veach::state::VeachPath;
 use rand::SeedableRng;
@@ -28,6 +29,8 @@ pub struct Chain {
     pub eye: Vec<mlt::path::Vertex>,
     /// The raster points of lens subpath mutations proposed through the mixture.
     pub lens: LensCursor,
+    /// The primary-sample step's buffers (default step parameters).
+    pub pss: PssScratch,
     pub max_depth: u32,
 }
 
@@ -46,6 +49,7 @@ impl Chain {
                 chain: 0,
                 index: 0,
             },
+            pss: PssScratch::new(PssStep::default(), max_depth),
             max_depth,
         }
     }
@@ -61,6 +65,7 @@ impl Chain {
             pdfs: &mut self.pdfs,
             eye: &mut self.eye,
             lens: &mut self.lens,
+            pss: &mut self.pss,
             replaced: Replaced::default(),
             b_sample: None,
         }

@@ -183,6 +183,32 @@ fn f_over_t(
             };
             (w(ctx, &x.x), w(ctx, &y.x))
         }
+        // The primary-sample step's ratio F(y) / F(x), F = n_k w_s C*_s of the strategy it
+        // drew at x and the one it generated at y, from the path's densities and factors
+        // (`contribution_over_pdf`, which needs a delta-free path: others are unchecked).
+        Mutation::PrimarySample => {
+            let (sx, sy) = (ctx.pss.s_x, ctx.pss.s_y);
+            let f = |ctx: &mut MutationContext, p: &[Vertex], s: usize| {
+                if p.iter().any(is_delta) {
+                    return DVec3::NAN;
+                }
+                let margin = ctx.margin();
+                ctx.pdfs.rr = None;
+                path_pdfs(ctx.scene, p, ctx.pdfs);
+                let np = p.len();
+                let window = if np - s >= 2 {
+                    ctx.window.area_ratio
+                } else {
+                    1.0
+                } as f64;
+                let c = crate::path::contribution::contribution_over_pdf(
+                    ctx.scene, p, ctx.pdfs, s, margin,
+                );
+                let k = window * ctx.pdfs.weight(s) as f64 * np as f64;
+                DVec3::new(c.r as f64, c.g as f64, c.b as f64) * k
+            };
+            (f(ctx, &x.x, sx), f(ctx, &y.x, sy))
+        }
     }
 }
 
