@@ -24,7 +24,7 @@ use mlt::sampler::{Explicit, Stream};
 use mlt::scene::Scene;
 use mlt::veach::local::ChainRng;
 use mlt::veach::state::VeachPath;
-use mlt::veach::technique::{generate, invert};
+use mlt::veach::technique::{generate, invert, strategy_weights};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -71,17 +71,26 @@ struct Tally {
     round_trips: usize,
     /// Paths whose mmlt value was compared with the path-space one.
     compared: usize,
+    /// Preimages that made no path, or another strategy's (failed round trips).
+    lost_round_trips: usize,
+    /// Strategies of positive weight that remade their path, and the largest total weight
+    /// of those that did not, on one path.
+    weighted: usize,
+    lost_max: f32,
     /// (depth, s) pairs seen.
     strategies: std::collections::BTreeSet<(u32, usize)>,
 }
 
 /// Random primary samples at each depth of `depths`, `per_depth` each: every path mmlt
 /// makes is mapped back and forward again, and compared (see the module comment).
+/// With `strict`, every strategy of positive weight must remake the path (to 1e-4 of the
+/// weight); otherwise the largest lost weight is only reported.
 fn check(
     scene: &Scene,
     name: &str,
     depths: std::ops::RangeInclusive<u32>,
     per_depth: usize,
+    strict: bool,
 ) -> Tally {
     let margin = mlt::filter::Filter::new(scene.defaults.filter).radius;
     let window = RasterWindow::new(scene, margin);
@@ -93,12 +102,16 @@ fn check(
     let (mut u, mut u2) = (Explicit::new(), Explicit::new());
     let mut x = VeachPath::default();
     let mut path2 = Vec::new();
+    let mut weights = Vec::new();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x7EC4);
     let mut chain_rng = ChainRng(Xoshiro256PlusPlus::seed_from_u64(0x1A7));
     let mut tally = Tally {
         made: 0,
         round_trips: 0,
         compared: 0,
+        weighted: 0,
+        lost_max: 0.0,
+        lost_round_trips: 0,
         strategies: Default::default(),
     };
     let mut worst = 0.0f64;
@@ -144,11 +157,13 @@ fn check(
                 &mut path2,
             );
             assert_eq!(u2.overrun, 0, "{name}: the inverse fills every number read");
-            assert_eq!(
-                s2,
-                Some(s),
-                "{name}: depth {depth}: the preimage picks the strategy"
-            );
+            // A preimage that makes no path, or another strategy's, is a failed round trip
+            // (for example a ray from the environment's disk grazing an edge on its way back
+            // to x_1); they count against the 1 in 50 below.
+            if s2 != Some(s) {
+                tally.lost_round_trips += 1;
+                continue;
+            }
             let scale = |p: glam::Vec3| 1.0 + p.length();
             let moved =
                 x.x.iter()
@@ -162,6 +177,41 @@ fn check(
                 tally.round_trips += 1;
             }
             tally.strategies.insert((depth, s));
+            // The fused step draws the strategy by these weights: each one it can draw must
+            // be one mmlt makes this path with (a weight on a strategy that connects at a
+            // specular vertex, which no walk can, would bias the step), and they sum to one.
+            strategy_weights(scene, &x, &mut pdfs, &mut weights);
+            let total: f32 = weights.iter().sum();
+            assert!((total - 1.0).abs() < 1e-4, "{name}: weights {weights:?}");
+            // A strategy of negligible weight (2e-17: the camera walk hitting a light it
+            // reaches by rounding alone) may fail to remake the path; what fails must weigh
+            // under 1e-4 in all.
+            let mut lost = 0.0f32;
+            for (k, &wk) in weights.iter().enumerate() {
+                if wk > 0.0 {
+                    let remade = invert(scene, &window, &x, k, &mut u2, &mut chain_rng)
+                        && generate(
+                            scene,
+                            &window,
+                            depth,
+                            &mut u2,
+                            &mut scratch,
+                            &mut c,
+                            &mut out2,
+                            &mut path2,
+                        ) == Some(k);
+                    if remade {
+                        tally.weighted += 1;
+                    } else {
+                        lost += wk;
+                    }
+                }
+            }
+            tally.lost_max = tally.lost_max.max(lost);
+            assert!(
+                !strict || lost < 1e-4,
+                "{name}: depth {depth}: strategies of weight {lost} in all do not make the path: {weights:?}"
+            );
             if x.delta.iter().any(|&d| d) {
                 continue;
             }
@@ -188,8 +238,14 @@ fn check(
         tally.made
     );
     eprintln!(
-        "{name}: {} paths, {} round trips, {} compared (worst {worst:.1e}), strategies {:?}",
-        tally.made, tally.round_trips, tally.compared, tally.strategies
+        "{name}: {} paths, {} round trips ({} made no path or another strategy's), {} compared (worst {worst:.1e}), {} weighted strategies remade (largest weight lost on a path {:.1e}), strategies {:?}",
+        tally.made,
+        tally.round_trips,
+        tally.lost_round_trips,
+        tally.compared,
+        tally.weighted,
+        tally.lost_max,
+        tally.strategies
     );
     tally
 }
@@ -211,7 +267,7 @@ fn assert_all_strategies(t: &Tally, name: &str, depth: u32, skip: &[usize]) {
 #[test]
 fn diffuse_and_area_light_paths_map_both_ways() {
     let scene = load("cornell-box.toml");
-    let t = check(&scene, "cornell-box", 0..=4, 4000);
+    let t = check(&scene, "cornell-box", 0..=4, 4000, true);
     assert!(t.compared >= 300, "{}", t.compared);
     for d in 1..=4 {
         assert_all_strategies(&t, "cornell-box", d, &[]);
@@ -221,7 +277,7 @@ fn diffuse_and_area_light_paths_map_both_ways() {
 #[test]
 fn microfacet_paths_map_both_ways() {
     let scene = load("glossy.toml");
-    let t = check(&scene, "glossy", 1..=4, 2000);
+    let t = check(&scene, "glossy", 1..=4, 2000, false);
     assert!(t.compared >= 300, "{}", t.compared);
     assert_all_strategies(&t, "glossy", 2, &[]);
 }
@@ -231,7 +287,7 @@ fn microfacet_paths_map_both_ways() {
 #[test]
 fn specular_paths_map_both_ways() {
     let scene = load("caustic.toml");
-    let t = check(&scene, "caustic", 1..=5, 2000);
+    let t = check(&scene, "caustic", 1..=5, 2000, true);
     assert!(t.made >= 300, "{}", t.made);
 }
 
@@ -239,7 +295,7 @@ fn specular_paths_map_both_ways() {
 #[test]
 fn point_light_paths_map_both_ways() {
     let scene = scene_from_text("plane-point.toml", POINT_LIGHT_PLANE);
-    let t = check(&scene, "point light", 1..=1, 2000);
+    let t = check(&scene, "point light", 1..=1, 2000, true);
     assert!(t.compared >= 200, "{}", t.compared);
     assert_all_strategies(&t, "point light", 1, &[0]);
 }
@@ -249,8 +305,70 @@ fn point_light_paths_map_both_ways() {
 #[test]
 fn environment_and_thin_lens_paths_map_both_ways() {
     let scene = scene_from_text("cube-lens.toml", CUBE_LENS);
-    let t = check(&scene, "cube-lens", 0..=3, 4000);
+    let t = check(&scene, "cube-lens", 0..=3, 4000, false);
     assert!(t.compared >= 300, "{}", t.compared);
     assert_all_strategies(&t, "cube-lens", 1, &[]);
     assert_all_strategies(&t, "cube-lens", 2, &[]);
+}
+
+/// A mirror cube on a diffuse floor in a constant environment: E D S L paths (the sky seen
+/// off the mirror on the floor), whose strategies that would connect at the mirror must get
+/// no weight. Counted in area measure against the environment's solid angle, their weights
+/// would not be negligible here (about (p_env / 4 pi)^2), unlike with area lights at the
+/// canonical scale.
+const MIRROR_SKY: &str = r#"
+[camera]
+eye = [0.0, 2.0, 6.0]
+look_at = [0.0, 0.0, 0.0]
+fov = 35
+width = 32
+height = 24
+
+[materials.grey]
+type = "diffuse"
+reflectance = [0.6, 0.6, 0.6]
+
+[materials.chrome]
+type = "mirror"
+reflectance = [0.9, 0.9, 0.9]
+
+[[shape]]
+obj = "../tests/data/cube.obj"
+material = "chrome"
+transform = { rotate = [0, 1, 0, 30] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "grey"
+transform = { scale = 4.0, rotate = [1, 0, 0, -90], translate = [0.0, -1.0, 0.0] }
+
+[[light]]
+type = "environment"
+radiance = [1.0, 0.8, 0.5]
+"#;
+
+#[test]
+fn mirror_and_environment_paths_map_both_ways() {
+    let scene = scene_from_text("mirror-sky.toml", MIRROR_SKY);
+    let t = check(&scene, "mirror-sky", 1..=3, 4000, true);
+    assert!(t.made >= 1000, "{}", t.made);
+}
+
+/// Known failure (issue 17, open): on the glossy scene and the cube with the thin lens, some
+/// paths' light-tracing strategy (t = 1) has a power-heuristic weight from the path's
+/// densities (up to 0.14 on glossy, 0.004 on cube-lens) but mmlt's evaluation of its
+/// preimage gives no contribution, so the fused step, which draws that strategy by its
+/// weight and then rejects, over-weights those paths by 1 / (1 - lost weight). The
+/// non-strict runs above report the largest lost weight; this one asserts it away.
+#[test]
+#[ignore = "issue 17: t = 1 strategies of positive weight that mmlt does not remake"]
+fn every_weighted_strategy_remakes_its_path() {
+    check(&load("glossy.toml"), "glossy", 1..=4, 2000, true);
+    check(
+        &scene_from_text("cube-lens.toml", CUBE_LENS),
+        "cube-lens",
+        0..=3,
+        4000,
+        true,
+    );
 }

@@ -491,7 +491,7 @@ fn veach_matches_bdpt() {
     }
 }
 
-/// The fused chain (primary-sample steps with probability 0.5, the Veach mixture the rest)
+/// The fused chain (primary-sample steps with probability 0.2, the Veach mixture the rest)
 /// against BDPT on the Cornell box, every proposal's acceptance recomputed by `--check`:
 /// the primary-sample steps' F(y) / F(x) from the paths' densities and vertex factors, not
 /// through mmlt's evaluation.
@@ -507,10 +507,10 @@ fn fused_matches_bdpt() {
     let pss = v.check.unwrap().of(Mutation::PrimarySample);
     assert!(pss.checked > 1000, "{pss:?}");
     let m = &v.mutations[Mutation::PrimarySample.index()];
-    // The multi-chain perturbation (0.05 of the fused mix) never applies here and is
+    // The multi-chain perturbation (0.08 of the default fused mix) never applies here and is
     // switched off; the rest renormalise.
     assert!(
-        (m.probability - 0.5 / 0.95).abs() < 1e-6,
+        (m.probability - 0.2 / 0.92).abs() < 1e-6,
         "{}",
         m.probability
     );

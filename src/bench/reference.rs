@@ -463,16 +463,18 @@ pub fn describe(p: &Provenance) -> String {
             .map_or("an unknown amount".into(), |n| format!("{n:.2e}"))
     );
     if let Some(c) = &p.check {
+        // A provenance from before the halves' ratios were recorded has zeros there.
+        let halves = if c.halves_ratio[0] > 0.0 {
+            format!(
+                " (second half over first: reference {:.4}x, check {:.4}x)",
+                c.halves_ratio[0], c.halves_ratio[1]
+            )
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "; cross-checked by {} ({:.0} s): relMSE {:.2e} against it, of which the two modes' difference (beyond both noises) is {:.2e} +- {:.1e} (pixel spread), mean luminance {:.4}x (second half over first: reference {:.4}x, check {:.4}x)",
-            c.mode,
-            c.seconds,
-            c.relmse,
-            c.excess,
-            c.excess_se,
-            c.mean_ratio,
-            c.halves_ratio[0],
-            c.halves_ratio[1]
+            "; cross-checked by {} ({:.0} s): relMSE {:.2e} against it, of which the two modes' difference (beyond both noises) is {:.2e} +- {:.1e} (pixel spread), mean luminance {:.4}x{halves}",
+            c.mode, c.seconds, c.relmse, c.excess, c.excess_se, c.mean_ratio
         ));
         if let Some(t) = p.scale_to {
             s.push_str(&format!(

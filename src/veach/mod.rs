@@ -65,7 +65,7 @@ impl Default for VeachSettings {
             mutation_select: MutationSelect::default(),
             lens_points: LensPoints::default(),
             primary: pss::PssStep::default(),
-            fused_mix: 0.5,
+            fused_mix: 0.2,
             direct: DirectKind::Mlt,
             direct_spp: 16,
             check: cfg!(debug_assertions),

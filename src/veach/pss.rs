@@ -28,10 +28,9 @@ use super::local::MutationContext;
 use super::mutator::Mutator;
 use super::params::Mutation;
 use super::state::{VeachPath, normalized};
-use super::technique::{generate, invert};
+use super::technique::{generate, invert, strategy_weights};
 use crate::bdpt::BdptScratch;
 use crate::path::Vertex;
-use crate::path::contribution::path_pdfs;
 use crate::pssmlt::eval::Contributions;
 use crate::sampler::{Explicit, SmallStep};
 use crate::scene::Scene;
@@ -132,9 +131,7 @@ impl Mutator for PrimarySampleStep {
         let window = ctx.window;
         let pss = &mut *ctx.pss;
         // 1. The auxiliaries: the strategy by its weight at x, then the preimage.
-        ctx.pdfs.rr = None;
-        path_pdfs(scene, &x.x, ctx.pdfs);
-        ctx.pdfs.weights(&mut pss.weights);
+        strategy_weights(scene, x, ctx.pdfs, &mut pss.weights);
         let Some(s) = pick(&pss.weights, ctx.rng.uniform()) else {
             return Outcome::NotApplicable;
         };

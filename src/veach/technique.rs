@@ -25,6 +25,8 @@ use super::state::{VeachPath, join_subpaths};
 use crate::bdpt::BdptScratch;
 use crate::light::{Emission, LightPoint};
 use crate::metropolis::RasterWindow;
+use crate::path::contribution::path_pdfs;
+use crate::path::mis::PathPdfs;
 use crate::path::{Counters, Vertex, VertexKind, direction};
 use crate::pssmlt::eval::{Contributions, Target, evaluate, strategy_preimage};
 use crate::sampler::{Explicit, Stream};
@@ -104,6 +106,19 @@ fn push_bsdf(
     u.push(stream, p.uc.at(rng.uniform()));
     push2(u, stream, p.u.unwrap_or_else(|| uniform2(rng)));
     true
+}
+
+/// The power-heuristic weight w_s(x) of each strategy s of path `x` (fixed-length walks, as
+/// mmlt's), into `out`: the densities from the vertices ([`path_pdfs`]) with the path's own
+/// delta flags, so that no strategy connects at a specular vertex (`connect` cannot, and
+/// mmlt's own weights, from the walks' flags, exclude it). `pdfs` keeps the densities.
+pub fn strategy_weights(scene: &Scene, x: &VeachPath, pdfs: &mut PathPdfs, out: &mut Vec<f32>) {
+    pdfs.rr = None;
+    path_pdfs(scene, &x.x, pdfs);
+    for (d, &xd) in pdfs.delta.iter_mut().zip(&x.delta) {
+        *d = xd;
+    }
+    pdfs.weights(out);
 }
 
 /// u = T_s^{-1}(x): the primary sample with which mmlt's technique s (s light vertices,
