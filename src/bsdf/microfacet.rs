@@ -162,13 +162,7 @@ impl Microfacet {
 /// frame, undo the warp of the hidden half, and read the disk point's polar coordinates.
 /// `None` when `m` falls outside the visible projected disk (not visible from `v`).
 fn ggx_visible_unit_inverse(v: Vec3, m: Vec3) -> Option<Vec2> {
-    let len2 = v.x * v.x + v.y * v.y;
-    let t1 = if len2 > 0.0 {
-        Vec3::new(-v.y, v.x, 0.0) / len2.sqrt()
-    } else {
-        Vec3::X
-    };
-    let t2 = v.cross(t1);
+    let (t1, t2) = view_frame(v);
     let (p1, p2) = (m.dot(t1), m.dot(t2));
     // s >= 1/2 for v in the upper hemisphere, so the warp inverts.
     let s = 0.5 * (1.0 + v.z);
@@ -224,17 +218,23 @@ fn beckmann_visible_slopes_inverse(v: Vec3, sx: f32, sy: f32) -> Vec2 {
         .clamp(Vec2::ZERO, Vec2::splat(crate::sampling::ONE_MINUS_EPSILON))
 }
 
-/// Visible normal of the unit-roughness GGX (a hemisphere of normals projected onto the view
-/// plane), Heitz 2018, listing 1: sample the projected disk, warp its half hidden by the view
-/// direction, lift back to the hemisphere.
-fn ggx_visible_unit(v: Vec3, u: Vec2) -> Vec3 {
+/// The view frame of Heitz 2018's listing 1: t1 horizontal and perpendicular to `v`,
+/// t2 = v x t1 (any horizontal t1 at normal incidence).
+fn view_frame(v: Vec3) -> (Vec3, Vec3) {
     let len2 = v.x * v.x + v.y * v.y;
     let t1 = if len2 > 0.0 {
         Vec3::new(-v.y, v.x, 0.0) / len2.sqrt()
     } else {
         Vec3::X
     };
-    let t2 = v.cross(t1);
+    (t1, v.cross(t1))
+}
+
+/// Visible normal of the unit-roughness GGX (a hemisphere of normals projected onto the view
+/// plane), Heitz 2018, listing 1: sample the projected disk, warp its half hidden by the view
+/// direction, lift back to the hemisphere.
+fn ggx_visible_unit(v: Vec3, u: Vec2) -> Vec3 {
+    let (t1, t2) = view_frame(v);
     let r = u.x.sqrt();
     let phi = 2.0 * PI * u.y;
     let p1 = r * phi.cos();

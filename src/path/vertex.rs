@@ -145,6 +145,26 @@ impl Vertex {
         Self::light_endpoint(kind, lp.light, p, p_err, n, le / lp.pdf, lp.pdf)
     }
 
+    /// The inverse of [`Vertex::from_light_point`]: the emission a light endpoint stands for,
+    /// with density `pdf` (what the caller needs it to be); `None` for other vertices.
+    pub fn as_light_point(&self, pdf: f32) -> Option<LightPoint> {
+        let at = match self.kind {
+            VertexKind::AreaLight => Emission::Surface {
+                p: self.p,
+                p_err: self.p_err,
+                n: self.ng,
+            },
+            VertexKind::PointLight => Emission::Point { p: self.p },
+            VertexKind::Environment => Emission::Direction { w: self.ng },
+            _ => return None,
+        };
+        Some(LightPoint {
+            light: self.light,
+            at,
+            pdf,
+        })
+    }
+
     pub fn surface(scene: &Scene, hit: &SurfaceHit, beta: Rgb, pdf_fwd: f32) -> Self {
         Self {
             kind: VertexKind::Surface,

@@ -7,7 +7,6 @@
 use crate::bsdf::TransportMode;
 use crate::color::Rgb;
 use crate::geometry::Ray;
-use crate::light::{Emission, LightPoint};
 use crate::metropolis::RasterWindow;
 use crate::path::Counters;
 use crate::path::mis::PathPdfs;
@@ -101,20 +100,8 @@ impl MutationContext<'_> {
             return Some(Vertex::from_light_point(scene, &lp));
         };
         let ray = if last.is_light() {
-            let at = match last.kind {
-                VertexKind::AreaLight => Emission::Surface {
-                    p: last.p,
-                    p_err: last.p_err,
-                    n: last.ng,
-                },
-                VertexKind::PointLight => Emission::Point { p: last.p },
-                _ => Emission::Direction { w: last.ng },
-            };
-            let lp = LightPoint {
-                light: last.light,
-                at,
-                pdf: 1.0,
-            };
+            // Only the ray is used, not its throughput, so the density is a placeholder.
+            let lp = last.as_light_point(1.0)?;
             scene.lights.sample_le(&lp, self.rng.next_2d())?.0
         } else {
             let prev = &path[path.len() - 2];

@@ -23,35 +23,14 @@
 use super::local::ChainRng;
 use super::state::{VeachPath, join_subpaths};
 use crate::bdpt::BdptScratch;
-use crate::light::{Emission, LightPoint};
 use crate::metropolis::RasterWindow;
 use crate::path::contribution::path_pdfs;
 use crate::path::mis::PathPdfs;
-use crate::path::{Counters, Vertex, VertexKind, direction};
+use crate::path::{Counters, Vertex, direction};
 use crate::pssmlt::eval::{Contributions, Target, evaluate, strategy_preimage};
 use crate::sampler::{Explicit, Stream};
 use crate::scene::Scene;
 use glam::Vec2;
-
-/// A light endpoint as the emission [`crate::light::LightSet::sample`] returns for it (its
-/// density is not needed by the inverses).
-fn emission(v: &Vertex) -> Option<LightPoint> {
-    let at = match v.kind {
-        VertexKind::AreaLight => Emission::Surface {
-            p: v.p,
-            p_err: v.p_err,
-            n: v.ng,
-        },
-        VertexKind::PointLight => Emission::Point { p: v.p },
-        VertexKind::Environment => Emission::Direction { w: v.ng },
-        _ => return None,
-    };
-    Some(LightPoint {
-        light: v.light,
-        at,
-        pdf: 0.0,
-    })
-}
 
 fn uniform2(rng: &mut ChainRng) -> Vec2 {
     let x = rng.uniform();
@@ -72,7 +51,7 @@ fn push_light(
     v: &Vertex,
     rng: &mut ChainRng,
 ) -> bool {
-    let Some(lp) = emission(v) else {
+    let Some(lp) = v.as_light_point(0.0) else {
         return false;
     };
     let (choice, point) = scene.lights.sample_inverse(lp.light, &lp.at);
@@ -185,8 +164,9 @@ pub fn invert(
         if s == 1 {
             push2(u, Stream::Light, uniform2(rng));
         } else {
-            let Some(d) =
-                emission(&v[0]).and_then(|lp| scene.lights.sample_le_inverse(&lp, v[1].p))
+            let Some(d) = v[0]
+                .as_light_point(0.0)
+                .and_then(|lp| scene.lights.sample_le_inverse(&lp, v[1].p))
             else {
                 return false;
             };
