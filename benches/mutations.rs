@@ -237,6 +237,7 @@ fn skip_inapplicable(c: &mut Criterion) {
             keep_inapplicable: keep,
             ..Default::default()
         },
+        shard: None,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)

@@ -388,6 +388,7 @@ fn pt_samples(c: &mut Criterion) {
                 },
                 pssmlt: Default::default(),
                 veach: Default::default(),
+                shard: None,
             };
             let pool = pool(threads);
             if threads == 1 {

@@ -1,4 +1,4 @@
-//! The command line: `mlt render`, `mlt compare`, `mlt bench`, `mlt info`.
+//! The command line: `mlt render`, `mlt merge`, `mlt compare`, `mlt bench`, `mlt info`.
 //!
 //! Exit status: 0 done; 1 a failure while rendering (or `compare --max-relmse` exceeded);
 //! 2 bad input or usage; 130 after Ctrl-C (the image rendered so far is written first).
@@ -11,6 +11,7 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
+mod merge;
 mod render;
 pub use render::{snapshot_path, stats_path};
 
@@ -37,6 +38,9 @@ enum Command {
     /// Time against error: every scene in every mode, once per seed, snapshotted at each
     /// budget and compared with a reference; writes DIR/results.csv, plots and DIR/report.md.
     Bench(crate::bench::cli::BenchArgs),
+    /// Merge the shard files of `mlt render --shard K/N` into the image (and stats) of the
+    /// unsharded render, bit for bit.
+    Merge(merge::MergeArgs),
     /// Describe a scene: geometry, lights, materials, camera, defaults (max_depth counts
     /// bounces, path edges - 1; a Mitsuba max_depth counts edges and is converted).
     Info(InfoArgs),
@@ -153,6 +157,7 @@ pub fn main() -> i32 {
         Command::Compare(a) => compare(a),
         Command::Bench(a) => bench(a),
         Command::Info(a) => info(a),
+        Command::Merge(a) => merge::run(a),
     };
     match res {
         Ok(code) => code,

@@ -132,6 +132,33 @@ impl Film {
         }
     }
 
+    /// Every sum back to zero.
+    pub fn clear(&mut self) {
+        self.sum.fill(DVec3::ZERO);
+    }
+
+    /// The image of two films' sums added (same size), times `scale`.
+    pub fn image_of_sum(a: &Film, b: &Film, scale: f64) -> Vec<Rgb> {
+        a.sum
+            .iter()
+            .zip(&b.sum)
+            .map(|(x, y)| {
+                let c = (*x + *y) * scale;
+                Rgb::new(c.x as f32, c.y as f32, c.z as f32)
+            })
+            .collect()
+    }
+
+    /// The sums, row-major, as f64 triples (what a shard file stores).
+    pub fn sums(&self) -> &[DVec3] {
+        &self.sum
+    }
+
+    /// The sums to fill in place (a shard file's unit, read back).
+    pub fn sums_mut(&mut self) -> &mut [DVec3] {
+        &mut self.sum
+    }
+
     /// The image: the sums times `scale` (1 / samples per pixel).
     pub fn image(&self, scale: f32) -> Vec<Rgb> {
         self.image_f64(scale as f64)

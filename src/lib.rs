@@ -15,8 +15,9 @@
 //!   (bootstrap samples, chain groups, rounds, film scale, statistics);
 //! - [`render`]: the only place that names every mode; its settings and output;
 //! - above the library: [`stats`] (the stats file), [`info`], [`image_io`], [`app`] (what
-//!   the command lines share: scene loading, the render flags, the logger), [`bench`] (the
-//!   time-vs-error harness) and [`cli`].
+//!   the command lines share: scene loading, the render flags, the logger), [`shard`] (the
+//!   shard files of `--shard` and `mlt merge`), [`bench`] (the time-vs-error harness) and
+//!   [`cli`].
 //!
 //! Data flow: CLI -> [`render::RenderSettings`] -> scene load -> BVH -> algorithm -> film
 //! -> EXR / PFM / PNG + stats JSON.
@@ -49,6 +50,7 @@ pub mod render;
 pub mod sampler;
 pub mod sampling;
 pub mod scene;
+pub mod shard;
 pub mod stats;
 pub mod texture;
 pub mod veach;

@@ -8,12 +8,14 @@ use crate::veach::stats::VeachStats;
 use serde::Serialize;
 
 /// Everything a run reports about itself.
+/// (The settings as raw JSON keep their field order; shards and merges write them alike.)
 #[derive(Serialize)]
 pub struct RenderStats<'a> {
     pub mode: &'static str,
     pub scene: &'a str,
     pub command_line: String,
-    pub settings: &'a RenderSettings,
+    /// The settings as the image header records them (`mlt.settings`).
+    pub settings: Box<serde_json::value::RawValue>,
     pub width: u32,
     pub height: u32,
     pub threads: usize,
@@ -47,16 +49,36 @@ impl<'a> RenderStats<'a> {
         bvh_build_seconds: f64,
         wall_seconds: f64,
     ) -> Self {
+        let json = serde_json::value::to_raw_value(settings).expect("settings serialise");
+        Self::of(
+            scene,
+            (settings.mode.name(), settings.spp, json),
+            out,
+            threads,
+            [load_seconds, bvh_build_seconds, wall_seconds],
+        )
+    }
+
+    /// [`RenderStats::new`] from the mode's name, the requested spp and the settings as
+    /// JSON (what `mlt merge` has of them: a shard's header); `seconds`: load, BVH build,
+    /// wall.
+    pub fn of(
+        scene: &'a str,
+        (mode, spp_requested, settings): (&'static str, u32, Box<serde_json::value::RawValue>),
+        out: &'a RenderOutput,
+        threads: usize,
+        [load_seconds, bvh_build_seconds, wall_seconds]: [f64; 3],
+    ) -> Self {
         let rays = (out.counters.rays + out.counters.shadow_rays) as f64;
         Self {
-            mode: settings.mode.name(),
+            mode,
             scene,
             command_line: std::env::args().collect::<Vec<_>>().join(" "),
             settings,
             width: out.width,
             height: out.height,
             threads,
-            spp_requested: settings.spp,
+            spp_requested,
             spp_done: out.spp_done,
             counters: out.counters,
             nonfinite_discarded: out.counters.nonfinite,

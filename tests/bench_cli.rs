@@ -475,3 +475,79 @@ fn metropolis_references_are_scaled_to_the_check() {
     let (p, _) = run("bdpt");
     assert!(p["scale_to"].is_null(), "{p}");
 }
+
+/// A bench split into cells (`--count-cells`, `--cell I`, `--from-cells`, as the Slurm
+/// scripts run it): every cell writes its run, the report from the cells has every row an
+/// unsplit bench would have, and a missing cell or one of another bench is named (exit 2).
+#[test]
+fn bench_cells_run_apart_and_report_together() {
+    let d = temp_dir("bench-cells");
+    let reference = d.join("ref.exr");
+    let flat = vec![Rgb::splat(FURNACE as f32); 16 * 16];
+    write_exr(&reference, &Image::new(16, 16, flat), &[]).unwrap();
+    let f = furnace();
+    let r = format!("furnace={}", reference.display());
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "bench",
+            &f,
+            "--modes",
+            "pt,bdpt",
+            "--times",
+            "0.2,0.4",
+            "--seeds",
+            "2",
+            "--height",
+            "16",
+            "--reference",
+            &r,
+            "--out",
+            "out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |extra: &[&str]| {
+        let a = args(extra);
+        let a: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+        mlt(&a, &d)
+    };
+    let o = run(&["--count-cells"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout).trim(),
+        "4",
+        "1 scene x 2 seeds x 2 modes"
+    );
+    for i in 0..3 {
+        let o = run(&["--cell", &i.to_string()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let o = run(&["--from-cells"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cell 3 is missing"), "{}", stderr(&o));
+    let o = run(&["--cell", "4"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(run(&["--cell", "3"]).status.success());
+    let o = run(&["--from-cells"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(d.join("out/results.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 8, "4 cells x 2 budgets:\n{csv}");
+    let page = std::fs::read_to_string(d.join("out/report.html")).unwrap();
+    assert!(page.contains("furnace") && page.contains("bdpt"));
+    // Cells of another bench (other budgets) are not taken for this one's.
+    let mut other = args(&["--from-cells"]);
+    let t = other.iter().position(|a| a == "0.2,0.4").unwrap();
+    other[t] = "0.3,0.4".into();
+    let other: Vec<&str> = other.iter().map(|s| s.as_str()).collect();
+    let o = mlt(&other, &d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("belongs to another bench"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -199,6 +199,7 @@ impl RenderFlags {
                 },
                 fused_mix: self.fused_mix,
             },
+            shard: None,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The `mlt bench` command line: its arguments and their checks, turned into a
 //! [`BenchConfig`].
 
-use super::{BenchConfig, BenchError, ModeSpec, parse_modes};
+use super::{BenchConfig, BenchError, Cells, ModeSpec, parse_modes};
 use crate::app::load::parse_define;
 use crate::scene::toml::MAX_RESOLUTION;
 use clap::Args;
@@ -62,6 +62,20 @@ pub struct BenchArgs {
     /// Image height (alone: the width keeps the scene's aspect ratio).
     #[arg(long)]
     pub height: Option<u32>,
+    /// Run only cell I of the bench (one scene, mode and seed; numbered scene by scene,
+    /// seed by seed, mode by mode) and write it to OUT/cells/I/: a Slurm array task.
+    #[arg(long, conflicts_with_all = ["count_cells", "from_cells", "references_only"])]
+    pub cell: Option<usize>,
+    /// Print the number of cells (for `sbatch --array=0-(N-1)`) and stop.
+    #[arg(long, conflicts_with_all = ["from_cells", "references_only"])]
+    pub count_cells: bool,
+    /// Make (or find) the references in OUT and stop: the job that runs beside the cells.
+    #[arg(long, conflicts_with = "from_cells")]
+    pub references_only: bool,
+    /// Write the report from the cells in OUT/cells/ (every one must be there) instead of
+    /// running them.
+    #[arg(long)]
+    pub from_cells: bool,
 }
 
 /// One mode specification (`--reference-mode`, `--reference-check`).
@@ -126,6 +140,13 @@ pub fn run(a: BenchArgs) -> Result<(), BenchError> {
             .chain(std::env::args().skip(1))
             .collect::<Vec<_>>()
             .join(" "),
+        cells: match (a.cell, a.count_cells, a.references_only, a.from_cells) {
+            (Some(i), ..) => Cells::One(i),
+            (_, true, ..) => Cells::Count,
+            (_, _, true, _) => Cells::ReferencesOnly,
+            (.., true) => Cells::FromCells,
+            _ => Cells::All,
+        },
     };
     super::run(&cfg)
 }

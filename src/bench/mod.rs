@@ -15,6 +15,7 @@
 //! ([`html`]) shows it all with the images.
 
 pub mod cache;
+pub mod cells;
 pub mod cli;
 pub mod diagnostics;
 pub mod html;
@@ -60,7 +61,28 @@ pub struct BenchConfig {
     pub progress: bool,
     /// The command line, for the report.
     pub command_line: String,
+    /// The whole bench, or one part of a bench split into cells ([`cells`]).
+    pub cells: Cells,
 }
+
+/// Which part of a bench to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cells {
+    /// Everything: references, runs, report.
+    All,
+    /// `--count-cells`: print the number of cells and stop.
+    Count,
+    /// `--cell I`: run cell I alone and write it to `OUT/cells/I/`.
+    One(usize),
+    /// `--references-only`: make (or find) the references and stop.
+    ReferencesOnly,
+    /// `--from-cells`: the references, then every run read from `OUT/cells/`, and the
+    /// report.
+    FromCells,
+}
+
+/// One run's snapshots (with their images) and figures, or why it failed.
+type Outcome = Result<(Vec<Snapshot>, Diagnostics), String>;
 
 /// Why a bench stopped: bad input (exit 2) or a failure (exit 1).
 #[derive(Debug)]
@@ -245,6 +267,14 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
         .num_threads(cfg.threads)
         .build()
         .map_err(|e| BenchError::Failed(format!("cannot start threads: {e}")))?;
+    match cfg.cells {
+        Cells::Count => {
+            println!("{}", cells::count(&cfg, scenes.len()));
+            return Ok(());
+        }
+        Cells::One(i) => return run_cell(&cfg, &scenes, i, &pool),
+        _ => {}
+    }
     let max = *cfg.times.last().expect("validated");
     let (first, last) = (cfg.times[0], max);
     let bar = progress_bar(&cfg, total_runs(&cfg, scenes.len()));
@@ -275,16 +305,39 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
             images: Vec::new(),
             failures: Vec::new(),
         };
+        if cfg.cells == Cells::ReferencesOnly {
+            continue;
+        }
+        let bench = cells::fingerprint(&cfg);
+        let scene_index = results.len();
         // Seeds outside, modes inside: a drift of the machine's speed during the bench then
         // falls on every mode alike instead of on the modes that ran late.
         for seed in 0..cfg.seeds {
-            for spec in &cfg.modes {
+            for (mode_index, spec) in cfg.modes.iter().enumerate() {
                 bar.set_message(format!("{label} {} seed {seed}", spec.label()));
-                let s = spec.settings(&scene.defaults, seed, max, cfg.threads)?;
-                let out = pool
-                    .install(|| render::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times));
+                let outcome = if cfg.cells == Cells::FromCells {
+                    let i = (scene_index * cfg.seeds as usize + seed as usize) * cfg.modes.len()
+                        + mode_index;
+                    let (c, images) = cells::read(&cfg, &bench, i)?;
+                    match c.failure {
+                        Some(e) => Err(e),
+                        None => Ok((
+                            c.snapshots
+                                .into_iter()
+                                .zip(images)
+                                .map(|(s, img)| Snapshot {
+                                    pixels: img.pixels,
+                                    ..s
+                                })
+                                .collect(),
+                            c.diagnostics,
+                        )),
+                    }
+                } else {
+                    run_one(&cfg, scene, spec, seed, &pool)?
+                };
                 bar.inc(1);
-                let out = match out {
+                let (snapshots, diagnostics) = match outcome {
                     Ok(o) => o,
                     Err(e) => {
                         log::warn!("{label} {} seed {seed}: failed: {e}", spec.label());
@@ -292,12 +345,8 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
                         continue;
                     }
                 };
-                if out.interrupted {
-                    return Err(BenchError::Failed("interrupted".into()));
-                }
-                let diagnostics = diagnostics::of(&out);
                 let (w, h) = (res.width, res.height);
-                for snap in out.snapshots {
+                for snap in snapshots {
                     let img = Image::new(w, h, snap.pixels.clone());
                     let comparison = image_io::compare(&img, &res.reference.image)
                         .map_err(|e| BenchError::Failed(format!("{label}: {e}")))?;
@@ -340,6 +389,83 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
         results.push(res);
     }
     bar.finish_and_clear();
+    if cfg.cells == Cells::ReferencesOnly {
+        return Ok(());
+    }
     report::write_all(&cfg, &rows, &results).map_err(|e| BenchError::Failed(format!("{e:#}")))?;
     html::write(&cfg, &rows, &results).map_err(|e| BenchError::Failed(format!("{e:#}")))
+}
+
+/// One run of `spec` on `scene` with `seed`, snapshotted at every budget.
+fn run_one(
+    cfg: &BenchConfig,
+    scene: &Scene,
+    spec: &ModeSpec,
+    seed: u64,
+    pool: &rayon::ThreadPool,
+) -> Result<Outcome, BenchError> {
+    let max = *cfg.times.last().expect("validated");
+    let s = spec.settings(&scene.defaults, seed, max, cfg.threads)?;
+    let out = pool.install(|| render::render_with_snapshots(scene, &s, &|_, _| {}, &cfg.times));
+    let out = match out {
+        Ok(o) => o,
+        Err(e) => return Ok(Err(e)),
+    };
+    if out.interrupted {
+        return Err(BenchError::Failed("interrupted".into()));
+    }
+    let d = diagnostics::of(&out);
+    Ok(Ok((out.snapshots, d)))
+}
+
+/// `--cell I`: run cell I and write it to `OUT/cells/I/`.
+fn run_cell(
+    cfg: &BenchConfig,
+    scenes: &[(String, PathBuf, Scene)],
+    i: usize,
+    pool: &rayon::ThreadPool,
+) -> Result<(), BenchError> {
+    let n = cells::count(cfg, scenes.len());
+    if i >= n {
+        return Err(BenchError::Input(format!(
+            "--cell {i}: this bench has {n} cells, 0..={}",
+            n.saturating_sub(1)
+        )));
+    }
+    let c = cells::cell(cfg, i);
+    let (label, _, scene) = &scenes[c.scene];
+    let spec = &cfg.modes[c.mode];
+    let outcome = run_one(cfg, scene, spec, c.seed, pool)?;
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let (snapshots, diagnostics, failure) = match &outcome {
+        Ok((s, d)) => (s.clone(), d.clone(), None),
+        Err(e) => (Vec::new(), Vec::new(), Some(e.clone())),
+    };
+    let images: Vec<(usize, usize, &[crate::color::Rgb])> =
+        snapshots.iter().map(|s| (w, h, &s.pixels[..])).collect();
+    let file = cells::CellFile {
+        bench: cells::fingerprint(cfg),
+        index: i,
+        scene: label.clone(),
+        mode: spec.label(),
+        seed: c.seed,
+        snapshots: snapshots
+            .iter()
+            .map(|s| Snapshot {
+                pixels: Vec::new(),
+                ..s.clone()
+            })
+            .collect(),
+        diagnostics,
+        failure,
+    };
+    cells::write(cfg, &file, &images)?;
+    eprintln!(
+        "cell {i} of {n}: {label} {} seed {}: {} snapshots -> {}",
+        spec.label(),
+        c.seed,
+        file.snapshots.len(),
+        cfg.out.join("cells").join(i.to_string()).display()
+    );
+    Ok(())
 }

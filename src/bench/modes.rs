@@ -216,6 +216,7 @@ mod tests {
                     check: false,
                     ..Default::default()
                 },
+                shard: None,
             };
             let new = ModeSpec::plain(mode).settings(&d, 7, 2.5, 3).unwrap();
             assert_eq!(json(&new), json(&old), "{mode:?}");

@@ -4,11 +4,14 @@ use super::{Failure, input};
 use crate::app::flags::{self, RenderFlags};
 use crate::app::load::{load_with, parse_define};
 use crate::driver::INTERRUPTED;
+use crate::driver::units::{Shard, UNITS};
 use crate::image_io::{self, Image};
 use crate::render::RenderSettings;
 use crate::render::{self, RenderOutput};
 use crate::scene::Scene;
 use crate::scene::toml::MAX_RESOLUTION;
+use crate::shard::file::{self as shard_file, Header, Timing};
+use crate::shard::merge::shard_path;
 use crate::stats::RenderStats;
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -51,6 +54,15 @@ pub(super) struct RenderArgs {
     /// No progress bar, summary or warnings (errors are still printed).
     #[arg(long)]
     pub(super) quiet: bool,
+    /// Render shard K of N (0-based; N at most 16) of fixed work (--spp) and write it to
+    /// OUT.shardK (OUT: --output less its extension) for `mlt merge`, which makes the image
+    /// of the unsharded render bit for bit (docs/shards.md).
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<Shard>,
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    Shard::parse(s).map_err(|e| e.to_string())
 }
 
 /// `OUT.snapN.exr` for output `OUT.exr` and a snapshot at `budget` seconds.
@@ -89,6 +101,15 @@ pub(super) fn render(a: RenderArgs) -> Result<i32, Failure> {
     let (scene, settings) = prepare(&a)?;
     let load_seconds = wall.elapsed().as_secs_f64();
     let (out, threads) = run(&a, &scene, &settings)?;
+    if let Some(shard) = a.shard {
+        let timing = Timing {
+            load_seconds,
+            bvh_build_seconds: scene.bvh.build_time.as_secs_f64(),
+            render_seconds: out.render_seconds,
+            wall_seconds: wall.elapsed().as_secs_f64(),
+        };
+        return write_shard(&a, shard, &scene, &settings, out, threads, timing);
+    }
     write_images(&a, &scene, &settings, &out)?;
     let stats = RenderStats::new(
         &scene.name,
@@ -128,6 +149,11 @@ fn check_outputs(a: &RenderArgs) -> Result<(), Failure> {
         }
     }
     image_io::Format::of(&a.output).map_err(input)?;
+    if let Some(shard) = a.shard {
+        let p = shard_path(&a.output, shard.k);
+        return image_io::check_writable(&p)
+            .map_err(|e| input(format!("{}: cannot write output: {e}", p.display())));
+    }
     for p in std::iter::once(&a.output).chain(&a.png) {
         image_io::check_writable(p)
             .map_err(|e| input(format!("{}: cannot write output: {e}", p.display())))?;
@@ -148,6 +174,12 @@ fn prepare(a: &RenderArgs) -> Result<(Scene, RenderSettings), Failure> {
     let mut settings = flags.to_settings(&scene.defaults, scene.integrator);
     settings.bdpt.strategy_images = a.strategy_images.is_some();
     settings.metropolis.debug_images = a.debug_images.is_some();
+    settings.shard = a.shard;
+    if a.shard.is_some() && !a.snapshots.is_empty() {
+        return Err(input(
+            "--shard renders fixed work and cannot be combined with --snapshots",
+        ));
+    }
     settings.validate()?;
     Ok((scene, settings))
 }
@@ -182,7 +214,11 @@ fn run(
             render::render_with_snapshots(
                 scene,
                 settings,
-                &|done, _| bar.set_position(done as u64),
+                // A shard's total is its own share of the passes.
+                &|done, total| {
+                    bar.set_length(total as u64);
+                    bar.set_position(done as u64)
+                },
                 &a.snapshots,
             )
         })
@@ -210,20 +246,13 @@ fn write_images(
     }
     let (w, h) = (out.width as usize, out.height as usize);
     let image = Image::new(w, h, out.pixels.clone());
-    let attrs = vec![
-        (
-            "mlt.command_line".to_string(),
-            std::env::args().collect::<Vec<_>>().join(" "),
-        ),
-        ("mlt.mode".to_string(), settings.mode.name().to_string()),
-        ("mlt.seed".to_string(), settings.seed.to_string()),
-        ("mlt.spp".to_string(), out.spp_done.to_string()),
-        (
-            "mlt.settings".to_string(),
-            serde_json::to_string(settings).unwrap_or_default(),
-        ),
-        ("mlt.scene".to_string(), scene.name.clone()),
-    ];
+    let attrs = image_attrs(
+        settings.mode.name(),
+        settings.seed,
+        out.spp_done,
+        serde_json::to_string(settings).unwrap_or_default(),
+        &scene.name,
+    );
     image_io::write_image(&a.output, &image, &attrs).map_err(failed)?;
     if let Some(p) = &a.png {
         image_io::write_png(p, &image_io::to_srgb8(&image)).map_err(failed)?;
@@ -260,6 +289,92 @@ fn write_images(
         image_io::write_exr(&dir.join("visits.exr"), &visits, &attrs).map_err(failed)?;
     }
     Ok(())
+}
+
+/// The text fields of every image's EXR header: the command line, mode, seed, spp done,
+/// the settings as JSON and the scene.
+pub(super) fn image_attrs(
+    mode: &str,
+    seed: u64,
+    spp_done: u32,
+    settings: String,
+    scene: &str,
+) -> Vec<(String, String)> {
+    vec![
+        (
+            "mlt.command_line".to_string(),
+            std::env::args().collect::<Vec<_>>().join(" "),
+        ),
+        ("mlt.mode".to_string(), mode.to_string()),
+        ("mlt.seed".to_string(), seed.to_string()),
+        ("mlt.spp".to_string(), spp_done.to_string()),
+        ("mlt.settings".to_string(), settings),
+        ("mlt.scene".to_string(), scene.to_string()),
+    ]
+}
+
+/// `--shard`: write this shard's part to OUT.shardK (nothing after Ctrl-C: a part of a
+/// shard is no shard); 0, or 130 when interrupted.
+fn write_shard(
+    a: &RenderArgs,
+    shard: Shard,
+    scene: &Scene,
+    settings: &RenderSettings,
+    out: RenderOutput,
+    threads: usize,
+    timing: Timing,
+) -> Result<i32, Failure> {
+    let path = shard_path(&a.output, shard.k);
+    if out.interrupted {
+        eprintln!("interrupted: shard {}/{} not written", shard.k, shard.n);
+        return Ok(130);
+    }
+    let part = out
+        .shard
+        .ok_or_else(|| Failure::Render("the mode returned no shard part".into()))?;
+    let total_units = if settings.mode.is_metropolis() {
+        part.total_units
+    } else {
+        UNITS
+    };
+    let units = shard.units(total_units);
+    let (w, h) = (out.width, out.height);
+    let header = Header {
+        shard: shard.k,
+        shards: shard.n,
+        first_unit: units.start,
+        end_unit: units.end,
+        total_units,
+        mode: settings.mode.name().to_string(),
+        settings: serde_json::to_string(settings).expect("settings serialise"),
+        scene: scene.name.clone(),
+        scene_hash: shard_file::scene_hash(&scene.inputs, w, h),
+        width: w,
+        height: h,
+        commit: env!("MLT_COMMIT").to_string(),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        command_line: std::env::args().collect::<Vec<_>>().join(" "),
+        threads,
+        timing,
+        common: part.common,
+        tally: part.tally,
+        films: part.films.len(),
+    };
+    let films: Vec<&crate::film::Film> = part.films.iter().collect();
+    shard_file::write(&path, &header, &films).map_err(failed)?;
+    if !a.quiet {
+        eprintln!(
+            "{}: shard {}/{} (units {}..{} of {total_units}) in {:.2} s -> {}",
+            settings.mode.name(),
+            shard.k,
+            shard.n,
+            units.start,
+            units.end,
+            out.render_seconds,
+            path.display()
+        );
+    }
+    Ok(0)
 }
 
 /// The lines printed after a render (not under `--quiet`): work, time and speed; for MLT

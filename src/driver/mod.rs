@@ -4,6 +4,7 @@
 
 pub mod passes;
 pub mod snapshot;
+pub mod units;
 
 use crate::color::Rgb;
 use crate::filter::FilterKind;
@@ -33,6 +34,8 @@ pub struct Run {
     /// Maximum number of bounces (path edges - 1).
     pub max_depth: u32,
     pub filter: FilterKind,
+    /// `--shard K/N`: render only this shard's units (`driver::units`).
+    pub shard: Option<units::Shard>,
 }
 
 /// What a driver produced; the top-level `render` adds the image size, the statistics and the
@@ -47,4 +50,10 @@ pub struct Rendered {
     /// Seconds from the start of rendering (scene already loaded).
     pub render_seconds: f64,
     pub interrupted: bool,
+    /// A shard's unit films (pass blocks), in unit order; empty unless sharded (then
+    /// `pixels` is empty too).
+    pub units: Vec<crate::film::Film>,
+    /// The f64 film sums the image was made from (unsharded; what `mlt merge` must
+    /// reproduce bit for bit, which the tests check below the f32 image).
+    pub sums: Vec<crate::film::Film>,
 }

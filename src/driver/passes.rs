@@ -4,8 +4,14 @@
 //! parallel and the results are merged pass by pass in tile order, so the image depends on
 //! the seed and the sample count only, never on the thread count. `--time` and Ctrl-C stop between passes (a pass
 //! interrupted by Ctrl-C is discarded), so every pixel has the same number of samples.
+//!
+//! The passes fall into [`UNITS`] blocks ([`block_start`]), each summed in a film of its own
+//! from zero and added to the total when it ends: the order of every f64 addition is then
+//! fixed by the blocks, so a shard that renders some of them (`--shard`) and keeps their
+//! films apart merges into exactly this image (`mlt merge`).
 
 use super::snapshot::{SnapshotPlan, State};
+use super::units::{UNITS, block_start, unit_range};
 use super::{Progress, Rendered, Run, interrupted};
 use crate::color::Rgb;
 use crate::film::{Film, Splat, Tile, tiles};
@@ -22,11 +28,11 @@ const TILE_SIZE: u32 = 16;
 const MAX_BATCH: u32 = 8;
 
 /// How many passes the next parallel region renders, `done` passes and `elapsed` seconds
-/// in: with fixed work up to [`MAX_BATCH`]; with `--time`, one pass first, then as many as
-/// fit before the budget at the speed so far (up to [`MAX_BATCH`]), 0 when none does. The
-/// image never depends on it (passes merge in order), only when `--time` stops does.
-fn passes_in_batch(run: &Run, done: u32, elapsed: f64) -> u32 {
-    let left = run.spp - done;
+/// in with `left` to go: with fixed work up to [`MAX_BATCH`]; with `--time`, one pass
+/// first, then as many as fit before the budget at the speed so far (up to [`MAX_BATCH`]),
+/// 0 when none does. The image never depends on it (passes merge in order), only when
+/// `--time` stops does.
+fn passes_in_batch(run: &Run, done: u32, left: u32, elapsed: f64) -> u32 {
     match run.time {
         None => left.min(MAX_BATCH),
         Some(_) if done == 0 => 1,
@@ -116,16 +122,28 @@ where
     let start = Instant::now();
     let (w, h) = (scene.camera.width, scene.camera.height);
     let filter = Filter::new(run.filter);
-    let mut film = Film::new(w, h, filter.clone());
+    let mut total = Film::new(w, h, filter.clone());
+    let mut block = Blocks {
+        film: Film::new(w, h, filter.clone()),
+        units: unit_range(run.shard, UNITS),
+        next: 0,
+        sharded: run.shard.is_some(),
+        kept: Vec::new(),
+    };
+    block.next = block.units.start;
     let mut layer_films: Vec<Film> = (0..layers)
         .map(|_| Film::new(w, h, filter.clone()))
         .collect();
     let tile_list = tiles(w, h, TILE_SIZE);
     let mut counters = Counters::default();
-    let mut done = 0u32;
+    let first = block_start(block.units.start, run.spp);
+    let last = block_start(block.units.end, run.spp);
+    let mut done = first;
     let mut was_interrupted = false;
-    while done < run.spp {
-        let batch = passes_in_batch(run, done, start.elapsed().as_secs_f64());
+    block.end_passed(&mut total, done, run.spp);
+    while done < last {
+        let elapsed = start.elapsed().as_secs_f64();
+        let batch = passes_in_batch(run, done - first, last - done, elapsed);
         if batch == 0 {
             break;
         }
@@ -152,10 +170,10 @@ where
             }
             for (t, r) in tile_list.iter().zip(pass) {
                 let r = r.expect("checked above");
-                film.add_tile(t, &r.pixels);
+                block.film.add_tile(t, &r.pixels);
                 for rec in r.splats {
                     let target = if rec.layer == 0 {
-                        &mut film
+                        &mut block.film
                     } else {
                         &mut layer_films[rec.layer as usize - 1]
                     };
@@ -167,9 +185,10 @@ where
                 counters.add(&r.counters);
             }
             done += 1;
-            progress(done, run.spp);
+            block.end_passed(&mut total, done, run.spp);
+            progress(done - first, last - first);
             plan.at_boundary(start.elapsed().as_secs_f64(), || State {
-                pixels: film.image(1.0 / done as f32),
+                pixels: Film::image_of_sum(&total, &block.film, 1.0 / done as f64),
                 samples: counters.samples,
                 rays: counters.rays,
                 shadow_rays: counters.shadow_rays,
@@ -180,13 +199,56 @@ where
             break;
         }
     }
+    // A block cut short by `--time` or Ctrl-C (never in a shard: its work is fixed).
+    if !block.sharded && block.next < block.units.end {
+        total.add_film(&block.film);
+    }
+    let done = done - first;
     let scale = if done > 0 { 1.0 / done as f32 } else { 0.0 };
+    let pixels = if block.sharded {
+        Vec::new()
+    } else {
+        total.image(scale)
+    };
     Rendered {
-        pixels: film.image(scale),
+        pixels,
         layers: layer_films.iter().map(|f| f.image(scale)).collect(),
         counters,
         spp_done: done,
         render_seconds: start.elapsed().as_secs_f64(),
         interrupted: was_interrupted,
+        sums: if block.sharded {
+            Vec::new()
+        } else {
+            vec![total]
+        },
+        units: block.kept,
+    }
+}
+
+/// The pass blocks of a render: the film of the block being rendered, the range of blocks
+/// this render makes, the next block to end, and (in a shard) the films of the ended ones.
+struct Blocks {
+    film: Film,
+    units: std::ops::Range<usize>,
+    next: usize,
+    sharded: bool,
+    kept: Vec<Film>,
+}
+
+impl Blocks {
+    /// End every block whose passes are all done (`done` of `spp`), empty ones included:
+    /// added to `total` in order, or kept apart in a shard.
+    fn end_passed(&mut self, total: &mut Film, done: u32, spp: u32) {
+        while self.next < self.units.end && block_start(self.next + 1, spp) <= done {
+            if self.sharded {
+                let fresh = Film::new(self.film.width, self.film.height, self.film.filter.clone());
+                self.kept.push(std::mem::replace(&mut self.film, fresh));
+            } else {
+                total.add_film(&self.film);
+                self.film.clear();
+            }
+            self.next += 1;
+        }
     }
 }

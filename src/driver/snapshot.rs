@@ -9,7 +9,7 @@ use crate::color::Rgb;
 use serde::Serialize;
 
 /// The render as it stood at one budget.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct Snapshot {
     /// The budget this snapshot answers, in seconds from the start of rendering.
     pub budget: f64,

@@ -32,7 +32,7 @@ use std::time::Instant;
 
 /// Number of chain groups (films merged in order): fixed, so results do not depend on the
 /// thread count.
-pub const GROUPS: usize = 16;
+pub const GROUPS: usize = crate::driver::units::UNITS;
 /// Image regions (per side) for the batch-means effective sample size.
 pub const REGIONS: usize = 8;
 
@@ -198,5 +198,7 @@ pub fn rendered(
         spp_done: (mutations / (w as u64 * h as u64)) as u32,
         render_seconds: start.elapsed().as_secs_f64(),
         interrupted,
+        units: Vec::new(),
+        sums: Vec::new(),
     }
 }

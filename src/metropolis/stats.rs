@@ -14,7 +14,7 @@ pub struct DebugImages {
 }
 
 /// Per-depth figures of MMLT (or the single target of PSSMLT, depth = max depth).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct TargetStats {
     pub depth: u32,
     /// b_k and its standard error refined by the large steps of the depth's chains (what the
@@ -40,7 +40,7 @@ pub struct TargetStats {
 }
 
 /// What an MLT run reports (added to the stats file).
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct MltStats {
     pub chains: usize,
     pub bootstrap_samples: usize,

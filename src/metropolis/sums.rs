@@ -40,7 +40,7 @@ pub fn sample_all<S>(
 
 /// Running sums of independent samples of b (large steps, whole-path regenerations): their
 /// mean and its standard error without keeping the samples.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SampleSums {
     pub sum: f64,
     pub sq: f64,

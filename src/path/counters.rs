@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 /// Event counters kept per tile (or chain group) and summed in tile order.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Counters {
     /// Closest-hit rays.
     pub rays: u64,

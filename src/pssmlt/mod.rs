@@ -13,18 +13,19 @@
 pub mod bootstrap;
 mod chain;
 pub mod eval;
-mod refined;
+pub mod finish;
+pub mod refined;
 
 use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
 use crate::driver::snapshot::{SnapshotPlan, State};
+use crate::driver::units::unit_range;
 use crate::driver::{Progress, Rendered, Run};
 use crate::film::Film;
 use crate::filter::Filter;
 use crate::metropolis::{
     DebugImages, GROUPS, MetropolisSettings, MltStats, REGIONS, RasterWindow, SampleSums,
-    TargetStats, effective_sample_size, mutation_scale, mutations_per_chain, rendered, round_state,
-    run_rounds,
+    mutation_scale, mutations_per_chain, rendered, round_state, run_rounds,
 };
 use crate::path::Counters;
 use crate::sampler::{PrimarySample, SmallStep, hash_u64, to_unit_f32};
@@ -32,6 +33,7 @@ use crate::scene::Scene;
 use bootstrap::{Bootstrap, PlaceStrategy};
 use chain::{Chain, Group};
 use eval::{Contributions, Target, evaluate};
+use finish::{BootFigures, Common, GroupTally, RefineSettings};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
@@ -124,6 +126,9 @@ pub struct Output {
     pub rendered: Rendered,
     pub stats: MltStats,
     pub debug: Option<DebugImages>,
+    /// `--shard`: the figures every shard shares, this shard's groups' tallies (their
+    /// films are `rendered.units`) and the render's number of groups.
+    pub shard: Option<(Common, Vec<GroupTally>, usize)>,
 }
 
 /// The fixed inputs of one render.
@@ -178,6 +183,14 @@ pub fn render(
     warn_about(&stats);
 
     let per_chain = mutations_per_chain(run, setup.wh, total_chains);
+    let boot_figures: Vec<BootFigures> = boots.iter().map(BootFigures::of).collect();
+    let refine = RefineSettings {
+        large_step: ps.large_step as f64,
+        kelemen_weights: ps.kelemen_weights,
+        bootstrap_weight: ps.bootstrap_weight,
+    };
+    // A shard runs its own groups; the others keep their start states and no film.
+    let mine = unit_range(run.shard, groups.len());
     let (done, was_interrupted) = run_rounds(
         per_chain,
         run,
@@ -185,46 +198,81 @@ pub fn render(
         progress,
         &mut groups,
         |groups, its| {
-            groups
+            groups[mine.clone()]
                 .par_iter_mut()
                 .for_each(|g| g.run(scene, &targets, &setup.window, its, ps, run.max_depth))
         },
         |groups, done| {
             plan.at_boundary(start.elapsed().as_secs_f64(), || {
-                snapshot_state(&setup, &boots, groups, &counters, done, total_chains)
+                snapshot_state(
+                    &setup,
+                    &boot_figures,
+                    &refine,
+                    groups,
+                    &counters,
+                    done,
+                    total_chains,
+                )
             })
         },
     );
 
-    let mutations = done * total_chains as u64;
-    let refined = Refined::new(&boots, &groups, ps, mutations);
-    chain_stats(&mut stats, &groups, &alloc, done, &mut counters);
-    refined_stats(
-        &mut stats,
-        &boots,
-        &groups,
-        &alloc,
-        &distinct_starts,
-        &refined,
+    let bootstrap_seconds = std::mem::take(&mut stats.bootstrap_seconds);
+    let common = Common {
+        boots: boot_figures,
+        distinct: distinct_starts,
+        stats,
+        counters,
         done,
-    );
-    let (pixels, layers, debug) = images(&setup, &groups, &refined, targets.len(), done);
-    Ok(Output {
-        rendered: rendered(
-            pixels,
-            layers,
+        refine,
+        alloc,
+    };
+    let tallies: Vec<GroupTally> = groups.iter().map(GroupTally::of).collect();
+    if run.shard.is_some() {
+        let total_units = groups.len();
+        let films = groups.drain(mine.clone()).map(|g| g.film).collect();
+        let mut rendered = rendered(
+            Vec::new(),
+            Vec::new(),
             counters,
-            mutations,
+            0,
             setup.wh,
             start,
             was_interrupted,
-        ),
+        );
+        rendered.units = films;
+        let mut stats = common.stats.clone();
+        stats.bootstrap_seconds = bootstrap_seconds;
+        return Ok(Output {
+            rendered,
+            stats,
+            debug: None,
+            shard: Some((common, tallies[mine].to_vec(), total_units)),
+        });
+    }
+    let (refined, mut stats, counters) = finish::finish(&common, &tallies);
+    stats.bootstrap_seconds = bootstrap_seconds;
+    let (sum, layers, debug) = images(&setup, &groups, &refined, targets.len(), done);
+    let scale = mutation_scale(setup.wh.0, setup.wh.1, done) as f64;
+    let mut rendered = rendered(
+        sum.image_f64(scale),
+        layers,
+        counters,
+        stats.mutations,
+        setup.wh,
+        start,
+        was_interrupted,
+    );
+    rendered.sums = vec![sum];
+    Ok(Output {
+        rendered,
         stats,
         debug,
+        shard: None,
     })
 }
 
-/// The image (every group's film times its target's b_k, in group order), the batches of
+/// The image's film sums (every group's film times its target's b_k, in group order), the batches of
 /// `keep_groups` and the `--debug-images`, after `done` mutations per chain.
 fn images(
     setup: &Setup,
@@ -232,9 +280,9 @@ fn images(
     refined: &Refined,
     n_targets: usize,
     done: u64,
-) -> (Vec<Rgb>, Vec<Vec<Rgb>>, Option<DebugImages>) {
+) -> (Film, Vec<Vec<Rgb>>, Option<DebugImages>) {
     let scale = mutation_scale(setup.wh.0, setup.wh.1, done) as f64;
-    let pixels = merged(groups, &refined.units, setup, None).image_f64(scale);
+    let sum = merged(groups, &refined.units, setup, None);
     let layers = if setup.ms.keep_groups {
         // Batch j: the j-th group of every target (each has GROUPS), a full estimate.
         (0..GROUPS)
@@ -256,7 +304,7 @@ fn images(
             done * chains as u64,
         )
     });
-    (pixels, layers, debug)
+    (sum, layers, debug)
 }
 
 /// What the bootstrap and the chains' start found wrong.
@@ -468,107 +516,18 @@ fn start_chains(
 /// far).
 fn snapshot_state(
     setup: &Setup,
-    boots: &[Bootstrap],
+    boots: &[BootFigures],
+    refine: &RefineSettings,
     groups: &[Group],
     counters: &Counters,
     done: u64,
     total_chains: usize,
 ) -> State {
-    let units = Refined::new(boots, groups, setup.ps, done * total_chains as u64).units;
+    let tallies: Vec<GroupTally> = groups.iter().map(GroupTally::of).collect();
+    let units = Refined::new(boots, &tallies, refine, done * total_chains as u64).units;
     let film = merged(groups, &units, setup, None);
     let pixels = film.image_f64(mutation_scale(setup.wh.0, setup.wh.1, done) as f64);
     round_state(pixels, counters, groups, done)
-}
-
-/// The groups' step counts, acceptance and batch-means ESS into `stats`; their counters
-/// into `counters`.
-fn chain_stats(
-    stats: &mut MltStats,
-    groups: &[Group],
-    alloc: &[usize],
-    done: u64,
-    counters: &mut Counters,
-) {
-    let mut rs = vec![0.0f64; REGIONS * REGIONS];
-    let mut rq = vec![0.0f64; REGIONS * REGIONS];
-    let mut region_groups: Vec<(Vec<f64>, u64)> = Vec::new();
-    // The batch-means ESS over the groups of the target with the most chains (exchangeable
-    // batches; for pssmlt, every group).
-    let ess_target = (0..alloc.len()).max_by_key(|&i| (alloc[i], usize::MAX - i));
-    for g in groups {
-        counters.add(&g.counters);
-        stats.small_steps += g.small.0;
-        stats.small_accepted += g.small.1;
-        stats.large_steps += g.large.0;
-        stats.large_accepted += g.large.1;
-        if Some(g.target) == ess_target {
-            for k in 0..rs.len() {
-                rs[k] += g.region_sum[k];
-                rq[k] += g.region_sq[k];
-            }
-            region_groups.push((g.region_sum.clone(), g.chains.len() as u64 * done));
-        }
-    }
-    let ess_mutations = ess_target.map_or(0, |t| alloc[t] as u64 * done);
-    let total_chains: usize = alloc.iter().sum();
-    stats.mutations = done * total_chains as u64;
-    stats.mutations_per_chain = done;
-    stats.acceptance_small = stats.small_accepted as f64 / stats.small_steps.max(1) as f64;
-    stats.acceptance_large = stats.large_accepted as f64 / stats.large_steps.max(1) as f64;
-    let steps = stats.small_steps + stats.large_steps;
-    stats.acceptance = (stats.small_accepted + stats.large_accepted) as f64 / steps.max(1) as f64;
-    stats.effective_sample_size = effective_sample_size(&rs, &rq, &region_groups, ess_mutations);
-}
-
-/// b and b_k as refined by the large steps into `stats` (the bootstrap's kept beside them),
-/// with the per-target figures.
-#[allow(clippy::too_many_arguments)]
-fn refined_stats(
-    stats: &mut MltStats,
-    boots: &[Bootstrap],
-    groups: &[Group],
-    alloc: &[usize],
-    distinct: &[usize],
-    refined: &Refined,
-    done: u64,
-) {
-    stats.b_bootstrap = stats.b;
-    stats.b_se_bootstrap = stats.b_se;
-    stats.b = refined.b.iter().sum();
-    stats.b_se = refined.b_se.iter().map(|s| s * s).sum::<f64>().sqrt();
-    stats.b_samples = refined.samples.iter().sum();
-    let mut acc = vec![[0u64; 6]; boots.len()];
-    for g in groups {
-        let a = &mut acc[g.target];
-        a[0] += g.small.0;
-        a[1] += g.small.1;
-        a[2] += g.large.0;
-        a[3] += g.large.1;
-        a[4] += g.strategy_change.0;
-        a[5] += g.strategy_change.1;
-    }
-    let ratio = |a: u64, n: u64| a as f64 / n.max(1) as f64;
-    stats.targets = boots
-        .iter()
-        .zip(alloc)
-        .enumerate()
-        .map(|(i, (bt, &n))| TargetStats {
-            acceptance_small: ratio(acc[i][1], acc[i][0]),
-            acceptance_large: ratio(acc[i][3], acc[i][2]),
-            strategy_changes: acc[i][4],
-            acceptance_strategy_change: ratio(acc[i][5], acc[i][4]),
-            start_candidates: bt.f.iter().filter(|&&f| f > 0.0).count(),
-            distinct_starts: distinct[i],
-            depth: bt.target.depth(),
-            b: refined.b[i],
-            b_se: refined.b_se[i],
-            b_bootstrap: bt.b,
-            b_se_bootstrap: bt.b_se,
-            b_samples: refined.samples[i],
-            chains: n,
-            mutations: n as u64 * done,
-        })
-        .collect();
 }
 
 /// `--debug-images`: per-target films merged in group order; visits per pixel relative to
@@ -623,6 +582,27 @@ fn merged(groups: &[Group], units: &[f64], setup: &Setup, batch: Option<usize>) 
         }
     }
     film
+}
+
+/// The film sums of a merge: the groups' films, read in group order by `next_film`, added
+/// as [`merged`] adds them.
+pub fn merge_sum(
+    groups: &[GroupTally],
+    units: &[f64],
+    (w, h): (u32, u32),
+    next_film: &mut dyn FnMut(&mut Film) -> anyhow::Result<()>,
+) -> anyhow::Result<Film> {
+    let mut sum = Film::new(
+        w,
+        h,
+        crate::filter::Filter::new(crate::filter::FilterKind::Box),
+    );
+    let mut film = sum.clone();
+    for g in groups {
+        next_film(&mut film)?;
+        finish::add_group(&mut sum, g, &film, units);
+    }
+    Ok(sum)
 }
 
 /// The chain groups as (target, chains): each target's chains in groups of their own, about

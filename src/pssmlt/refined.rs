@@ -1,8 +1,6 @@
 //! b_k refined by the large steps.
 
-use super::PssmltSettings;
-use super::bootstrap::Bootstrap;
-use super::chain::Group;
+use super::finish::{BootFigures, GroupTally, RefineSettings};
 use crate::metropolis::SampleSums;
 
 /// b_k refined by the large steps (Kelemen 2002 sec. 4; Tungsten's MMLT refines its
@@ -28,13 +26,18 @@ pub struct Refined {
 }
 
 impl Refined {
-    pub fn new(boots: &[Bootstrap], groups: &[Group], ps: &PssmltSettings, mutations: u64) -> Self {
+    pub fn new(
+        boots: &[BootFigures],
+        groups: &[GroupTally],
+        ps: &RefineSettings,
+        mutations: u64,
+    ) -> Self {
         let kelemen = ps.kelemen_weights;
         let mut large = vec![SampleSums::default(); boots.len()];
         for g in groups {
             large[g.target].merge(&g.large_f);
         }
-        let share = ps.large_step as f64 * mutations as f64 / boots.len().max(1) as f64;
+        let share = ps.large_step * mutations as f64 / boots.len().max(1) as f64;
         let mut r = Refined {
             b: Vec::new(),
             b_se: Vec::new(),

@@ -2,6 +2,7 @@
 //! [`render`], which hands a scene to the mode's algorithm and gathers what it returns
 //! into a [`RenderOutput`].
 
+pub mod merge;
 mod settings;
 
 pub use settings::{MAX_DEPTH, Mode, RenderSettings, UNBOUNDED_SPP};
@@ -37,6 +38,24 @@ pub struct RenderOutput {
     pub interrupted: bool,
     /// `--snapshots`: the image at each budget (empty without).
     pub snapshots: Vec<Snapshot>,
+    /// `--shard`: this shard's part (then `pixels` is empty).
+    pub shard: Option<ShardPart>,
+    /// The driver's unit films (a shard's; moved into `shard`).
+    units: Vec<crate::film::Film>,
+    /// The f64 film sums the image was made from: pt, bdpt and pssmlt one; veach the
+    /// chains' and (with a direct pass) the direct pass's. Tests compare merges with them.
+    pub sums: Vec<crate::film::Film>,
+}
+
+/// A shard's part of a render, as its shard file keeps it (`OUT.shardK`, docs/shards.md): the
+/// mode's figures every shard computes alike (`common`), those of this shard's units
+/// (`tally`), and the units' films in unit order.
+pub struct ShardPart {
+    /// The render's units: its chain groups (Metropolis modes) or pass blocks.
+    pub total_units: usize,
+    pub common: serde_json::Value,
+    pub tally: serde_json::Value,
+    pub films: Vec<crate::film::Film>,
 }
 
 /// Render `scene` with `settings` on the current rayon pool; `progress(done, total)` is called
@@ -81,16 +100,24 @@ fn render_mode(
 ) -> Result<RenderOutput, String> {
     let run = settings.run();
     let (ms, ps) = (&settings.metropolis, &settings.pssmlt);
-    let output = |rendered| output(scene, rendered, None, None, None);
     Ok(match settings.mode {
-        Mode::Pt => output(crate::pt::render(scene, &run, progress, plan)),
-        Mode::Bdpt => output(crate::bdpt::render(
-            scene,
-            &run,
-            &settings.bdpt,
-            progress,
-            plan,
-        )),
+        Mode::Pt | Mode::Bdpt => {
+            let r = if settings.mode == Mode::Pt {
+                crate::pt::render(scene, &run, progress, plan)
+            } else {
+                crate::bdpt::render(scene, &run, &settings.bdpt, progress, plan)
+            };
+            let part = run.shard.map(|_| ShardPart {
+                total_units: crate::driver::units::UNITS,
+                common: json(&merge::PassCommon { spp: run.spp }),
+                tally: json(&merge::PassTally {
+                    counters: r.counters,
+                    passes: r.spp_done,
+                }),
+                films: Vec::new(),
+            });
+            with_part(output(scene, r, None, None, None), part)
+        }
         Mode::Pssmlt | Mode::Mmlt => {
             let variant = if settings.mode == Mode::Mmlt {
                 Variant::Multiplexed
@@ -98,25 +125,63 @@ fn render_mode(
                 Variant::Kelemen
             };
             let o = crate::pssmlt::render(scene, &run, ms, ps, variant, progress, plan)?;
-            self::output(scene, o.rendered, Some(o.stats), None, o.debug)
+            let part = o.shard.map(|(common, groups, total_units)| ShardPart {
+                total_units,
+                common: json(&common),
+                tally: json(&groups),
+                films: Vec::new(),
+            });
+            with_part(
+                output(scene, o.rendered, Some(o.stats), None, o.debug),
+                part,
+            )
         }
-        Mode::Veach => {
-            let o = crate::veach::render(scene, &run, ms, &settings.veach, progress, plan)?;
-            self::output(scene, o.rendered, Some(o.stats), Some(o.veach), o.debug)
-        }
-        Mode::Fused => {
+        Mode::Veach | Mode::Fused => {
             let vs = &settings.veach;
-            let fused = crate::veach::VeachSettings {
-                mutations: vs
-                    .mutations
-                    .fused(vs.fused_mix)
-                    .map_err(|e| e.to_string())?,
-                ..*vs
+            let fused;
+            let vs = if settings.mode == Mode::Fused {
+                fused = crate::veach::VeachSettings {
+                    mutations: vs
+                        .mutations
+                        .fused(vs.fused_mix)
+                        .map_err(|e| e.to_string())?,
+                    ..*vs
+                };
+                &fused
+            } else {
+                vs
             };
-            let o = crate::veach::render(scene, &run, ms, &fused, progress, plan)?;
-            self::output(scene, o.rendered, Some(o.stats), Some(o.veach), o.debug)
+            let o = crate::veach::render(scene, &run, ms, vs, progress, plan)?;
+            let part = o.shard.map(|p| ShardPart {
+                total_units: p.total_units,
+                common: json(&p.common),
+                tally: json(&merge::VeachTally {
+                    groups: p.groups,
+                    direct: p.direct,
+                    direct_films: p.direct_films,
+                }),
+                films: Vec::new(),
+            });
+            with_part(
+                output(scene, o.rendered, Some(o.stats), Some(o.veach), o.debug),
+                part,
+            )
         }
     })
+}
+
+/// A shard's output: its films move from the driver's units into the part.
+fn with_part(mut out: RenderOutput, part: Option<ShardPart>) -> RenderOutput {
+    out.shard = part.map(|mut p| {
+        p.films = std::mem::take(&mut out.units);
+        p
+    });
+    out
+}
+
+/// Figures as JSON (every figure type serialises).
+fn json<T: serde::Serialize>(v: &T) -> serde_json::Value {
+    serde_json::to_value(v).expect("figures serialise")
 }
 
 fn output(
@@ -139,5 +204,8 @@ fn output(
         render_seconds: r.render_seconds,
         interrupted: r.interrupted,
         snapshots: Vec::new(),
+        units: r.units,
+        sums: r.sums,
+        shard: None,
     }
 }

@@ -86,6 +86,10 @@ pub struct RenderSettings {
     pub pssmlt: PssmltSettings,
     /// veach: the mutation mixture and how it is used, the direct pass, `--check`.
     pub veach: VeachSettings,
+    /// `--shard K/N`: render this shard's units only (not part of the image's settings:
+    /// every shard and the unsharded render share them).
+    #[serde(skip)]
+    pub shard: Option<crate::driver::units::Shard>,
 }
 
 impl RenderSettings {
@@ -97,6 +101,7 @@ impl RenderSettings {
             seed: self.seed,
             max_depth: self.max_depth,
             filter: self.filter,
+            shard: self.shard,
         }
     }
 }
@@ -192,6 +197,21 @@ impl RenderSettings {
                 "--strategy-images needs --max-depth at most {MAX_DEPTH}, got {}",
                 self.max_depth
             )));
+        }
+        if self.shard.is_some() {
+            // A shard is a fixed share of fixed work: what a time budget, the debugging
+            // layers or the batch images would need lives in every unit at once.
+            let clash = [
+                (self.time.is_some(), "--time (or --snapshots)"),
+                (self.bdpt.strategy_images, "--strategy-images"),
+                (self.metropolis.debug_images, "--debug-images"),
+                (self.metropolis.keep_groups, "chain-group images"),
+            ];
+            if let Some((_, what)) = clash.iter().find(|c| c.0) {
+                return Err(InputError::new(format!(
+                    "--shard renders fixed work (--spp) and cannot be combined with {what}"
+                )));
+            }
         }
         if let Some((s, t)) = self.bdpt.strategy {
             if self.mode != Mode::Bdpt {

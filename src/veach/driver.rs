@@ -10,6 +10,7 @@
 //! and the two images are added (Veach 11.5).
 
 use super::check;
+use super::finish::{Common, GroupTally};
 use super::lens_subpath::LensCursor;
 use super::local::{ChainRng, MutationContext};
 use super::params::{Mutation, MutationMix};
@@ -21,6 +22,7 @@ use super::{DirectKind, Outcome, VeachSettings};
 use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
 use crate::driver::snapshot::{SnapshotPlan, State};
+use crate::driver::units::unit_range;
 use crate::driver::{Progress, Rendered, Run};
 use crate::film::Film;
 use crate::filter::Filter;
@@ -44,6 +46,21 @@ pub struct Output {
     /// Per-mutation and per-depth figures.
     pub veach: VeachStats,
     pub debug: Option<DebugImages>,
+    /// `--shard`: the figures every shard shares, this shard's groups' tallies and its part
+    /// of the direct pass (counters, passes). Its films, in `rendered.units`, are the direct
+    /// pass's blocks then the groups'.
+    pub shard: Option<ShardPart>,
+}
+
+/// A veach shard's figures.
+pub struct ShardPart {
+    pub common: Common,
+    pub groups: Vec<GroupTally>,
+    pub direct: Option<(Counters, u32)>,
+    /// How many of the films are the direct pass's blocks.
+    pub direct_films: usize,
+    /// The render's number of chain groups.
+    pub total_units: usize,
 }
 
 struct PathChain {
@@ -251,13 +268,19 @@ pub fn render(
         max_depth: run.max_depth,
     };
     let per_chain = mutations_per_chain(run, (w, h), n_chains);
+    // A shard runs its own groups; the others keep their start states and no film.
+    let mine = unit_range(run.shard, groups.len());
     let (done, was_interrupted) = run_rounds(
         per_chain,
         run,
         start,
         progress,
         &mut groups,
-        |groups, its| groups.par_iter_mut().for_each(|g| g.run(&chains, its)),
+        |groups, its| {
+            groups[mine.clone()]
+                .par_iter_mut()
+                .for_each(|g| g.run(&chains, its))
+        },
         |groups, done| {
             plan.at_boundary(start.elapsed().as_secs_f64(), || {
                 snapshot_state(groups, &counters, &filter, direct.as_ref(), (w, h), done)
@@ -265,24 +288,83 @@ pub fn render(
         },
     );
 
-    let film = merge_groups(&groups, &filter, (w, h), &mut counters, &mut vstats);
-    stats.mutations = done * n_chains as u64;
-    stats.mutations_per_chain = done;
-    stats.acceptance = vstats.accepted() as f64 / stats.mutations.max(1) as f64;
-    let (pixels, layers, debug) = images(&groups, &film, direct.as_ref(), ms, done, (w, h));
-    Ok(Output {
-        rendered: rendered(
-            pixels,
-            layers,
+    let bootstrap_seconds = std::mem::take(&mut stats.bootstrap_seconds);
+    // The direct pass's presence; its samples per pixel are the shards' passes summed.
+    let direct_spp = separate.then_some(vs.direct_spp);
+    let direct_part = direct.as_ref().map(|d| (d.counters, d.spp_done));
+    if let Some(d) = &direct {
+        // The direct pass's counters belong to each shard's own part of it.
+        counters.rays -= d.counters.rays;
+        counters.shadow_rays -= d.counters.shadow_rays;
+        counters.samples -= d.counters.samples;
+        counters.nonfinite -= d.counters.nonfinite;
+    }
+    let common = Common {
+        stats,
+        p_bits: mix.p.map(f32::to_bits),
+        switched_off: vstats.switched_off.iter().map(|s| s.to_string()).collect(),
+        n_chains,
+        done,
+        counters,
+        direct_spp,
+    };
+    let tallies: Vec<GroupTally> = groups
+        .iter()
+        .map(|g| GroupTally::of(g.chains.len(), g.counters, g.b_samples, &g.stats))
+        .collect();
+    if run.shard.is_some() {
+        let total_units = groups.len();
+        let mut films: Vec<Film> = direct.map(|d| d.units).unwrap_or_default();
+        let direct_films = films.len();
+        films.extend(groups.drain(mine.clone()).map(|g| g.film));
+        let mut rendered = rendered(
+            Vec::new(),
+            Vec::new(),
             counters,
-            stats.mutations,
+            0,
             (w, h),
             start,
             was_interrupted,
-        ),
+        );
+        rendered.units = films;
+        let mut stats = common.stats.clone();
+        stats.bootstrap_seconds = bootstrap_seconds;
+        return Ok(Output {
+            rendered,
+            stats,
+            veach: vstats,
+            debug: None,
+            shard: Some(ShardPart {
+                common,
+                groups: tallies[mine].to_vec(),
+                direct: direct_part,
+                direct_films,
+                total_units,
+            }),
+        });
+    }
+    let (mut stats, vstats, counters) = super::finish::finish(&common, &tallies, direct_part);
+    stats.bootstrap_seconds = bootstrap_seconds;
+    let film = merge_films(groups.iter().map(|g| &g.film), &filter, (w, h));
+    let (pixels, layers, debug) = images(&groups, &film, direct.as_ref(), ms, done, (w, h));
+    let mut rendered = rendered(
+        pixels,
+        layers,
+        counters,
+        stats.mutations,
+        (w, h),
+        start,
+        was_interrupted,
+    );
+    rendered.sums = std::iter::once(film)
+        .chain(direct.into_iter().flat_map(|d| d.sums))
+        .collect();
+    Ok(Output {
+        rendered,
         stats,
         veach: vstats,
         debug,
+        shard: None,
     })
 }
 
@@ -371,28 +453,17 @@ fn bootstrap(
     Ok((seeds, stats, n_chains))
 }
 
-/// The groups' films merged in group order; their counters and statistics added, with the
-/// whole-path regenerations' own estimate of b reported beside the bootstrap's (the image
-/// stays normalised by the bootstrap's: see `regenerated_b`).
-fn merge_groups(
-    groups: &[Group],
+/// The groups' films added in group order from a zero film: the image's one order of
+/// additions (`mlt merge` reads the films of the shards in the same order).
+pub fn merge_films<'a>(
+    films: impl Iterator<Item = &'a Film>,
     filter: &Filter,
     (w, h): (u32, u32),
-    counters: &mut Counters,
-    vstats: &mut VeachStats,
 ) -> Film {
     let mut film = Film::new(w, h, filter.clone());
-    for g in groups {
-        film.add_film(&g.film);
-        counters.add(&g.counters);
-        vstats.add(&g.stats);
+    for f in films {
+        film.add_film(f);
     }
-    vstats.finish();
-    (
-        vstats.b_regenerated,
-        vstats.b_se_regenerated,
-        vstats.b_regenerated_samples,
-    ) = regenerated_b(groups);
     film
 }
 
@@ -530,19 +601,4 @@ fn debug_images(groups: &[Group], mutations: u64, (w, h): (u32, u32)) -> DebugIm
         visits,
         group_visits,
     }
-}
-
-/// The mean of the chains' whole-path regenerations ([`MutationContext::b_sample`]: each an
-/// unbiased estimate of b given the current path, so their mean is one too), its standard
-/// error and count. A diagnostic, not the normaliser: its weights 1 / pa1(ka) make it
-/// noisier than the BDPT bootstrap (on the Cornell box at the defaults, pooling the two
-/// raised b's standard error from 0.11% to 0.36%), and a difference beyond both errors
-/// would say that the chain's path space and the bootstrap's differ.
-fn regenerated_b(groups: &[Group]) -> (f64, f64, u64) {
-    let mut all = SampleSums::default();
-    for g in groups {
-        all.merge(&g.b_samples);
-    }
-    let (b, se) = all.mean_se();
-    (b, se, all.n)
 }

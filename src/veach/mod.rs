@@ -12,6 +12,7 @@
 pub mod bidir;
 pub mod check;
 pub mod driver;
+pub mod finish;
 pub mod lens_subpath;
 pub mod local;
 pub mod mutator;

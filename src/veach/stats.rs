@@ -29,7 +29,7 @@ pub struct MutationStats {
 }
 
 /// `--check`: proposals whose acceptance ratio was recomputed from scratch.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct CheckStats {
     pub checked: u64,
     /// Proposals whose factored ratio disagreed with the direct one by more than 1e-3
@@ -52,8 +52,10 @@ pub struct CheckStats {
 }
 
 /// One mutation's part of [`CheckStats`].
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct MutationCheck {
+    /// Not read back from a shard file (a `&'static str`): `veach::finish` restores it.
+    #[serde(skip_deserializing)]
     pub name: &'static str,
     pub checked: u64,
     pub checked_delta: u64,

@@ -89,6 +89,7 @@ pub fn settings(
         metropolis: mode.metropolis_defaults(),
         pssmlt: Default::default(),
         veach: Default::default(),
+        shard: None,
     }
 }
 
