@@ -283,4 +283,27 @@ fn merge_command_checks_its_shards() {
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--shard renders fixed work"));
+    let o = mlt(
+        &["render", "--shard", "0/2", "--spp", "1", "--png", "p.png"],
+        d,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // A Mitsuba -D override is part of the scene (here one the fixed size makes moot): shards
+    // made with other values do not merge.
+    let xml = common::scenes_dir().join("classic/cornell-box/scene.xml");
+    let xml = xml.to_string_lossy();
+    for (k, v) in [(0, "64"), (1, "32")] {
+        let shard = format!("{k}/2");
+        let define = format!("resx={v}");
+        let a = [
+            "render", &xml, "-D", &define, "--width", "12", "--height", "12", "--spp", "2",
+            "--quiet", "-o", "mx.exr", "--shard", &shard,
+        ];
+        let o = mlt(&a, d);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    refused(
+        &["merge", "m.exr", "mx.shard0", "mx.shard1"],
+        "they differ in the scene",
+    );
 }

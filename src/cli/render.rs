@@ -100,6 +100,10 @@ pub(super) fn render(a: RenderArgs) -> Result<i32, Failure> {
     check_outputs(&a)?;
     let (scene, settings) = prepare(&a)?;
     let load_seconds = wall.elapsed().as_secs_f64();
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let scene_hash = a
+        .shard
+        .map(|_| shard_file::scene_hash(&scene.inputs, &a.define, w, h));
     let (out, threads) = run(&a, &scene, &settings)?;
     if let Some(shard) = a.shard {
         let timing = Timing {
@@ -108,7 +112,8 @@ pub(super) fn render(a: RenderArgs) -> Result<i32, Failure> {
             render_seconds: out.render_seconds,
             wall_seconds: wall.elapsed().as_secs_f64(),
         };
-        return write_shard(&a, shard, &scene, &settings, out, threads, timing);
+        let hash = scene_hash.expect("taken for a shard");
+        return write_shard(&a, shard, &scene, &settings, out, threads, (timing, hash));
     }
     write_images(&a, &scene, &settings, &out)?;
     let stats = RenderStats::new(
@@ -150,6 +155,9 @@ fn check_outputs(a: &RenderArgs) -> Result<(), Failure> {
     }
     image_io::Format::of(&a.output).map_err(input)?;
     if let Some(shard) = a.shard {
+        if a.png.is_some() {
+            return Err(input("--shard writes no image: give --png to `mlt merge`"));
+        }
         let p = shard_path(&a.output, shard.k);
         return image_io::check_writable(&p)
             .map_err(|e| input(format!("{}: cannot write output: {e}", p.display())));
@@ -322,7 +330,7 @@ fn write_shard(
     settings: &RenderSettings,
     out: RenderOutput,
     threads: usize,
-    timing: Timing,
+    (timing, scene_hash): (Timing, String),
 ) -> Result<i32, Failure> {
     let path = shard_path(&a.output, shard.k);
     if out.interrupted {
@@ -348,7 +356,7 @@ fn write_shard(
         mode: settings.mode.name().to_string(),
         settings: serde_json::to_string(settings).expect("settings serialise"),
         scene: scene.name.clone(),
-        scene_hash: shard_file::scene_hash(&scene.inputs, w, h),
+        scene_hash,
         width: w,
         height: h,
         commit: env!("MLT_COMMIT").to_string(),

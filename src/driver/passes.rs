@@ -188,7 +188,8 @@ where
             block.end_passed(&mut total, done, run.spp);
             progress(done - first, last - first);
             plan.at_boundary(start.elapsed().as_secs_f64(), || State {
-                pixels: Film::image_of_sum(&total, &block.film, 1.0 / done as f64),
+                // The final image's scale (an f32), so that a snapshot at the last pass is it.
+                pixels: Film::image_of_sum(&total, &block.film, (1.0 / done as f32) as f64),
                 samples: counters.samples,
                 rays: counters.rays,
                 shadow_rays: counters.shadow_rays,

@@ -10,7 +10,8 @@ use crate::error::InputError;
 use std::ops::Range;
 
 /// The number of units every render is summed from: pass blocks (pt, bdpt) or chain
-/// groups (Metropolis modes, at most this many).
+/// groups (Metropolis modes: this many, or a few more in mmlt, which gives every depth
+/// with chains at least one group of its own).
 pub const UNITS: usize = 16;
 
 /// Shard `k` of `n` (0-based, as Slurm's `SLURM_ARRAY_TASK_ID` with `--array=0-(N-1)`).

@@ -144,6 +144,12 @@ pub fn merge(
                 }
                 groups.extend(t.groups);
             }
+            anyhow::ensure!(
+                direct.map(|d| d.1) == c.direct_spp,
+                "the shards hold {:?} direct-pass samples per pixel of the render's {:?}",
+                direct.map(|d| d.1),
+                c.direct_spp
+            );
             let (stats, vstats, counters) = crate::veach::finish::finish(&c, &groups, direct);
             let mut pixels = chain_sum.image(mutation_scale(w, h, c.done));
             out.sums = vec![chain_sum];

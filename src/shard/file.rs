@@ -51,7 +51,8 @@ pub struct Header {
     /// (which does not change the image): equal in every shard of one render.
     pub settings: String,
     pub scene: String,
-    /// BLAKE3 of every file the scene read and the resolution ([`scene_hash`]).
+    /// BLAKE3 of every file the scene read, the Mitsuba `-D` overrides and the resolution,
+    /// taken when the scene was loaded ([`scene_hash`]).
     pub scene_hash: String,
     pub width: u32,
     pub height: u32,
@@ -72,8 +73,15 @@ pub struct Header {
 }
 
 /// BLAKE3 (16 hex digits) of the scene's inputs in order (a built-in file, which is not on
-/// disk, by its name) and the resolution: what the image depends on besides the settings.
-pub fn scene_hash(inputs: &[PathBuf], width: u32, height: u32) -> String {
+/// disk, by its name), the `-D name=value` overrides and the resolution: what the image
+/// depends on besides the settings. Taken right after loading, so that a file edited while
+/// the shard renders does not pass for the one it rendered.
+pub fn scene_hash(
+    inputs: &[PathBuf],
+    defines: &[(String, String)],
+    width: u32,
+    height: u32,
+) -> String {
     let mut h = blake3::Hasher::new();
     let mut part = |bytes: &[u8]| {
         h.update(&(bytes.len() as u64).to_le_bytes());
@@ -84,6 +92,10 @@ pub fn scene_hash(inputs: &[PathBuf], width: u32, height: u32) -> String {
             Ok(bytes) => part(&bytes),
             Err(_) => part(p.to_string_lossy().as_bytes()),
         }
+    }
+    for (k, v) in defines {
+        part(k.as_bytes());
+        part(v.as_bytes());
     }
     part(&width.to_le_bytes());
     part(&height.to_le_bytes());
@@ -180,6 +192,15 @@ impl Reader {
         hash.update(&json);
         let header: Header = serde_json::from_slice(&json)
             .map_err(|e| anyhow::anyhow!("{}: bad shard header: {e}", at()))?;
+        let max = crate::scene::toml::MAX_RESOLUTION;
+        if header.width == 0 || header.height == 0 || header.width > max || header.height > max {
+            bail!(
+                "{}: bad shard header: {}x{} pixels",
+                at(),
+                header.width,
+                header.height
+            );
+        }
         let film_bytes = header.width as u64 * header.height as u64 * 24;
         let expect = 20 + hlen + header.films as u64 * film_bytes + 32;
         if len != expect {
@@ -194,7 +215,14 @@ impl Reader {
             file,
             hash,
             films_left: header.films,
-            buf: vec![0u8; film_bytes as usize],
+            buf: vec![
+                0u8;
+                if header.films > 0 {
+                    film_bytes as usize
+                } else {
+                    0
+                }
+            ],
             header,
         })
     }
