@@ -55,7 +55,7 @@ fn write(a: &MergeArgs, m: &Merged, merge_seconds: f64) -> Result<(), Failure> {
     if let Some(p) = &a.png {
         image_io::write_png(p, &image_io::to_srgb8(&image)).map_err(failed)?;
     }
-    let mode = crate::shard::merge::mode_named(&h.mode).expect("checked by the merge");
+    let mode = crate::render::Mode::named(&h.mode).expect("checked by the merge");
     let raw = serde_json::value::RawValue::from_string(h.settings.clone())
         .map_err(|e| input(format!("shard settings: {e}")))?;
     let t = &m.timing;

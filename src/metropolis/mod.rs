@@ -181,6 +181,19 @@ pub fn round_state<G: ChainGroup>(
     }
 }
 
+/// A Metropolis shard's output (`--shard`): no image, its unit films and counters.
+pub fn shard_rendered(
+    films: Vec<Film>,
+    counters: Counters,
+    wh: (u32, u32),
+    start: Instant,
+    interrupted: bool,
+) -> Rendered {
+    let mut r = rendered(Vec::new(), Vec::new(), counters, 0, wh, start, interrupted);
+    r.units = films;
+    r
+}
+
 /// A Metropolis driver's output: `mutations` in all over a `w` x `h` image.
 pub fn rendered(
     pixels: Vec<Rgb>,

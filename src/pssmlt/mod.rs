@@ -25,7 +25,7 @@ use crate::film::Film;
 use crate::filter::Filter;
 use crate::metropolis::{
     DebugImages, GROUPS, MetropolisSettings, MltStats, REGIONS, RasterWindow, SampleSums,
-    mutation_scale, mutations_per_chain, rendered, round_state, run_rounds,
+    mutation_scale, mutations_per_chain, rendered, round_state, run_rounds, shard_rendered,
 };
 use crate::path::Counters;
 use crate::sampler::{PrimarySample, SmallStep, hash_u64, to_unit_f32};
@@ -231,16 +231,7 @@ pub fn render(
     if run.shard.is_some() {
         let total_units = groups.len();
         let films = groups.drain(mine.clone()).map(|g| g.film).collect();
-        let mut rendered = rendered(
-            Vec::new(),
-            Vec::new(),
-            counters,
-            0,
-            setup.wh,
-            start,
-            was_interrupted,
-        );
-        rendered.units = films;
+        let rendered = shard_rendered(films, counters, setup.wh, start, was_interrupted);
         let mut stats = common.stats.clone();
         stats.bootstrap_seconds = bootstrap_seconds;
         return Ok(Output {

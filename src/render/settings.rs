@@ -31,6 +31,21 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// Every mode, in declaration order.
+    pub const ALL: [Mode; 6] = [
+        Mode::Pt,
+        Mode::Bdpt,
+        Mode::Pssmlt,
+        Mode::Mmlt,
+        Mode::Veach,
+        Mode::Fused,
+    ];
+
+    /// The mode [`Mode::name`] calls `name`.
+    pub fn named(name: &str) -> Option<Mode> {
+        Mode::ALL.into_iter().find(|m| m.name() == name)
+    }
+
     /// The Metropolis driver's defaults in this mode: mmlt's own bootstrap size and chain
     /// count ([`crate::pssmlt::MMLT_BOOTSTRAP`], [`crate::pssmlt::MMLT_CHAINS`]: its
     /// all-strategies bootstrap makes fewer, longer chains pay), the shared ones otherwise.

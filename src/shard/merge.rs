@@ -156,7 +156,7 @@ impl Films<'_> {
 pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
     let shards = check(paths)?;
     let h0 = shards[0].1.clone();
-    let mode = mode_named(&h0.mode).ok_or_else(|| anyhow!("unknown mode '{}'", h0.mode))?;
+    let mode = Mode::named(&h0.mode).ok_or_else(|| anyhow!("unknown mode '{}'", h0.mode))?;
     let parts: Vec<Part> = shards
         .iter()
         .map(|(_, h)| Part {
@@ -188,20 +188,6 @@ pub fn merge(paths: &[PathBuf]) -> Result<Merged> {
         header: h0,
         timing,
     })
-}
-
-/// The mode of a name as [`Mode::name`] writes it.
-pub fn mode_named(name: &str) -> Option<Mode> {
-    [
-        Mode::Pt,
-        Mode::Bdpt,
-        Mode::Pssmlt,
-        Mode::Mmlt,
-        Mode::Veach,
-        Mode::Fused,
-    ]
-    .into_iter()
-    .find(|m| m.name() == name)
 }
 
 /// `OUT.shardK` for output `OUT.exr` and shard K (the image's extension replaced).

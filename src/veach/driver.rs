@@ -29,6 +29,7 @@ use crate::filter::Filter;
 use crate::metropolis::{
     ChainGroup, DebugImages, GROUPS, MetropolisSettings, MltStats, RasterWindow, SampleSums,
     group_layers, mutation_scale, mutations_per_chain, rendered, round_state, run_rounds,
+    shard_rendered,
 };
 use crate::path::mis::PathPdfs;
 use crate::path::{Counters, Vertex};
@@ -238,7 +239,7 @@ pub fn render(
     let (mix, mut vstats) = mixture(scene, run.max_depth, vs)?;
 
     // The direct pass first, so that a time budget is shared.
-    let direct = separate.then(|| direct_pass(scene, run, vs, &mut counters, &mut vstats));
+    let direct = separate.then(|| direct_pass(scene, run, vs, &mut vstats));
 
     let min_depth = if separate { 2 } else { 0 };
     let (seeds, mut stats, n_chains) = bootstrap(
@@ -253,6 +254,12 @@ pub fn render(
     )?;
     let mut groups = start_chains(scene, run, ms, vs, &seeds, n_chains, &mut counters, mix.p)?;
     stats.chains = n_chains;
+    // What every shard spends alike (bootstrap, chains' start); the direct pass's counters
+    // are each shard's own part of it, added back by `finish`.
+    let base_counters = counters;
+    if let Some(d) = &direct {
+        counters.add(&d.counters);
+    }
 
     let chains = Chains {
         scene,
@@ -292,20 +299,13 @@ pub fn render(
     // The direct pass's presence; its samples per pixel are the shards' passes summed.
     let direct_spp = separate.then_some(vs.direct_spp);
     let direct_part = direct.as_ref().map(|d| (d.counters, d.spp_done));
-    if let Some(d) = &direct {
-        // The direct pass's counters belong to each shard's own part of it.
-        counters.rays -= d.counters.rays;
-        counters.shadow_rays -= d.counters.shadow_rays;
-        counters.samples -= d.counters.samples;
-        counters.nonfinite -= d.counters.nonfinite;
-    }
     let common = Common {
         stats,
         p_bits: mix.p.map(f32::to_bits),
         switched_off: vstats.switched_off.iter().map(|s| s.to_string()).collect(),
         n_chains,
         done,
-        counters,
+        counters: base_counters,
         direct_spp,
     };
     let tallies: Vec<GroupTally> = groups
@@ -317,16 +317,7 @@ pub fn render(
         let mut films: Vec<Film> = direct.map(|d| d.units).unwrap_or_default();
         let direct_films = films.len();
         films.extend(groups.drain(mine.clone()).map(|g| g.film));
-        let mut rendered = rendered(
-            Vec::new(),
-            Vec::new(),
-            counters,
-            0,
-            (w, h),
-            start,
-            was_interrupted,
-        );
-        rendered.units = films;
+        let rendered = shard_rendered(films, counters, (w, h), start, was_interrupted);
         let mut stats = common.stats.clone();
         stats.bootstrap_seconds = bootstrap_seconds;
         return Ok(Output {
@@ -468,14 +459,8 @@ pub fn merge_films<'a>(
 }
 
 /// `--direct separate`: `pt` at depth <= 1 for `direct_spp` samples per pixel, untimed; its
-/// counters and samples per pixel recorded.
-fn direct_pass(
-    scene: &Scene,
-    run: &Run,
-    vs: &VeachSettings,
-    counters: &mut Counters,
-    vstats: &mut VeachStats,
-) -> Rendered {
+/// samples per pixel recorded (its counters are in the output).
+fn direct_pass(scene: &Scene, run: &Run, vs: &VeachSettings, vstats: &mut VeachStats) -> Rendered {
     let direct = Run {
         max_depth: run.max_depth.min(1),
         spp: vs.direct_spp,
@@ -483,7 +468,6 @@ fn direct_pass(
         ..*run
     };
     let out = crate::pt::render(scene, &direct, &|_, _| {}, &mut SnapshotPlan::default());
-    counters.add(&out.counters);
     vstats.direct_spp = Some(out.spp_done);
     out
 }
