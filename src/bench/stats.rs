@@ -7,11 +7,16 @@
 //! exp(mean(y) +- t_{0.975, n-1} s_y / sqrt(n)) holds the geometric mean with 95%
 //! confidence when ln v is roughly normal. The geometric mean is the typical run's figure,
 //! exp E[ln v]; it sits below the arithmetic mean (for relMSE, the MSE) by about
-//! exp(s^2 / 2) for a log-spread s, so the report shows the arithmetic mean beside it. Two
-//! modes' runs are independent renders (the same seed numbers drive different algorithms;
-//! the bench interleaves modes within each seed so that drift of the machine's speed
-//! spreads over all of them), so their log-efficiency difference gets Welch's interval
-//! (unequal variances, Welch-Satterthwaite degrees of freedom, rounded down: conservative).
+//! exp(s^2 / 2) for a log-spread s, so the report shows the arithmetic mean beside it.
+//!
+//! Two modes' runs at one seed are not independent: the veach variants and fused share the
+//! seed's bootstrap, pt and bdpt its per-pixel random streams (measured: per-seed
+//! log-efficiencies of veach and fused correlate 0.7-0.8). So the efficiency ratio of two
+//! modes gets the paired interval, a t-interval (n - 1 degrees of freedom) on the per-seed
+//! differences ln a_i - ln b_i: valid whether or not the pairs correlate (the seeds are
+//! independent of each other), and narrower where they do, since Var(ln a - ln b) =
+//! s_a^2 + s_b^2 - 2 rho s_a s_b. (Welch's interval, used before, drops the covariance:
+//! conservative for rho > 0, and it called ties that the pairing resolves.)
 
 /// A positive quantity over seeds: its geometric mean and 95% interval, from `n` values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,34 +91,32 @@ impl LogInterval {
     }
 }
 
-/// The ratio of geometric means a / b with its 95% Welch interval, from independent
-/// per-seed values (e.g. the efficiency 1 / (relMSE x seconds) of two modes). `None` unless
-/// both have at least two positive values.
-pub fn ratio(a: &[f64], b: &[f64]) -> Option<LogInterval> {
-    if a.len() < 2 || b.len() < 2 {
+/// The ratio of geometric means a / b over the seeds both have, with its 95% paired
+/// interval: per seed d_i = ln a_i - ln b_i, exp(mean(d) +- t_{0.975, n-1} s_d / sqrt(n)).
+/// `a` and `b` are (seed, value) pairs, e.g. the efficiency 1 / (relMSE x seconds) of two
+/// modes. `None` unless at least two seeds have positive values in both.
+pub fn ratio(a: &[(u64, f64)], b: &[(u64, f64)]) -> Option<LogInterval> {
+    let ok = |v: f64| v > 0.0 && v.is_finite();
+    let d: Vec<f64> = a
+        .iter()
+        .filter(|(_, va)| ok(*va))
+        .filter_map(|&(seed, va)| {
+            b.iter()
+                .find(|&&(s, vb)| s == seed && ok(vb))
+                .map(|&(_, vb)| va.ln() - vb.ln())
+        })
+        .collect();
+    if d.len() < 2 {
         return None;
     }
-    LogInterval::of(a)?;
-    LogInterval::of(b)?;
-    let ya: Vec<f64> = a.iter().map(|v| v.ln()).collect();
-    let yb: Vec<f64> = b.iter().map(|v| v.ln()).collect();
-    let ((ma, va), (mb, vb)) = (mean_var(&ya), mean_var(&yb));
-    let (na, nb) = (a.len() as f64, b.len() as f64);
-    let (qa, qb) = (va / na, vb / nb);
-    let se = (qa + qb).sqrt();
-    // Welch-Satterthwaite; identical runs (se = 0) give the smaller sample's df.
-    let df = if se > 0.0 {
-        (qa + qb).powi(2) / (qa * qa / (na - 1.0) + qb * qb / (nb - 1.0))
-    } else {
-        na.min(nb) - 1.0
-    };
-    let d = ma - mb;
-    let half = t975(df) * se;
+    let (m, var) = mean_var(&d);
+    let n = d.len() as f64;
+    let half = t975(n - 1.0) * (var / n).sqrt();
     Some(LogInterval {
-        mean: d.exp(),
-        lo: (d - half).exp(),
-        hi: (d + half).exp(),
-        n: a.len().min(b.len()),
+        mean: m.exp(),
+        lo: (m - half).exp(),
+        hi: (m + half).exp(),
+        n: d.len(),
     })
 }
 
@@ -126,7 +129,8 @@ pub enum Verdict {
         over: String,
         ratio: LogInterval,
     },
-    /// The interval of the ratio holds 1 (or there are too few seeds to say).
+    /// The interval of the ratio holds 1 (or there are too few seeds to say): `modes` in
+    /// rank order, `ratio` that of the first to the second of them.
     Tie {
         modes: Vec<String>,
         ratio: Option<LogInterval>,
@@ -135,18 +139,24 @@ pub enum Verdict {
     Alone(String),
 }
 
-/// The verdict among `modes` (label, per-seed efficiencies). Modes with fewer than two
+/// Per-seed values of a mode: (seed, value).
+pub type Seeded = Vec<(u64, f64)>;
+
+/// The verdict among `modes` (label, per-seed efficiencies as (seed, value)). Modes with fewer than two
 /// positive values take no part (one seed says nothing about the spread); the rest are
 /// ranked by geometric mean. The first wins only if its ratio to *every* other mode
 /// excludes 1 (`over` is the runner-up, `ratio` the ratio to it); otherwise every mode whose
 /// ratio to the first holds 1 ties with it. Each interval is 95% per comparison: over many
 /// budgets and scenes an occasional spurious winner is expected (about one in twenty
 /// comparisons of equally efficient modes).
-pub fn verdict(modes: &[(String, Vec<f64>)]) -> Option<Verdict> {
-    let mut ranked: Vec<(&String, &Vec<f64>, f64)> = modes
+pub fn verdict(modes: &[(String, Seeded)]) -> Option<Verdict> {
+    let mut ranked: Vec<(&String, &Seeded, f64)> = modes
         .iter()
         .filter(|(_, v)| v.len() >= 2)
-        .filter_map(|(l, v)| LogInterval::of(v).map(|i| (l, v, i.mean)))
+        .filter_map(|(l, v)| {
+            let values: Vec<f64> = v.iter().map(|&(_, x)| x).collect();
+            LogInterval::of(&values).map(|i| (l, v, i.mean))
+        })
         .collect();
     ranked.sort_by(|a, b| b.2.total_cmp(&a.2));
     let (best, bv, _) = *ranked.first()?;
@@ -165,14 +175,21 @@ pub fn verdict(modes: &[(String, Vec<f64>)]) -> Option<Verdict> {
         }),
         _ => {
             let mut tied = vec![best.clone()];
+            // The ratio shown is to the first mode that ties (the runner-up may not: a
+            // noisier mode ranked below it can).
+            let mut shown = None;
             for &(l, v, _) in &ranked[1..] {
-                if ratio(bv, v).is_none_or(|q| q.lo <= 1.0) {
+                let q = ratio(bv, v);
+                if q.is_none_or(|q| q.lo <= 1.0) {
+                    if tied.len() == 1 {
+                        shown = q;
+                    }
                     tied.push(l.clone());
                 }
             }
             Some(Verdict::Tie {
                 modes: tied,
-                ratio: r,
+                ratio: shown,
             })
         }
     }
@@ -224,11 +241,41 @@ mod tests {
         assert!((cover - 0.95).abs() < 0.0046, "coverage {cover}");
     }
 
+    fn seeded(v: &[f64]) -> Vec<(u64, f64)> {
+        v.iter().enumerate().map(|(i, &x)| (i as u64, x)).collect()
+    }
+
+    /// Runs that share a seed's randomness (the veach variants' bootstrap) move together:
+    /// a mode 1.2x as efficient as another at every seed, while both span 30x over seeds,
+    /// wins under the paired interval (Welch's, blind to the pairing, called it a tie).
+    /// Seeds pair by number, not by position, and a seed one mode lacks is left out.
+    #[test]
+    fn the_ratio_pairs_the_seeds() {
+        let b = seeded(&[1.0, 10.0, 3.0, 30.0]);
+        let a = seeded(&[1.25, 11.8, 3.6, 36.6]);
+        let r = ratio(&a, &b).unwrap();
+        assert!(r.lo > 1.1 && r.hi < 1.3 && r.n == 4, "{r:?}");
+        match verdict(&[("b".into(), b.clone()), ("a".into(), a.clone())]).unwrap() {
+            Verdict::Wins { winner, .. } => assert_eq!(winner, "a"),
+            v => panic!("{v:?}"),
+        }
+        // Hand computation: d = ln 2 and ln 4, mean 1.5 ln 2, s_d = ln 2 / sqrt 2.
+        let a2 = vec![(3, 8.0), (0, 2.0), (9, 5.0)];
+        let b2 = vec![(0, 1.0), (3, 2.0), (5, 1.0)];
+        let r = ratio(&a2, &b2).unwrap();
+        let ln2 = std::f64::consts::LN_2;
+        let half = 12.706 * ln2 / 2f64.sqrt() / 2f64.sqrt();
+        assert_eq!(r.n, 2);
+        assert!((r.mean - (1.5 * ln2).exp()).abs() < 1e-12);
+        assert!((r.lo - (1.5 * ln2 - half).exp()).abs() < 1e-9);
+        assert!(ratio(&a2[..1], &b2).is_none());
+    }
+
     #[test]
     fn a_clear_winner_wins_and_overlapping_modes_tie() {
-        let fast = vec![10.0, 11.0, 9.5, 10.5];
-        let slow = vec![5.0, 5.5, 4.8, 5.2];
-        let noisy = vec![3.0, 20.0, 8.0, 12.0];
+        let fast = seeded(&[10.0, 11.0, 9.5, 10.5]);
+        let slow = seeded(&[5.0, 5.5, 4.8, 5.2]);
+        let noisy = seeded(&[3.0, 20.0, 8.0, 12.0]);
         match verdict(&[("a".into(), slow.clone()), ("b".into(), fast.clone())]).unwrap() {
             Verdict::Wins {
                 winner,
@@ -254,23 +301,25 @@ mod tests {
             v => panic!("{v:?}"),
         }
         // a beats the tight runner-up b2 but not the noisy c2 ranked below it: no winner.
-        let b2 = vec![8.0, 8.2, 7.9, 8.1];
-        let c2 = vec![2.0, 30.0, 4.0, 15.0];
+        let b2 = seeded(&[8.0, 8.2, 7.9, 8.1]);
+        let c2 = seeded(&[2.0, 30.0, 4.0, 15.0]);
         match verdict(&[
             ("a".into(), fast.clone()),
             ("b2".into(), b2),
-            ("c2".into(), c2),
+            ("c2".into(), c2.clone()),
         ])
         .unwrap()
         {
-            Verdict::Tie { modes, .. } => {
-                assert_eq!(modes, vec!["a".to_string(), "c2".to_string()])
+            Verdict::Tie { modes, ratio } => {
+                assert_eq!(modes, vec!["a".to_string(), "c2".to_string()]);
+                // The ratio shown is a / c2, the pair the text names, not a / b2.
+                assert_eq!(ratio, super::ratio(&fast, &c2));
             }
             v => panic!("{v:?}"),
         }
         // A one-seed mode takes no part, whatever its value.
         assert_eq!(
-            verdict(&[("a".into(), fast.clone()), ("one".into(), vec![1e9])]).unwrap(),
+            verdict(&[("a".into(), fast.clone()), ("one".into(), seeded(&[1e9]))]).unwrap(),
             Verdict::Alone("a".into())
         );
         assert_eq!(

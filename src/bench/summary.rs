@@ -23,8 +23,11 @@ pub struct Summary {
     /// Seeds left out because their relMSE was not a positive number (an exact image, or a
     /// NaN), named in the table.
     pub dropped: usize,
-    /// Efficiency 1 / (relMSE x seconds) per seed, and its interval.
-    pub efficiencies: Vec<f64>,
+    /// Efficiency 1 / (relMSE x seconds) per seed as (seed, value), and its interval.
+    pub efficiencies: Vec<(u64, f64)>,
+    /// The seeds among them whose figure the reference's noise dominates: left out of the
+    /// verdicts (their corrected figure is a bound, not a measurement).
+    pub limited_seeds: Vec<u64>,
     pub efficiency: LogInterval,
     pub acceptance: Option<f64>,
     /// Seeds whose figure the reference's noise dominates.
@@ -76,6 +79,11 @@ pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summar
                     let mean = |f: &dyn Fn(&Row) -> f64| sel.iter().map(|r| f(r)).sum::<f64>() / n;
                     let rel: Vec<f64> = sel.iter().map(|r| r.relmse).collect();
                     let eff: Vec<f64> = sel.iter().map(|r| r.efficiency()).collect();
+                    let seeded = sel
+                        .iter()
+                        .map(|r| r.seed)
+                        .zip(eff.iter().copied())
+                        .collect();
                     Some(Summary {
                         relmse_mean: mean(&|r| r.relmse),
                         dropped: all - sel.len(),
@@ -85,7 +93,12 @@ pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summar
                         spp: mean(&|r| r.snapshot.spp),
                         relmse: LogInterval::of(&rel)?,
                         efficiency: LogInterval::of(&eff)?,
-                        efficiencies: eff,
+                        efficiencies: seeded,
+                        limited_seeds: sel
+                            .iter()
+                            .filter(|r| r.reference_limited)
+                            .map(|r| r.seed)
+                            .collect(),
                         acceptance: sel[0]
                             .snapshot
                             .acceptance
@@ -112,13 +125,22 @@ pub fn ranking(summaries: &[Vec<Summary>], budget: f64) -> Vec<&Summary> {
     at
 }
 
-/// The verdict at `budget` ([`stats::verdict`] over the modes' per-seed efficiencies).
+/// The verdict at `budget` ([`stats::verdict`] over the modes' per-seed efficiencies, less
+/// the reference-limited seeds).
 pub fn verdict_at(summaries: &[Vec<Summary>], budget: f64) -> Option<Verdict> {
-    let modes: Vec<(String, Vec<f64>)> = summaries
+    let modes: Vec<(String, Vec<(u64, f64)>)> = summaries
         .iter()
         .flatten()
         .filter(|s| s.budget == budget)
-        .map(|s| (s.mode.clone(), s.efficiencies.clone()))
+        .map(|s| {
+            let kept = s
+                .efficiencies
+                .iter()
+                .filter(|(seed, _)| !s.limited_seeds.contains(seed))
+                .copied()
+                .collect();
+            (s.mode.clone(), kept)
+        })
         .collect();
     stats::verdict(&modes)
 }
@@ -201,17 +223,27 @@ pub fn verdicts(cfg: &BenchConfig, sum: &[Vec<Summary>]) -> Vec<(f64, String)> {
 /// too, so that both say the same).
 pub fn verdict_line(sum: &[Vec<Summary>], b: f64) -> Option<String> {
     let v = verdict_at(sum, b)?;
-    let named: Vec<&str> = match &v {
-        Verdict::Wins { winner, over, .. } => vec![winner, over],
-        Verdict::Tie { modes, .. } => modes.iter().map(|m| m.as_str()).collect(),
-        Verdict::Alone(m) => vec![m],
-    };
     let at = || sum.iter().flatten().filter(|x| x.budget == b);
     let mut text = verdict_text(&v);
-    if at().any(|x| x.reference_limited > 0 && named.contains(&x.mode.as_str())) {
-        text.push_str(
-            " [reference-limited: the reference's noise is half the figure or more in some seeds]",
-        );
+    let limited: Vec<String> = at()
+        .filter(|x| x.reference_limited > 0)
+        .map(|x| format!("{} ({})", x.mode, x.reference_limited))
+        .collect();
+    if !limited.is_empty() {
+        text.push_str(&format!(
+            " [reference-limited seeds left out, the reference's noise half their figure or more: {}]",
+            limited.join(", ")
+        ));
+    }
+    let dropped: Vec<String> = at()
+        .filter(|x| x.dropped > 0)
+        .map(|x| format!("{} ({})", x.mode, x.dropped))
+        .collect();
+    if !dropped.is_empty() {
+        text.push_str(&format!(
+            " [seeds left out, their relMSE not a positive number: {}]",
+            dropped.join(", ")
+        ));
     }
     let few: Vec<&str> = at()
         .filter(|x| x.relmse.n < 2)

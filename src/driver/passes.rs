@@ -28,20 +28,36 @@ const TILE_SIZE: u32 = 16;
 const MAX_BATCH: u32 = 8;
 
 /// How many passes the next parallel region renders, `done` passes and `elapsed` seconds
-/// in with `left` to go: with fixed work up to [`MAX_BATCH`]; with `--time`, one pass
-/// first, then as many as fit before the budget at the speed so far (up to [`MAX_BATCH`]),
-/// 0 when none does. The image never depends on it (passes merge in order), only when
-/// `--time` stops does.
-fn passes_in_batch(run: &Run, done: u32, left: u32, elapsed: f64) -> u32 {
-    match run.time {
-        None => left.min(MAX_BATCH),
-        Some(_) if done == 0 => 1,
-        Some(budget) => {
-            let per_pass = elapsed / done as f64;
-            let fit = ((budget - elapsed) / per_pass.max(1e-12)).floor();
-            (fit.clamp(0.0, MAX_BATCH as f64) as u32).min(left)
-        }
+/// in with `left` to go and the next snapshot due at `snapshot` seconds: with fixed work
+/// and no snapshot pending, up to [`MAX_BATCH`]; otherwise one pass first, then as many as
+/// fit before the budget at the speed so far (0 when none fits before `--time`: the render
+/// stops), and never past the next snapshot's budget but by the one pass that crosses it.
+/// The snapshot is taken after the region, with the clock read then, so its image holds
+/// every pass its time paid for (a region run on past the budget would leave the snapshot
+/// either fewer passes than its time or a late time). The image never depends on the
+/// batches (passes merge in order), only when `--time` stops does.
+fn passes_in_batch(run: &Run, done: u32, left: u32, elapsed: f64, snapshot: Option<f64>) -> u32 {
+    let most = left.min(MAX_BATCH);
+    if run.time.is_none() && snapshot.is_none() {
+        return most;
     }
+    if done == 0 {
+        return most.min(1);
+    }
+    let per_pass = (elapsed / done as f64).max(1e-12);
+    let fit = |until: f64| {
+        ((until - elapsed) / per_pass)
+            .floor()
+            .clamp(0.0, MAX_BATCH as f64) as u32
+    };
+    let mut n = most;
+    if let Some(budget) = run.time {
+        n = n.min(fit(budget));
+    }
+    if let Some(at) = snapshot {
+        n = n.min(fit(at).max(1));
+    }
+    n
 }
 
 /// What one tile of one pass produced.
@@ -120,6 +136,29 @@ where
     F: Fn(&Scene, Vec2, &mut Independent, &mut T, &mut Counters, &mut Vec<Splat>) -> Rgb + Sync,
 {
     let start = Instant::now();
+    render_clocked(scene, run, layers, progress, plan, make_scratch, f, || {
+        start.elapsed().as_secs_f64()
+    })
+}
+
+/// [`render`] read by the clock `clock` (seconds since the start) instead of the wall
+/// clock: what `--time` and the snapshots go by, so that a test can drive them.
+#[allow(clippy::too_many_arguments)]
+pub fn render_clocked<T, M, F, C>(
+    scene: &Scene,
+    run: &Run,
+    layers: usize,
+    progress: Progress,
+    plan: &mut SnapshotPlan,
+    make_scratch: M,
+    f: F,
+    clock: C,
+) -> Rendered
+where
+    M: Fn() -> T + Sync,
+    F: Fn(&Scene, Vec2, &mut Independent, &mut T, &mut Counters, &mut Vec<Splat>) -> Rgb + Sync,
+    C: Fn() -> f64,
+{
     let (w, h) = (scene.camera.width, scene.camera.height);
     let filter = Filter::new(run.filter);
     let mut total = Film::new(w, h, filter.clone());
@@ -142,8 +181,8 @@ where
     let mut was_interrupted = false;
     block.end_passed(&mut total, done, run.spp);
     while done < last {
-        let elapsed = start.elapsed().as_secs_f64();
-        let batch = passes_in_batch(run, done - first, last - done, elapsed);
+        let elapsed = clock();
+        let batch = passes_in_batch(run, done - first, last - done, elapsed, plan.next_budget());
         if batch == 0 {
             break;
         }
@@ -187,18 +226,19 @@ where
             done += 1;
             block.end_passed(&mut total, done, run.spp);
             progress(done - first, last - first);
-            plan.at_boundary(start.elapsed().as_secs_f64(), || State {
-                // The final image's scale (an f32), so that a snapshot at the last pass is it.
-                pixels: Film::image_of_sum(&total, &block.film, (1.0 / done as f32) as f64),
-                samples: counters.samples,
-                rays: counters.rays,
-                shadow_rays: counters.shadow_rays,
-                acceptance: None,
-            });
         }
         if was_interrupted {
             break;
         }
+        // After the whole region, whose every pass the clock has now paid for.
+        plan.at_boundary(clock(), || State {
+            // The final image's scale (an f32), so that a snapshot at the last pass is it.
+            pixels: Film::image_of_sum(&total, &block.film, (1.0 / done as f32) as f64),
+            samples: counters.samples,
+            rays: counters.rays,
+            shadow_rays: counters.shadow_rays,
+            acceptance: None,
+        });
     }
     // A block cut short by `--time` or Ctrl-C (never in a shard: its work is fixed).
     if !block.sharded && block.next < block.units.end {
@@ -216,7 +256,7 @@ where
         layers: layer_films.iter().map(|f| f.image(scale)).collect(),
         counters,
         spp_done: done,
-        render_seconds: start.elapsed().as_secs_f64(),
+        render_seconds: clock(),
         interrupted: was_interrupted,
         sums: if block.sharded {
             Vec::new()
@@ -250,6 +290,122 @@ impl Blocks {
                 self.film.clear();
             }
             self.next += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::FilterKind;
+    use crate::scene::source::Source;
+    use crate::scene::toml::parse_scene;
+    use std::sync::atomic::{AtomicU64, Ordering};
+
+    const PLANE: &str = r#"
+[camera]
+eye = [0.0, 3.0, 0.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, -1.0]
+fov = 50
+width = 16
+height = 8
+
+[materials.grey]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "grey"
+transform = { scale = 10.0, rotate = [1, 0, 0, -90] }
+
+[[light]]
+type = "point"
+position = [0.3, 1.0, -0.2]
+intensity = [4.0, 4.0, 4.0]
+"#;
+
+    fn run(spp: u32, time: Option<f64>) -> Run {
+        Run {
+            spp,
+            time,
+            seed: 7,
+            max_depth: 4,
+            filter: FilterKind::Box,
+            shard: None,
+        }
+    }
+
+    /// One pass a second: batches end before the next snapshot's budget, but for the one
+    /// pass that crosses it, and before `--time`.
+    #[test]
+    fn batches_stop_at_the_next_budget() {
+        let timed = run(1000, Some(60.0));
+        assert_eq!(passes_in_batch(&timed, 0, 1000, 0.0, Some(5.5)), 1);
+        assert_eq!(passes_in_batch(&timed, 3, 997, 3.0, Some(5.5)), 2);
+        assert_eq!(passes_in_batch(&timed, 5, 995, 5.0, Some(5.5)), 1);
+        assert_eq!(passes_in_batch(&timed, 1, 999, 1.0, Some(50.0)), MAX_BATCH);
+        assert_eq!(passes_in_batch(&timed, 58, 942, 58.0, Some(60.0)), 2);
+        assert_eq!(passes_in_batch(&timed, 58, 942, 58.5, Some(60.0)), 1);
+        assert_eq!(passes_in_batch(&timed, 59, 941, 59.5, None), 0);
+        assert_eq!(passes_in_batch(&timed, 3, 2, 3.0, None), 2);
+        let fixed = run(1000, None);
+        assert_eq!(passes_in_batch(&fixed, 0, 1000, 0.0, None), MAX_BATCH);
+        assert_eq!(passes_in_batch(&fixed, 0, 1000, 0.0, Some(2.0)), 1);
+        assert_eq!(passes_in_batch(&fixed, 4, 996, 4.0, Some(2.0)), 1);
+    }
+
+    /// A snapshot's image holds every pass its time paid for, and is taken at the first pass
+    /// boundary after its budget: with a clock that reads one second per pass rendered, the
+    /// snapshot of budget b reads ceil(b) seconds and holds ceil(b) passes, and its image is
+    /// that of a render of ceil(b) passes. (Before the fix a budget crossed inside a batch
+    /// of eight was timed at the batch's end but held the image of its first pass.)
+    #[test]
+    fn a_snapshot_holds_the_passes_its_time_paid_for() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let scene = parse_scene(PLANE, &dir.join("plane.toml"), &Source::Disk).unwrap();
+        let pixels = (scene.camera.width * scene.camera.height) as u64;
+        let f = |_: &Scene,
+                 _: Vec2,
+                 s: &mut Independent,
+                 _: &mut (),
+                 _: &mut Counters,
+                 _: &mut Vec<Splat>| {
+            // Multiples of 1/256, whose sums are exact in any order (blocks differ with spp).
+            let v = (s.next_1d() * 256.0).floor() / 256.0;
+            Rgb::new(v, v * v, 1.0 - v)
+        };
+        let render_with = |run: &Run, plan: &mut SnapshotPlan| {
+            let calls = AtomicU64::new(0);
+            let counted = |sc: &Scene,
+                           r: Vec2,
+                           s: &mut Independent,
+                           t: &mut (),
+                           c: &mut Counters,
+                           o: &mut Vec<Splat>| {
+                calls.fetch_add(1, Ordering::Relaxed);
+                f(sc, r, s, t, c, o)
+            };
+            let clock = || (calls.load(Ordering::Relaxed) / pixels) as f64;
+            render_clocked(&scene, run, 0, &|_, _| {}, plan, || (), counted, clock)
+        };
+        let budgets = [2.5, 4.5, 20.5, 30.0];
+        let mut plan = SnapshotPlan::new(&budgets);
+        let timed = render_with(&run(1000, Some(30.0)), &mut plan);
+        assert_eq!(timed.spp_done, 30);
+        let snaps = plan.into_snapshots();
+        assert_eq!(snaps.len(), budgets.len());
+        for s in &snaps {
+            let passes = s.samples / pixels;
+            assert_eq!(s.seconds, passes as f64, "budget {}: {s:?}", s.budget);
+            assert_eq!(s.seconds, s.budget.ceil(), "budget {}", s.budget);
+            let fixed = render_with(&run(passes as u32, None), &mut SnapshotPlan::default());
+            assert!(
+                s.pixels.iter().zip(&fixed.pixels).all(|(a, b)| a == b),
+                "budget {}: the snapshot is not the {passes}-pass image",
+                s.budget
+            );
         }
     }
 }

@@ -68,6 +68,11 @@ impl SnapshotPlan {
             .is_some_and(|&b| b <= seconds)
     }
 
+    /// The budget of the next snapshot to take, if any.
+    pub fn next_budget(&self) -> Option<f64> {
+        self.budgets.get(self.taken.len()).copied()
+    }
+
     /// At a pass or round boundary `seconds` after the start: every budget that has passed
     /// and has no snapshot yet gets `state()` (called at most once).
     pub fn at_boundary(&mut self, seconds: f64, state: impl FnOnce() -> State) {
