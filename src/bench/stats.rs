@@ -130,7 +130,8 @@ pub enum Verdict {
         ratio: LogInterval,
     },
     /// The interval of the ratio holds 1 (or there are too few seeds to say): `modes` in
-    /// rank order, `ratio` that of the first to the second of them.
+    /// rank order, `ratio` that of the first to the first other one with a ratio (the
+    /// second, unless it shares under two seeds with the first).
     Tie {
         modes: Vec<String>,
         ratio: Option<LogInterval>,
@@ -181,7 +182,7 @@ pub fn verdict(modes: &[(String, Seeded)]) -> Option<Verdict> {
             for &(l, v, _) in &ranked[1..] {
                 let q = ratio(bv, v);
                 if q.is_none_or(|q| q.lo <= 1.0) {
-                    if tied.len() == 1 {
+                    if shown.is_none() {
                         shown = q;
                     }
                     tied.push(l.clone());

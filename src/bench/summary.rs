@@ -25,9 +25,6 @@ pub struct Summary {
     pub dropped: usize,
     /// Efficiency 1 / (relMSE x seconds) per seed as (seed, value), and its interval.
     pub efficiencies: Vec<(u64, f64)>,
-    /// The seeds among them whose figure the reference's noise dominates: left out of the
-    /// verdicts (their corrected figure is a bound, not a measurement).
-    pub limited_seeds: Vec<u64>,
     pub efficiency: LogInterval,
     pub acceptance: Option<f64>,
     /// Seeds whose figure the reference's noise dominates.
@@ -94,11 +91,6 @@ pub fn summarise(cfg: &BenchConfig, rows: &[Row], scene: &str) -> Vec<Vec<Summar
                         relmse: LogInterval::of(&rel)?,
                         efficiency: LogInterval::of(&eff)?,
                         efficiencies: seeded,
-                        limited_seeds: sel
-                            .iter()
-                            .filter(|r| r.reference_limited)
-                            .map(|r| r.seed)
-                            .collect(),
                         acceptance: sel[0]
                             .snapshot
                             .acceptance
@@ -125,22 +117,16 @@ pub fn ranking(summaries: &[Vec<Summary>], budget: f64) -> Vec<&Summary> {
     at
 }
 
-/// The verdict at `budget` ([`stats::verdict`] over the modes' per-seed efficiencies, less
-/// the reference-limited seeds).
+/// The verdict at `budget` ([`stats::verdict`] over the modes' per-seed efficiencies).
+/// Reference-limited seeds take part: leaving them out would drop the best runs of the most
+/// accurate mode (its error is what the reference's noise outgrows), a bias against it; the
+/// verdict line marks them instead.
 pub fn verdict_at(summaries: &[Vec<Summary>], budget: f64) -> Option<Verdict> {
-    let modes: Vec<(String, Vec<(u64, f64)>)> = summaries
+    let modes: Vec<(String, stats::Seeded)> = summaries
         .iter()
         .flatten()
         .filter(|s| s.budget == budget)
-        .map(|s| {
-            let kept = s
-                .efficiencies
-                .iter()
-                .filter(|(seed, _)| !s.limited_seeds.contains(seed))
-                .copied()
-                .collect();
-            (s.mode.clone(), kept)
-        })
+        .map(|s| (s.mode.clone(), s.efficiencies.clone()))
         .collect();
     stats::verdict(&modes)
 }
@@ -231,7 +217,7 @@ pub fn verdict_line(sum: &[Vec<Summary>], b: f64) -> Option<String> {
         .collect();
     if !limited.is_empty() {
         text.push_str(&format!(
-            " [reference-limited seeds left out, the reference's noise half their figure or more: {}]",
+            " [reference-limited seeds, the reference's noise half their figure or more (their figure a floor at 1/20 of the raw one): {}]",
             limited.join(", ")
         ));
     }
@@ -317,4 +303,110 @@ pub fn table(sum: &[Vec<Summary>]) -> Vec<(&Summary, [String; 9])> {
             (x, cells)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::{Cells, parse_modes};
+    use crate::driver::snapshot::Snapshot;
+    use crate::image_io::Comparison;
+
+    fn cfg() -> BenchConfig {
+        BenchConfig {
+            scenes: vec!["s.toml".into()],
+            modes: parse_modes("pt,bdpt").unwrap(),
+            times: vec![5.0],
+            seeds: 4,
+            out: "out".into(),
+            references: Vec::new(),
+            reference_dir: None,
+            reference_mode: parse_modes("bdpt").unwrap().remove(0),
+            reference_check: None,
+            threads: 0,
+            width: None,
+            height: None,
+            reference_factor: 1.0,
+            progress: false,
+            command_line: String::new(),
+            cells: Cells::All,
+        }
+    }
+
+    fn row(cfg: &BenchConfig, mode: usize, seed: u64, relmse: f64, limited: bool) -> Row {
+        Row {
+            scene: "s".into(),
+            mode: cfg.modes[mode].clone(),
+            seed,
+            snapshot: Snapshot {
+                budget: 5.0,
+                seconds: 5.0,
+                samples: 1,
+                spp: 1.0,
+                rays: 1,
+                shadow_rays: 1,
+                acceptance: None,
+                pixels: Vec::new(),
+            },
+            comparison: Comparison {
+                mean: [0.0; 3],
+                reference_mean: [0.0; 3],
+                rmse: [0.0; 3],
+                relmse,
+                max_abs_diff: 0.0,
+            },
+            relmse,
+            reference_limited: limited,
+            diagnostics: Vec::new(),
+        }
+    }
+
+    /// The efficiencies keep their seeds when one is dropped (pt's seed 1 is a NaN), so the
+    /// ratio pairs seed with seed: bdpt is 2x pt's relMSE at every seed while the seeds span
+    /// 8x, which only pairing resolves; the verdict line names the dropped seed and the
+    /// reference-limited one.
+    #[test]
+    fn seeds_stay_paired_and_the_verdict_names_what_it_lost() {
+        let cfg = cfg();
+        let base = [1e-3, 2e-3, 4e-3, 8e-3];
+        let mut rows = Vec::new();
+        for (seed, &v) in base.iter().enumerate() {
+            let pt = if seed == 1 { f64::NAN } else { v };
+            rows.push(row(&cfg, 0, seed as u64, pt, false));
+            rows.push(row(
+                &cfg,
+                1,
+                seed as u64,
+                2.0 * v * (1.0 + 0.01 * seed as f64),
+                seed == 3,
+            ));
+        }
+        let sum = summarise(&cfg, &rows, "s");
+        assert_eq!(sum[0][0].dropped, 1);
+        assert_eq!(
+            sum[0][0]
+                .efficiencies
+                .iter()
+                .map(|e| e.0)
+                .collect::<Vec<_>>(),
+            vec![0, 2, 3]
+        );
+        match verdict_at(&sum, 5.0).unwrap() {
+            Verdict::Wins { winner, ratio, .. } => {
+                assert_eq!(winner, "pt");
+                assert_eq!(ratio.n, 3);
+                assert!(ratio.lo > 1.9 && ratio.hi < 2.2, "{ratio:?}");
+            }
+            v => panic!("{v:?}"),
+        }
+        let line = verdict_line(&sum, 5.0).unwrap();
+        assert!(
+            line.contains("seeds left out") && line.contains("pt (1)"),
+            "{line}"
+        );
+        assert!(
+            line.contains("reference-limited") && line.contains("bdpt (1)"),
+            "{line}"
+        );
+    }
 }
