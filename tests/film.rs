@@ -6,12 +6,20 @@ mod common;
 use common::*;
 use glam::{Vec2, Vec3};
 use mlt::color::Rgb;
+use mlt::driver::Run;
+use mlt::driver::passes;
+use mlt::driver::snapshot::SnapshotPlan;
 use mlt::film::Film;
+use mlt::film::Splat;
 use mlt::filter::{Filter, FilterKind};
+use mlt::path::Counters;
 use mlt::render::Mode;
+use mlt::sampler::{Independent, Sampler};
+use mlt::scene::Scene;
 use mlt::texture::Bitmap;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 fn uniform(rng: &mut Xoshiro256PlusPlus) -> f32 {
     (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32
@@ -192,4 +200,68 @@ fn bitmap_decoding_and_lookup() {
         b.lookup(Vec2::new(1.25, 1.75)),
         b.lookup(Vec2::new(0.25, 0.75))
     );
+}
+
+/// The settings of a pt-like pass loop: `spp` passes, or until `time` seconds.
+fn pass_run(spp: u32, time: Option<f64>) -> Run {
+    Run {
+        spp,
+        time,
+        seed: 7,
+        max_depth: 4,
+        filter: FilterKind::Box,
+        shard: None,
+    }
+}
+
+/// A snapshot's image holds every pass its time paid for, and is taken at the first pass
+/// boundary after its budget: with a clock that reads one second per pass rendered, the
+/// snapshot of budget b reads ceil(b) seconds and holds ceil(b) passes, and its image is
+/// that of a render of ceil(b) passes. (Before the fix a budget crossed inside a batch
+/// of eight was timed at the batch's end but held the image of its first pass.)
+#[test]
+fn a_snapshot_holds_the_passes_its_time_paid_for() {
+    let scene = scene_from_text("plane.toml", POINT_LIGHT_PLANE);
+    let pixels = (scene.camera.width * scene.camera.height) as u64;
+    let f = |_: &Scene,
+             _: Vec2,
+             s: &mut Independent,
+             _: &mut (),
+             _: &mut Counters,
+             _: &mut Vec<Splat>| {
+        // Multiples of 1/256, whose sums are exact in any order (blocks differ with spp).
+        let v = (s.next_1d() * 256.0).floor() / 256.0;
+        Rgb::new(v, v * v, 1.0 - v)
+    };
+    let render_with = |run: &Run, plan: &mut SnapshotPlan| {
+        let calls = AtomicU64::new(0);
+        let counted = |sc: &Scene,
+                       r: Vec2,
+                       s: &mut Independent,
+                       t: &mut (),
+                       c: &mut Counters,
+                       o: &mut Vec<Splat>| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            f(sc, r, s, t, c, o)
+        };
+        let clock = || (calls.load(Ordering::Relaxed) / pixels) as f64;
+        passes::render_clocked(&scene, run, 0, &|_, _| {}, plan, || (), counted, clock)
+    };
+    let budgets = [2.5, 4.5, 20.5, 30.0];
+    let mut plan = SnapshotPlan::new(&budgets);
+    let timed = render_with(&pass_run(1000, Some(30.0)), &mut plan);
+    assert_eq!(timed.spp_done, 30);
+    let snaps = plan.into_snapshots();
+    assert_eq!(snaps.len(), budgets.len());
+    for s in &snaps {
+        let passes = s.samples / pixels;
+        assert_eq!(s.seconds, passes as f64, "budget {}: {s:?}", s.budget);
+        assert_eq!(s.seconds, s.budget.ceil(), "budget {}", s.budget);
+        let fixed = render_with(&pass_run(passes as u32, None), &mut SnapshotPlan::default());
+        assert!(
+            s.pixels.iter().zip(&fixed.pixels).all(|(a, b)| a == b),
+            "budget {}: the snapshot is not the {passes}-pass image",
+            s.budget
+        );
+    }
 }

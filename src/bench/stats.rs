@@ -161,36 +161,34 @@ pub fn verdict(modes: &[(String, Seeded)]) -> Option<Verdict> {
         .collect();
     ranked.sort_by(|a, b| b.2.total_cmp(&a.2));
     let (best, bv, _) = *ranked.first()?;
-    let Some(&(second, sv, _)) = ranked.get(1) else {
+    if ranked.len() < 2 {
         return Some(Verdict::Alone(best.clone()));
-    };
-    let r = ratio(bv, sv);
-    let beats_all = ranked[1..]
+    }
+    // The first mode's ratio to each other one, in rank order.
+    let ratios: Vec<(&String, Option<LogInterval>)> = ranked[1..]
         .iter()
-        .all(|&(_, v, _)| ratio(bv, v).is_some_and(|q| q.lo > 1.0));
-    match r {
-        Some(r) if beats_all => Some(Verdict::Wins {
-            winner: best.clone(),
-            over: second.clone(),
-            ratio: r,
-        }),
+        .map(|&(l, v, _)| (l, ratio(bv, v)))
+        .collect();
+    match ratios[0] {
+        (second, Some(r)) if ratios.iter().all(|(_, q)| q.is_some_and(|q| q.lo > 1.0)) => {
+            Some(Verdict::Wins {
+                winner: best.clone(),
+                over: second.clone(),
+                ratio: r,
+            })
+        }
         _ => {
-            let mut tied = vec![best.clone()];
             // The ratio shown is to the first mode that ties (the runner-up may not: a
             // noisier mode ranked below it can).
-            let mut shown = None;
-            for &(l, v, _) in &ranked[1..] {
-                let q = ratio(bv, v);
-                if q.is_none_or(|q| q.lo <= 1.0) {
-                    if shown.is_none() {
-                        shown = q;
-                    }
-                    tied.push(l.clone());
-                }
-            }
+            let tied: Vec<&(&String, Option<LogInterval>)> = ratios
+                .iter()
+                .filter(|(_, q)| q.is_none_or(|q| q.lo <= 1.0))
+                .collect();
             Some(Verdict::Tie {
-                modes: tied,
-                ratio: shown,
+                modes: std::iter::once(best.clone())
+                    .chain(tied.iter().map(|(l, _)| (*l).clone()))
+                    .collect(),
+                ratio: tied.iter().find_map(|(_, q)| *q),
             })
         }
     }

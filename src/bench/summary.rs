@@ -211,26 +211,23 @@ pub fn verdict_line(sum: &[Vec<Summary>], b: f64) -> Option<String> {
     let v = verdict_at(sum, b)?;
     let at = || sum.iter().flatten().filter(|x| x.budget == b);
     let mut text = verdict_text(&v);
-    let limited: Vec<String> = at()
-        .filter(|x| x.reference_limited > 0)
-        .map(|x| format!("{} ({})", x.mode, x.reference_limited))
-        .collect();
-    if !limited.is_empty() {
-        text.push_str(&format!(
-            " [reference-limited seeds, the reference's noise half their figure or more (their figure a floor at 1/20 of the raw one): {}]",
-            limited.join(", ")
-        ));
-    }
-    let dropped: Vec<String> = at()
-        .filter(|x| x.dropped > 0)
-        .map(|x| format!("{} ({})", x.mode, x.dropped))
-        .collect();
-    if !dropped.is_empty() {
-        text.push_str(&format!(
-            " [seeds left out, their relMSE not a positive number: {}]",
-            dropped.join(", ")
-        ));
-    }
+    // " [what: mode (n), ...]" for the modes with n > 0 such seeds at this budget.
+    let mut note = |what: &str, n: &dyn Fn(&Summary) -> usize| {
+        let listed: Vec<String> = at()
+            .filter(|x| n(x) > 0)
+            .map(|x| format!("{} ({})", x.mode, n(x)))
+            .collect();
+        if !listed.is_empty() {
+            text.push_str(&format!(" [{what}: {}]", listed.join(", ")));
+        }
+    };
+    note(
+        "reference-limited seeds, the reference's noise half their figure or more (their figure a floor at 1/20 of the raw one)",
+        &|x| x.reference_limited,
+    );
+    note("seeds left out, their relMSE not a positive number", &|x| {
+        x.dropped
+    });
     let few: Vec<&str> = at()
         .filter(|x| x.relmse.n < 2)
         .map(|x| x.mode.as_str())

@@ -298,33 +298,6 @@ impl Blocks {
 mod tests {
     use super::*;
     use crate::filter::FilterKind;
-    use crate::scene::source::Source;
-    use crate::scene::toml::parse_scene;
-    use std::sync::atomic::{AtomicU64, Ordering};
-
-    const PLANE: &str = r#"
-[camera]
-eye = [0.0, 3.0, 0.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, -1.0]
-fov = 50
-width = 16
-height = 8
-
-[materials.grey]
-type = "diffuse"
-reflectance = [0.5, 0.5, 0.5]
-
-[[shape]]
-obj = "../tests/data/rectangle.obj"
-material = "grey"
-transform = { scale = 10.0, rotate = [1, 0, 0, -90] }
-
-[[light]]
-type = "point"
-position = [0.3, 1.0, -0.2]
-intensity = [4.0, 4.0, 4.0]
-"#;
 
     fn run(spp: u32, time: Option<f64>) -> Run {
         Run {
@@ -354,58 +327,5 @@ intensity = [4.0, 4.0, 4.0]
         assert_eq!(passes_in_batch(&fixed, 0, 1000, 0.0, None), MAX_BATCH);
         assert_eq!(passes_in_batch(&fixed, 0, 1000, 0.0, Some(2.0)), 1);
         assert_eq!(passes_in_batch(&fixed, 4, 996, 4.0, Some(2.0)), 1);
-    }
-
-    /// A snapshot's image holds every pass its time paid for, and is taken at the first pass
-    /// boundary after its budget: with a clock that reads one second per pass rendered, the
-    /// snapshot of budget b reads ceil(b) seconds and holds ceil(b) passes, and its image is
-    /// that of a render of ceil(b) passes. (Before the fix a budget crossed inside a batch
-    /// of eight was timed at the batch's end but held the image of its first pass.)
-    #[test]
-    fn a_snapshot_holds_the_passes_its_time_paid_for() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-        let scene = parse_scene(PLANE, &dir.join("plane.toml"), &Source::Disk).unwrap();
-        let pixels = (scene.camera.width * scene.camera.height) as u64;
-        let f = |_: &Scene,
-                 _: Vec2,
-                 s: &mut Independent,
-                 _: &mut (),
-                 _: &mut Counters,
-                 _: &mut Vec<Splat>| {
-            // Multiples of 1/256, whose sums are exact in any order (blocks differ with spp).
-            let v = (s.next_1d() * 256.0).floor() / 256.0;
-            Rgb::new(v, v * v, 1.0 - v)
-        };
-        let render_with = |run: &Run, plan: &mut SnapshotPlan| {
-            let calls = AtomicU64::new(0);
-            let counted = |sc: &Scene,
-                           r: Vec2,
-                           s: &mut Independent,
-                           t: &mut (),
-                           c: &mut Counters,
-                           o: &mut Vec<Splat>| {
-                calls.fetch_add(1, Ordering::Relaxed);
-                f(sc, r, s, t, c, o)
-            };
-            let clock = || (calls.load(Ordering::Relaxed) / pixels) as f64;
-            render_clocked(&scene, run, 0, &|_, _| {}, plan, || (), counted, clock)
-        };
-        let budgets = [2.5, 4.5, 20.5, 30.0];
-        let mut plan = SnapshotPlan::new(&budgets);
-        let timed = render_with(&run(1000, Some(30.0)), &mut plan);
-        assert_eq!(timed.spp_done, 30);
-        let snaps = plan.into_snapshots();
-        assert_eq!(snaps.len(), budgets.len());
-        for s in &snaps {
-            let passes = s.samples / pixels;
-            assert_eq!(s.seconds, passes as f64, "budget {}: {s:?}", s.budget);
-            assert_eq!(s.seconds, s.budget.ceil(), "budget {}", s.budget);
-            let fixed = render_with(&run(passes as u32, None), &mut SnapshotPlan::default());
-            assert!(
-                s.pixels.iter().zip(&fixed.pixels).all(|(a, b)| a == b),
-                "budget {}: the snapshot is not the {passes}-pass image",
-                s.budget
-            );
-        }
     }
 }
