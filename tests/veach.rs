@@ -117,7 +117,7 @@ impl Chain {
             min_depth: 0,
             max_depth: self.max_depth,
         };
-        let seeds = PathBootstrap::run(&self.scene, spec, 4000, &mut self.counters);
+        let seeds = PathBootstrap::run(&self.scene, spec, 4000, false, &mut self.counters);
         let mut scratch = BdptScratch::new(self.max_depth);
         let mut path = Vec::new();
         for i in 0..100_000 {

@@ -15,6 +15,7 @@ use crate::pssmlt::{MmltBootstrap, PssmltSettings, SmallStepKind};
 use crate::render::{Mode, RenderSettings, UNBOUNDED_SPP};
 use crate::scene::{RenderDefaults, SceneIntegrator};
 use crate::veach::lens_subpath::LensPoints;
+use crate::veach::normaliser::Normaliser;
 use crate::veach::params::MutationMix;
 use crate::veach::pss::PssStep;
 use crate::veach::select::MutationSelect;
@@ -127,6 +128,15 @@ pub struct RenderFlags {
     /// the direct way, delta vertices included) and report in the stats; on in debug builds.
     #[arg(long, help_heading = VEACH)]
     pub check: bool,
+    /// veach, fused: the estimate of b the image is scaled by: `bridge` (bridge sampling
+    /// between BDPT samples and the chains' states: its error falls with the run), `bdpt`
+    /// (the mean of the bootstrap's and the interleaved BDPT samples) or `bootstrap` (the
+    /// bootstrap's mean alone: its error never falls).
+    #[arg(long, value_enum, default_value_t = VeachSettings::default().normaliser, help_heading = VEACH)]
+    pub normaliser: Normaliser,
+    /// veach, fused: chain iterations per BDPT sample interleaved for b (bridge, bdpt).
+    #[arg(long, default_value_t = VeachSettings::default().interleave, value_parser = clap::value_parser!(u32).range(1..), help_heading = VEACH)]
+    pub b_interleave: u32,
     /// fused: the probability of a primary-sample step (a Kelemen step of mmlt's primary
     /// sample, with --large-step and --small-step); the mutations of --mutations share the
     /// rest in their proportions.
@@ -198,6 +208,8 @@ impl RenderFlags {
                     kernel: self.small_step.kernel(self.small_step_scale),
                 },
                 fused_mix: self.fused_mix,
+                normaliser: self.normaliser,
+                interleave: self.b_interleave,
             },
             shard: None,
         }

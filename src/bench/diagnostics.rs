@@ -16,6 +16,7 @@ pub fn of(out: &RenderOutput) -> Diagnostics {
     if let Some(m) = &out.mlt {
         d.push(("b".into(), m.b));
         d.push(("b_se".into(), m.b_se));
+        d.push(("b_samples".into(), m.b_samples as f64));
         d.push(("ess".into(), m.effective_sample_size));
         d.push(("acceptance".into(), m.acceptance));
         if m.small_steps + m.large_steps > 0 {

@@ -426,6 +426,19 @@ fn print_summary(
         m.effective_sample_size,
         m.bootstrap_seconds
     );
+    if let Some(n) = out.veach.as_ref().map(|v| &v.normaliser) {
+        eprintln!(
+            "  b by {:?}: {} BDPT samples ({} interleaved; their plain mean {:.6} +- {:.6}), {} chain states; bridge numerator +- {:.2}%, denominator +- {:.2}%",
+            n.estimator,
+            n.bootstrap_samples + n.interleaved_samples,
+            n.interleaved_samples,
+            n.b_bdpt,
+            n.b_se_bdpt,
+            n.chain_states,
+            100.0 * n.numerator_rel_se,
+            100.0 * n.denominator_rel_se
+        );
+    }
     for t in m.targets.iter().filter(|t| t.chains > 0) {
         eprintln!(
             "  depth {:>3}: b_k = {:.6} +- {:.6} (bootstrap alone {:.6} +- {:.6}), {} chains",

@@ -18,8 +18,8 @@ mod stats;
 mod sums;
 mod window;
 
-pub use stats::{DebugImages, MltStats, TargetStats, effective_sample_size};
-pub use sums::{SampleSums, sample_all};
+pub use stats::{DebugImages, MltStats, RegionSums, TargetStats, effective_sample_size, region_of};
+pub use sums::{Flat, SampleSums, sample_all, sample_all_flat};
 pub use window::RasterWindow;
 
 use crate::color::Rgb;

@@ -74,6 +74,60 @@ pub struct MltStats {
     pub bootstrap_seconds: f64,
 }
 
+/// The image region ([`super::REGIONS`] per side) of raster point `r` in a `w` x `h` image.
+pub fn region_of(r: glam::Vec2, w: f32, h: f32) -> usize {
+    let n = super::REGIONS as isize;
+    let x = ((r.x / w * n as f32) as isize).clamp(0, n - 1) as usize;
+    let y = ((r.y / h * n as f32) as isize).clamp(0, n - 1) as usize;
+    y * super::REGIONS + x
+}
+
+/// Per image region: the sums and sums of squares of each iteration's splatted luminance,
+/// what [`effective_sample_size`] reads (veach and fused; pssmlt keeps its own per group).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct RegionSums {
+    pub sum: Vec<f64>,
+    pub sq: Vec<f64>,
+}
+
+impl Default for RegionSums {
+    fn default() -> Self {
+        let n = super::REGIONS * super::REGIONS;
+        Self {
+            sum: vec![0.0; n],
+            sq: vec![0.0; n],
+        }
+    }
+}
+
+impl RegionSums {
+    /// One iteration's splats, (raster point, luminance) pairs, in a `wh` image: each
+    /// region's share of the iteration is one sample of that region's per-iteration value.
+    pub fn add_iteration(&mut self, parts: [(glam::Vec2, f64); 2], wh: (f32, f32)) {
+        let k0 = region_of(parts[0].0, wh.0, wh.1);
+        let k1 = region_of(parts[1].0, wh.0, wh.1);
+        if k0 == k1 {
+            let v = parts[0].1 + parts[1].1;
+            self.sum[k0] += v;
+            self.sq[k0] += v * v;
+        } else {
+            for (k, (_, v)) in [(k0, parts[0]), (k1, parts[1])] {
+                self.sum[k] += v;
+                self.sq[k] += v * v;
+            }
+        }
+    }
+
+    pub fn add(&mut self, o: &RegionSums) {
+        for (a, b) in self.sum.iter_mut().zip(&o.sum) {
+            *a += b;
+        }
+        for (a, b) in self.sq.iter_mut().zip(&o.sq) {
+            *a += b;
+        }
+    }
+}
+
 /// ESS of the image-region means: for region j, N s_j^2 / Var_bm with s_j^2 the
 /// per-mutation variance and Var_bm the batch-means variance of the mean (the groups as
 /// batches; approximate where a group holds a different mix of mmlt depths); the median over

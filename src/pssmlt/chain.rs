@@ -5,7 +5,7 @@ use super::PssmltSettings;
 use super::eval::{Contributions, Target, evaluate};
 use crate::bdpt::BdptScratch;
 use crate::film::Film;
-use crate::metropolis::{ChainGroup, REGIONS, RasterWindow, SampleSums};
+use crate::metropolis::{ChainGroup, RasterWindow, SampleSums, region_of};
 use crate::path::Counters;
 use crate::sampler::{PrimarySample, to_unit_f32};
 use crate::scene::Scene;
@@ -48,12 +48,6 @@ pub struct Group {
     pub scratch_region: Vec<(usize, f64)>,
     /// `--debug-images`: the chains' visit counts.
     pub visits: Option<Vec<f32>>,
-}
-
-fn region_of(r: glam::Vec2, w: f32, h: f32) -> usize {
-    let x = ((r.x / w * REGIONS as f32) as isize).clamp(0, REGIONS as isize - 1) as usize;
-    let y = ((r.y / h * REGIONS as f32) as isize).clamp(0, REGIONS as isize - 1) as usize;
-    y * REGIONS + x
 }
 
 impl Group {

@@ -151,7 +151,7 @@ pub fn merge(
                 c.direct_spp
             );
             let (stats, vstats, counters) = crate::veach::finish::finish(&c, &groups, direct);
-            let mut pixels = chain_sum.image(mutation_scale(w, h, c.done));
+            let mut pixels = chain_sum.image(mutation_scale(w, h, c.done) * stats.b as f32);
             out.sums = vec![chain_sum];
             if let Some((_, spp)) = direct {
                 let scale = if spp > 0 { 1.0 / spp as f32 } else { 0.0 };

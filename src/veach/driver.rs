@@ -4,17 +4,19 @@
 //!
 //! Each iteration picks one mutation from the fixed mixture (`--mutations`); one that does
 //! not apply to the current path is a rejection. The proposal y is splatted with weight a,
-//! the current path with 1 - a (Veach 11.3.2), each as b / chains times its colour (f scaled
-//! to luminance one, so that c / f is the colour). With `--direct separate`, paths of fewer
-//! than two bounces are left to a `pt` pass at depth <= 1 (light and BSDF sampling with MIS)
-//! and the two images are added (Veach 11.5).
+//! the current path with 1 - a (Veach 11.3.2), each as 1 / chains times its colour (f scaled
+//! to luminance one, so that c / f is the colour); the image is scaled by b when it is
+//! read, b estimated by [`normaliser`] from BDPT samples and the chains' states together.
+//! With `--direct separate`, paths of fewer than two bounces are left to a `pt` pass at
+//! depth <= 1 (light and BSDF sampling with MIS) and the two images are added (Veach 11.5).
 
 use super::check;
 use super::finish::{Common, GroupTally};
 use super::lens_subpath::LensCursor;
 use super::local::{ChainRng, MutationContext};
+use super::normaliser;
 use super::params::{Mutation, MutationMix};
-use super::seed::{BootstrapSpec, PathBootstrap};
+use super::seed::{BootstrapSpec, INTERLEAVED_TASK, PathBootstrap, PickScratch, bdpt_sample};
 use super::select::MutationSelect;
 use super::state::VeachPath;
 use super::stats::VeachStats;
@@ -27,11 +29,11 @@ use crate::driver::{Progress, Rendered, Run};
 use crate::film::Film;
 use crate::filter::Filter;
 use crate::metropolis::{
-    ChainGroup, DebugImages, GROUPS, MetropolisSettings, MltStats, RasterWindow, SampleSums,
-    group_layers, mutation_scale, mutations_per_chain, rendered, round_state, run_rounds,
-    shard_rendered,
+    ChainGroup, DebugImages, GROUPS, MetropolisSettings, MltStats, RasterWindow, RegionSums,
+    SampleSums, group_layers, mutation_scale, mutations_per_chain, rendered, round_state,
+    run_rounds, shard_rendered,
 };
-use crate::path::mis::PathPdfs;
+use crate::path::mis::{PathPdfs, RR_START};
 use crate::path::{Counters, Vertex};
 use crate::sampler::hash_u64;
 use crate::scene::Scene;
@@ -65,6 +67,9 @@ pub struct ShardPart {
 }
 
 struct PathChain {
+    id: u64,
+    /// Iterations made (the interleaved BDPT samples' clock).
+    iterations: u64,
     rng: ChainRng,
     current: VeachPath,
     proposal: VeachPath,
@@ -81,6 +86,10 @@ struct Group {
     visits: Option<Vec<f32>>,
     /// The whole-path bidirectional regenerations' estimates of b.
     b_samples: SampleSums,
+    /// The group's part of the normaliser ([`normaliser::Tally`]).
+    norm: normaliser::Tally,
+    /// Per image region, the iterations' splatted luminance (the ESS's batches).
+    regions: RegionSums,
 }
 
 impl ChainGroup for Group {
@@ -103,12 +112,27 @@ struct Chains<'a> {
     select: MutationSelect,
     min_edges: usize,
     max_edges: usize,
-    /// b / chains: each splat's weight per unit acceptance.
+    /// 1 / chains: each splat's weight per unit acceptance (the image is scaled by b at the
+    /// end, when b is known).
     splat: f64,
     check: bool,
+    /// The normaliser's fixed part, the bootstrap's sampling, and the chain iterations per
+    /// interleaved BDPT sample (0: none).
+    norm: normaliser::Base,
+    spec: BootstrapSpec,
+    interleave: u64,
     /// The primary-sample step's parameters and the deepest path (its buffers' size).
     primary: super::pss::PssStep,
     max_depth: u32,
+}
+
+impl Chains<'_> {
+    fn wh(&self) -> (f32, f32) {
+        (
+            self.scene.camera.width as f32,
+            self.scene.camera.height as f32,
+        )
+    }
 }
 
 impl Group {
@@ -116,6 +140,8 @@ impl Group {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
         let mut pss = super::pss::PssScratch::new(run.primary, run.max_depth);
+        let mut bdpt = (run.interleave > 0).then(|| Interleaved::new(run.max_depth));
+        let states = run.norm.needs_states();
         let mut chains = std::mem::take(&mut self.chains);
         for ch in chains.iter_mut() {
             for _ in 0..iterations {
@@ -124,7 +150,9 @@ impl Group {
                     Some((m, w_x)) => self.step(run, ch, m, w_x, &mut pdfs, &mut eye, &mut pss),
                     None => {
                         self.stats.none_applicable += 1;
-                        splat(&mut self.film, &ch.current, run.splat);
+                        let r = ch.current.raster;
+                        let v = splat(&mut self.film, &ch.current, run.splat);
+                        self.regions.add_iteration([(r, v), (r, 0.0)], run.wh());
                     }
                 }
                 if let Some(v) = &mut self.visits {
@@ -133,6 +161,18 @@ impl Group {
                     if r.x >= 0.0 && r.y >= 0.0 && r.x < w as f32 && r.y < h as f32 {
                         v[r.y as usize * w as usize + r.x as usize] += 1.0;
                     }
+                }
+                if states {
+                    self.norm.denominator += run.norm.denominator_term(ch.current.c_balance);
+                    self.norm.states += 1;
+                }
+                ch.iterations += 1;
+                if let Some(b) = bdpt
+                    .as_mut()
+                    .filter(|_| ch.iterations % run.interleave == 0)
+                {
+                    let k = ch.iterations / run.interleave;
+                    b.sample(run, (ch.id << 32) | k, &mut self.counters, &mut self.norm);
                 }
                 let d = ch.current.depth();
                 if self.stats.depth_counts.len() <= d {
@@ -199,24 +239,89 @@ impl Group {
         if let Some(v) = ctx.b_sample.filter(|v| v.is_finite()) {
             self.b_samples.add(v);
         }
-        if a > 0.0 {
-            splat(&mut self.film, y, a * run.splat);
-        }
-        if a < 1.0 {
-            splat(&mut self.film, x, (1.0 - a) * run.splat);
-        }
+        let vy = if a > 0.0 {
+            splat(&mut self.film, y, a * run.splat)
+        } else {
+            0.0
+        };
+        let vx = if a < 1.0 {
+            splat(&mut self.film, x, (1.0 - a) * run.splat)
+        } else {
+            0.0
+        };
+        self.regions
+            .add_iteration([(y.raster, vy), (x.raster, vx)], run.wh());
         if a > 0.0 && ch.rng.uniform_f64() < a {
             self.stats.mutations[mi].accepted += 1;
             std::mem::swap(&mut ch.current, &mut ch.proposal);
+            if run.norm.needs_states() {
+                ch.current.c_balance = normaliser::balance_contribution(&ch.current, RR_START);
+            }
         }
     }
 }
 
-fn splat(film: &mut Film, p: &VeachPath, weight: f64) {
+/// A group's buffers for the BDPT samples interleaved through the run.
+struct Interleaved {
+    ps: PickScratch,
+    cands: Vec<f32>,
+    path: Vec<Vertex>,
+}
+
+impl Interleaved {
+    fn new(max_depth: u32) -> Self {
+        Self {
+            ps: PickScratch::new(max_depth),
+            cands: Vec::new(),
+            path: Vec::new(),
+        }
+    }
+
+    /// BDPT sample `index` of the interleaved task: its plain value and bridge numerator term
+    /// into `tally` (a sum that overflows is discarded and counted, as in the bootstrap).
+    fn sample(
+        &mut self,
+        run: &Chains,
+        index: u64,
+        c: &mut Counters,
+        tally: &mut normaliser::Tally,
+    ) {
+        let (task, ps) = ((INTERLEAVED_TASK, index), &mut self.ps);
+        let (sc, pick) = (&mut ps.scratch, Some(&mut ps.pick));
+        bdpt_sample(
+            run.scene,
+            &run.spec,
+            task,
+            sc,
+            c,
+            &mut self.cands,
+            pick,
+            None,
+            &mut self.path,
+        );
+        let f = self.cands.iter().sum::<f32>() as f64;
+        if !f.is_finite() {
+            c.nonfinite += 1;
+            return;
+        }
+        tally.plain.add(f);
+        if run.norm.needs_states() {
+            let cp = ps.weight(run.scene, &run.spec);
+            tally.numerator.add(run.norm.numerator_term(f, cp));
+        }
+    }
+}
+
+/// Splat `p`'s colour with `weight`; its luminance (0 when it was not valid and so not
+/// splatted).
+fn splat(film: &mut Film, p: &VeachPath, weight: f64) -> f64 {
     let c = p.color * weight;
     let v = Rgb::new(c.x as f32, c.y as f32, c.z as f32);
     if v.is_valid() {
         film.splat(p.raster, v);
+        v.luminance() as f64
+    } else {
+        0.0
     }
 }
 
@@ -248,10 +353,11 @@ pub fn render(
         ms,
         window,
         min_depth,
-        separate,
+        (separate, vs.normaliser == normaliser::Normaliser::Bridge),
         start,
         &mut counters,
     )?;
+    let norm = normaliser::Base::new(vs.normaliser, &seeds);
     let mut groups = start_chains(scene, run, ms, vs, &seeds, n_chains, &mut counters, mix.p)?;
     stats.chains = n_chains;
     // What every shard spends alike (bootstrap, chains' start); the direct pass's counters
@@ -268,9 +374,14 @@ pub fn render(
         select: vs.mutation_select,
         min_edges: min_depth as usize + 1,
         max_edges: run.max_depth as usize + 1,
-        // b / chains: each splat's weight per unit acceptance.
-        splat: seeds.b / n_chains.max(1) as f64,
+        splat: 1.0 / n_chains.max(1) as f64,
         check: vs.check,
+        norm,
+        spec: seeds.spec,
+        interleave: match vs.normaliser {
+            normaliser::Normaliser::Bootstrap => 0,
+            _ => vs.interleave as u64,
+        },
         primary: vs.primary,
         max_depth: run.max_depth,
     };
@@ -290,7 +401,15 @@ pub fn render(
         },
         |groups, done| {
             plan.at_boundary(start.elapsed().as_secs_f64(), || {
-                snapshot_state(groups, &counters, &filter, direct.as_ref(), (w, h), done)
+                let b = estimate(&norm, groups).b;
+                snapshot_state(
+                    groups,
+                    &counters,
+                    &filter,
+                    direct.as_ref(),
+                    (w, h),
+                    (done, b),
+                )
             })
         },
     );
@@ -307,10 +426,20 @@ pub fn render(
         done,
         counters: base_counters,
         direct_spp,
+        norm,
     };
     let tallies: Vec<GroupTally> = groups
         .iter()
-        .map(|g| GroupTally::of(g.chains.len(), g.counters, g.b_samples, &g.stats))
+        .map(|g| {
+            GroupTally::of(
+                g.chains.len(),
+                g.counters,
+                g.b_samples,
+                g.norm,
+                g.regions.clone(),
+                &g.stats,
+            )
+        })
         .collect();
     if run.shard.is_some() {
         let total_units = groups.len();
@@ -337,7 +466,8 @@ pub fn render(
     let (mut stats, vstats, counters) = super::finish::finish(&common, &tallies, direct_part);
     stats.bootstrap_seconds = bootstrap_seconds;
     let film = merge_films(groups.iter().map(|g| &g.film), &filter, (w, h));
-    let (pixels, layers, debug) = images(&groups, &film, direct.as_ref(), ms, done, (w, h));
+    let b = stats.b;
+    let (pixels, layers, debug) = images(&groups, &film, direct.as_ref(), ms, (done, b), (w, h));
     let mut rendered = rendered(
         pixels,
         layers,
@@ -360,16 +490,17 @@ pub fn render(
 }
 
 /// The image (the chains' film plus the direct pass), the chain groups' batches of
-/// `keep_groups` and the `--debug-images`, after `done` mutations per chain.
+/// `keep_groups` and the `--debug-images`, after `done` mutations per chain, normalised by
+/// `b`.
 fn images(
     groups: &[Group],
     film: &Film,
     direct: Option<&Rendered>,
     ms: &MetropolisSettings,
-    done: u64,
+    (done, b): (u64, f64),
     (w, h): (u32, u32),
 ) -> (Vec<Rgb>, Vec<Vec<Rgb>>, Option<DebugImages>) {
-    let scale = mutation_scale(w, h, done);
+    let scale = mutation_scale(w, h, done) * b as f32;
     let pixels = with_direct(film.image(scale), direct);
     let layers = group_layers(ms.keep_groups, groups.iter().map(|g| &g.film), scale);
     let chains: usize = groups.iter().map(|g| g.chains.len()).sum();
@@ -403,7 +534,8 @@ fn mixture(
 
 /// The bootstrap of paths of `min_depth` bounces or more, its figures (b, its standard
 /// error, its samples and time) and the number of chains it can start: `ms.chains`, or none
-/// when it found no light (an error unless the direct pass renders something).
+/// when it found no light (an error unless the direct pass renders something). With
+/// `pick`, each sample draws a path for the bridge estimate of b ([`PathBootstrap::run`]).
 #[allow(clippy::too_many_arguments)]
 fn bootstrap(
     scene: &Scene,
@@ -411,7 +543,7 @@ fn bootstrap(
     ms: &MetropolisSettings,
     window: RasterWindow,
     min_depth: u32,
-    separate: bool,
+    (separate, pick): (bool, bool),
     start: Instant,
     counters: &mut Counters,
 ) -> Result<(PathBootstrap, MltStats, usize), String> {
@@ -421,7 +553,7 @@ fn bootstrap(
         min_depth,
         max_depth: run.max_depth,
     };
-    let seeds = PathBootstrap::run(scene, spec, ms.bootstrap, counters);
+    let seeds = PathBootstrap::run(scene, spec, ms.bootstrap, pick, counters);
     let chain_part = seeds.b > 0.0 && run.max_depth >= min_depth;
     if !chain_part && !separate {
         return Err(format!(
@@ -497,6 +629,8 @@ fn start_chains(
             stats: VeachStats::new(p),
             visits: ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
             b_samples: SampleSums::default(),
+            norm: normaliser::Tally::default(),
+            regions: RegionSums::default(),
         })
         .collect();
     let mut scratch = BdptScratch::new(run.max_depth);
@@ -527,7 +661,12 @@ fn start_chains(
         if !found {
             return Err("veach: no bootstrap path could start a chain".into());
         }
+        if vs.normaliser == normaliser::Normaliser::Bridge {
+            current.c_balance = normaliser::balance_contribution(&current, RR_START);
+        }
         groups[id % groups_n].chains.push(PathChain {
+            id: id as u64,
+            iterations: 0,
             rng,
             proposal: VeachPath::default(),
             current,
@@ -545,6 +684,12 @@ fn start_chains(
     Ok(groups)
 }
 
+/// b so far: the normaliser's estimate from the groups' tallies.
+fn estimate(norm: &normaliser::Base, groups: &[Group]) -> normaliser::Estimate {
+    let tallies: Vec<normaliser::Tally> = groups.iter().map(|g| g.norm).collect();
+    normaliser::estimate(norm, &tallies)
+}
+
 /// The chains' image plus the `--direct separate` pass, if any.
 fn with_direct(mut pixels: Vec<Rgb>, direct: Option<&Rendered>) -> Vec<Rgb> {
     if let Some(d) = direct {
@@ -556,20 +701,21 @@ fn with_direct(mut pixels: Vec<Rgb>, direct: Option<&Rendered>) -> Vec<Rgb> {
 }
 
 /// The image and figures after `done` mutations per chain (a `--snapshots` budget passed):
-/// the groups' films merged in order, normalised as at the end, plus the direct pass.
+/// the groups' films merged in order, normalised as at the end (by the estimate `b` of b
+/// so far), plus the direct pass.
 fn snapshot_state(
     groups: &[Group],
     counters: &Counters,
     filter: &Filter,
     direct: Option<&Rendered>,
     (w, h): (u32, u32),
-    done: u64,
+    (done, b): (u64, f64),
 ) -> State {
     let mut film = Film::new(w, h, filter.clone());
     for g in groups {
         film.add_film(&g.film);
     }
-    let pixels = with_direct(film.image(mutation_scale(w, h, done)), direct);
+    let pixels = with_direct(film.image(mutation_scale(w, h, done) * b as f32), direct);
     round_state(pixels, counters, groups, done)
 }
 

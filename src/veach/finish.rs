@@ -3,9 +3,10 @@
 //! statistics; the image is the groups' films added in group order, plus the direct pass.
 //! The unsharded render and `mlt merge` both end here, so they agree bit for bit.
 
+use super::normaliser;
 use super::params::Mutation;
 use super::stats::{CheckStats, VeachStats};
-use crate::metropolis::{MltStats, SampleSums};
+use crate::metropolis::{MltStats, RegionSums, SampleSums, effective_sample_size};
 use crate::path::Counters;
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +24,8 @@ pub struct Common {
     pub counters: Counters,
     /// `--direct separate`: a direct pass of this many samples per pixel is added.
     pub direct_spp: Option<u32>,
+    /// The normaliser's fixed part (estimator, r0, the bootstrap's terms).
+    pub norm: normaliser::Base,
 }
 
 impl Common {
@@ -45,6 +48,10 @@ pub struct GroupTally {
     pub chains: usize,
     pub counters: Counters,
     pub b_samples: SampleSums,
+    /// The group's interleaved BDPT samples and chain states, for b.
+    pub norm: normaliser::Tally,
+    /// Per image region, the iterations' splatted luminance (the ESS's batches).
+    pub regions: RegionSums,
     /// Per mutation (in [`Mutation::ALL`] order): proposed, not applicable, rejected
     /// early, accepted; and the sum of acceptance probabilities.
     pub counts: Vec<[u64; 4]>,
@@ -55,11 +62,20 @@ pub struct GroupTally {
 }
 
 impl GroupTally {
-    pub fn of(chains: usize, counters: Counters, b_samples: SampleSums, s: &VeachStats) -> Self {
+    pub fn of(
+        chains: usize,
+        counters: Counters,
+        b_samples: SampleSums,
+        norm: normaliser::Tally,
+        regions: RegionSums,
+        s: &VeachStats,
+    ) -> Self {
         Self {
             chains,
             counters,
             b_samples,
+            norm,
+            regions,
             counts: s
                 .mutations
                 .iter()
@@ -125,9 +141,28 @@ pub fn finish(
         vstats.b_se_regenerated,
         vstats.b_regenerated_samples,
     ) = (b, se, regenerated.n);
+    let tallies: Vec<normaliser::Tally> = groups.iter().map(|g| g.norm).collect();
+    let norm = normaliser::estimate(&common.norm, &tallies);
     let mut stats = common.stats.clone();
+    (stats.b, stats.b_se) = (norm.b, norm.b_se);
+    stats.b_samples = norm.bootstrap_samples + norm.interleaved_samples;
+    vstats.normaliser = norm;
     stats.mutations = common.done * common.n_chains as u64;
     stats.mutations_per_chain = common.done;
     stats.acceptance = vstats.accepted() as f64 / stats.mutations.max(1) as f64;
+    stats.effective_sample_size = ess(groups, common.done);
     (stats, vstats, counters)
+}
+
+/// The batch-means effective sample size of the image-region means, the chain groups as
+/// batches ([`effective_sample_size`]); 0 with fewer than two groups that ran.
+fn ess(groups: &[GroupTally], done: u64) -> f64 {
+    let mut all = RegionSums::default();
+    let mut batches = Vec::new();
+    for g in groups.iter().filter(|g| g.chains > 0) {
+        all.add(&g.regions);
+        batches.push((g.regions.sum.clone(), g.chains as u64 * done));
+    }
+    let n = batches.iter().map(|b| b.1).sum();
+    effective_sample_size(&all.sum, &all.sq, &batches, n)
 }

@@ -16,6 +16,7 @@ pub mod finish;
 pub mod lens_subpath;
 pub mod local;
 pub mod mutator;
+pub mod normaliser;
 pub mod params;
 pub mod perturb;
 pub mod pss;
@@ -47,6 +48,11 @@ pub struct VeachSettings {
     /// `--mode fused`: the probability of a primary-sample step (`--fused-mix`); the
     /// mixture's other mutations share the rest.
     pub fused_mix: f32,
+    /// Which estimate of b normalises the image (`--normaliser`).
+    pub normaliser: normaliser::Normaliser,
+    /// Chain iterations per BDPT sample interleaved through the run for b (`--b-interleave`;
+    /// 0: none).
+    pub interleave: u32,
     /// Who renders direct illumination (`--direct`).
     pub direct: DirectKind,
     /// `--direct separate`: samples per pixel of the direct-lighting pass.
@@ -67,6 +73,8 @@ impl Default for VeachSettings {
             lens_points: LensPoints::default(),
             primary: pss::PssStep::default(),
             fused_mix: 0.2,
+            normaliser: normaliser::Normaliser::Bdpt,
+            interleave: 64,
             direct: DirectKind::Mlt,
             direct_spp: 16,
             check: cfg!(debug_assertions),

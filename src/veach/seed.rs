@@ -9,13 +9,13 @@ use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
 use crate::distribution::Distribution1D;
 use crate::metropolis::RasterWindow;
-use crate::metropolis::sample_all;
+use crate::metropolis::sample_all_flat;
 use crate::path::Counters;
 use crate::path::mis::PathPdfs;
 use crate::path::mis::RR_START;
 use crate::path::walk::{camera_subpath, light_subpath};
 use crate::path::{Vertex, connect};
-use crate::sampler::{Independent, Sampler, Stream};
+use crate::sampler::{Independent, Sampler, Stream, hash_u64, to_unit_f32};
 use crate::scene::Scene;
 
 /// What the bootstrap samples: paths of `min_depth..=max_depth` bounces.
@@ -27,22 +27,45 @@ pub struct BootstrapSpec {
     pub max_depth: u32,
 }
 
-/// Run BDPT sample `index` (Russian roulette on, as in `bdpt`), push its strategies'
-/// weighted luminances (camera-side ones over the raster window) to `out`, and with `build = Some(j)` write the full path of candidate j
-/// (light to camera) into `path` and return its contribution.
+/// The random-number task of the bootstrap's samples; the samples interleaved through the
+/// run ([`super::normaliser`]) use [`INTERLEAVED_TASK`], so the two sets are independent.
+const BOOTSTRAP_TASK: u64 = 0x5EED_B007;
+pub const INTERLEAVED_TASK: u64 = 0xB1_1D6E;
+
+/// One of a BDPT sample's light-carrying paths drawn in proportion to its weighted
+/// luminance (weighted reservoir sampling, one hashed uniform per path, so the sample's own
+/// random numbers are untouched): what the bridge's numerator evaluates its weight on
+/// ([`super::normaliser`]).
+#[derive(Default)]
+pub struct Pick {
+    total: f64,
+    /// The path drawn, light to camera, when `found`.
+    pub path: Vec<Vertex>,
+    pub found: bool,
+}
+
+/// Run BDPT sample `index` of random-number task `task` (Russian roulette on, as in
+/// `bdpt`) and push its strategies' weighted luminances (camera-side ones over the raster
+/// window) to `out` (cleared first); with `pick`, draw one of them ([`Pick`]); with
+/// `build = Some(j)` write the full path of candidate j (light to camera) into `path` and
+/// return its contribution.
 #[allow(clippy::too_many_arguments)]
-fn bdpt_sample(
+pub fn bdpt_sample(
     scene: &Scene,
     spec: &BootstrapSpec,
-    index: u64,
+    (task, index): (u64, u64),
     scratch: &mut BdptScratch,
     c: &mut Counters,
     out: &mut Vec<f32>,
+    mut pick: Option<&mut Pick>,
     build: Option<usize>,
     path: &mut Vec<Vertex>,
 ) -> Option<Rgb> {
     out.clear();
-    let mut smp = Independent::new(spec.seed, 0x5EED_B007, index);
+    if let Some(p) = pick.as_deref_mut() {
+        (p.total, p.found) = (0.0, false);
+    }
+    let mut smp = Independent::new(spec.seed, task, index);
     smp.start_stream(Stream::Camera);
     let raster = spec.window.raster(smp.next_2d());
     scratch.pdfs.rr = Some(RR_START);
@@ -88,14 +111,24 @@ fn bdpt_sample(
             ) else {
                 continue;
             };
-            let mut v = conn.l * conn.weight;
-            if conn.raster.is_none() {
-                // Camera-side strategies sampled the raster over the window, not the image.
-                v *= spec.window.area_ratio;
-            }
+            // Camera-side strategies sampled the raster over the window, not the image.
+            let ratio = if conn.raster.is_none() {
+                spec.window.area_ratio
+            } else {
+                1.0
+            };
+            let v = conn.l * conn.weight * ratio;
             let lum = v.luminance();
             if !v.is_valid() || !(lum > 0.0) {
                 continue;
+            }
+            if let Some(p) = pick.as_deref_mut() {
+                p.total += lum as f64;
+                let u = to_unit_f32(hash_u64(&[spec.seed, task, index, out.len() as u64]));
+                if (u as f64) * p.total < lum as f64 {
+                    let (l, cam) = (&scratch.light, &scratch.cam);
+                    p.found = join_subpaths(l, cam, s, t, conn.sampled, &mut p.path).is_some();
+                }
             }
             if build == Some(out.len()) {
                 join_subpaths(&scratch.light, &scratch.cam, s, t, conn.sampled, path)?;
@@ -107,39 +140,56 @@ fn bdpt_sample(
     built
 }
 
-/// The bootstrap: per sample its total luminance, b and its standard error.
+/// The bootstrap: per sample its total luminance, b and its standard error, and per
+/// sample the weight C of the path it drew ([`Pick`], [`super::normaliser::pick_weight`];
+/// 0 when it carried no light or drew none), for the bridge estimate of b.
 pub struct PathBootstrap {
-    spec: BootstrapSpec,
+    pub spec: BootstrapSpec,
     pub f: Vec<f32>,
     pub b: f64,
     pub b_se: f64,
+    pub c_pick: Vec<f32>,
     distribution: Option<Distribution1D>,
 }
 
 impl PathBootstrap {
-    pub fn run(scene: &Scene, spec: BootstrapSpec, n: usize, c: &mut Counters) -> Self {
-        let (f, b, b_se) = sample_all(
+    /// `n` samples; with `pick`, each draws a path and records its C (the bridge's needs).
+    pub fn run(scene: &Scene, spec: BootstrapSpec, n: usize, pick: bool, c: &mut Counters) -> Self {
+        let (f, b, b_se, c_pick) = sample_all_flat(
             n,
             c,
-            || (BdptScratch::new(spec.max_depth), Vec::new(), Vec::new()),
-            |i, (scratch, cands, path), c| {
-                bdpt_sample(scene, &spec, i as u64, scratch, c, cands, None, path);
+            || (PickScratch::new(spec.max_depth), Vec::new(), Vec::new()),
+            |i, (ps, cands, path), c, out| {
+                let task = (BOOTSTRAP_TASK, i as u64);
+                let (sc, p) = (&mut ps.scratch, pick.then_some(&mut ps.pick));
+                bdpt_sample(scene, &spec, task, sc, c, cands, p, None, path);
                 // A sum that overflows is discarded and counted, as in pssmlt.
                 let f = cands.iter().sum::<f32>();
-                if f.is_finite() {
-                    f
+                let (f, cp) = if f.is_finite() {
+                    (
+                        f,
+                        if pick {
+                            ps.weight(scene, &spec) as f32
+                        } else {
+                            0.0
+                        },
+                    )
                 } else {
                     c.nonfinite += 1;
-                    0.0
-                }
+                    (0.0, 0.0)
+                };
+                out.push(cp);
+                f
             },
         );
+        let c_pick = c_pick.values;
         let distribution = Distribution1D::new(&f);
         Self {
             spec,
             f,
             b,
             b_se,
+            c_pick,
             distribution,
         }
     }
@@ -157,8 +207,9 @@ impl PathBootstrap {
     ) -> Option<Rgb> {
         let (i, _, _) = self.distribution.as_ref()?.sample(u1);
         let mut cands = Vec::new();
+        let task = (BOOTSTRAP_TASK, i as u64);
         bdpt_sample(
-            scene, &self.spec, i as u64, scratch, c, &mut cands, None, path,
+            scene, &self.spec, task, scratch, c, &mut cands, None, None, path,
         );
         let total: f64 = cands.iter().map(|&l| l as f64).sum();
         let mut acc = 0.0f64;
@@ -173,10 +224,11 @@ impl PathBootstrap {
         bdpt_sample(
             scene,
             &self.spec,
-            i as u64,
+            task,
             scratch,
             c,
             &mut cands,
+            None,
             Some(j),
             path,
         )
@@ -213,5 +265,45 @@ impl PathBootstrap {
             }
             None => false,
         }
+    }
+}
+
+/// A sampler's scratch for BDPT samples with a drawn path and its bridge weight.
+pub struct PickScratch {
+    pub scratch: BdptScratch,
+    pub pick: Pick,
+    state: VeachPath,
+    pdfs: PathPdfs,
+}
+
+impl PickScratch {
+    pub fn new(max_depth: u32) -> Self {
+        Self {
+            scratch: BdptScratch::new(max_depth),
+            pick: Pick::default(),
+            state: VeachPath::default(),
+            pdfs: PathPdfs::default(),
+        }
+    }
+
+    /// C of the path the last sample drew ([`super::normaliser::pick_weight`]): 0 when the
+    /// sample carried no light, infinite when its path cannot be a chain state.
+    pub fn weight(&mut self, scene: &Scene, spec: &BootstrapSpec) -> f64 {
+        if self.pick.total == 0.0 {
+            return 0.0;
+        }
+        if !self.pick.found {
+            // The path drawn could not be joined: not a chain state, weight 0.
+            return f64::INFINITY;
+        }
+        std::mem::swap(&mut self.state.x, &mut self.pick.path);
+        let c = super::normaliser::pick_weight(
+            scene,
+            spec.window.margin,
+            &mut self.state,
+            &mut self.pdfs,
+        );
+        std::mem::swap(&mut self.state.x, &mut self.pick.path);
+        c
     }
 }

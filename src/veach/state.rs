@@ -66,6 +66,10 @@ pub struct VeachPath {
     pub raster: Vec2,
     /// f(x) scaled to luminance one: what the chain splats.
     pub color: DVec3,
+    /// The balance-heuristic contribution C(x) of the bridge estimate of b
+    /// ([`super::normaliser::balance_contribution`]), kept for the chain's current state
+    /// when the run needs it (else 0).
+    pub c_balance: f64,
 }
 
 impl VeachPath {

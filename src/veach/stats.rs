@@ -154,6 +154,8 @@ pub struct VeachStats {
     pub b_regenerated: f64,
     pub b_se_regenerated: f64,
     pub b_regenerated_samples: u64,
+    /// The normaliser: the estimate the image is scaled by and its parts (issue 28).
+    pub normaliser: super::normaliser::Estimate,
 }
 
 impl VeachStats {

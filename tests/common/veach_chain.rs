@@ -80,7 +80,7 @@ impl Chain {
             min_depth,
             max_depth: self.max_depth,
         };
-        let seeds = PathBootstrap::run(&self.scene, spec, 200_000, &mut self.counters);
+        let seeds = PathBootstrap::run(&self.scene, spec, 200_000, false, &mut self.counters);
         let mut scratch = BdptScratch::new(self.max_depth);
         let (mut x, mut y) = (VeachPath::default(), VeachPath::default());
         for i in 0..200_000u64 {
