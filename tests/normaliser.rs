@@ -29,7 +29,7 @@ fn run(scene: &Scene, norm: Normaliser, mpp: u32, bootstrap: usize, seed: u64) -
     let mut s = mlt_settings(Mode::Veach, mpp, 6, seed, CHAINS, bootstrap);
     s.metropolis.keep_groups = false;
     s.veach.normaliser = norm;
-    s.veach.interleave = 16;
+    s.veach.b_share = 1.0;
     render(scene, &s)
 }
 
@@ -38,48 +38,70 @@ fn spread(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
 }
 
-/// b over `seeds` seeds at `mpp` and 4 `mpp` mutations per pixel: (spread at 1x, at 4x,
-/// mean reported standard error at 4x).
-fn b_over_seeds(norm: Normaliser, seeds: u64, mpp: u32) -> (f64, f64, f64) {
-    let scene = small("glass-mirror.toml");
-    let (mut b1, mut b4, mut se4) = (Vec::new(), Vec::new(), 0.0);
-    for k in 0..seeds {
-        let seed = 100 + 31 * k;
-        b1.push(run(&scene, norm, mpp, 1000, seed).mlt.unwrap().b);
-        let m = run(&scene, norm, 4 * mpp, 1000, seed).mlt.unwrap();
-        b4.push(m.b);
-        se4 += m.b_se / seeds as f64;
-    }
-    (spread(&b1), spread(&b4), se4)
+/// b over seeds at one work: the seeds' b, their mean reported standard error and their
+/// mean BDPT sample count.
+struct Runs {
+    b: Vec<f64>,
+    se: f64,
+    samples: f64,
 }
 
-/// With 1,000 bootstrap samples and one BDPT sample per 16 iterations, the 1x run
-/// (64 mutations per pixel: 65,536 iterations, 4,096 interleaved samples) has 5 BDPT
-/// samples for the bootstrap's one and the 4x run 17: b's spread falls by sqrt(17 / 5) =
-/// 1.84x. 24 seeds estimate each spread within about 15%, so the ratio of the two lies in
-/// 1.3-2.6 with margin; a b that ignores the run (the bootstrap's) gives exactly 1. The
-/// reported standard error must match the spread at 4x (0.7-1.45: the spread's own error).
+fn b_over_seeds(norm: Normaliser, seeds: u64, mpp: u32) -> Runs {
+    let scene = small("glass-mirror.toml");
+    let mut r = Runs {
+        b: Vec::new(),
+        se: 0.0,
+        samples: 0.0,
+    };
+    for k in 0..seeds {
+        let m = run(&scene, norm, mpp, 250, 100 + 31 * k).mlt.unwrap();
+        r.b.push(m.b);
+        r.se += m.b_se / seeds as f64;
+        r.samples += m.b_samples as f64 / seeds as f64;
+    }
+    r
+}
+
+/// With 250 bootstrap samples and the BDPT samples' rays equal to the chains'
+/// (`--b-share 1`), the 1x run (64 mutations per pixel, 65,536 iterations) has about 21x
+/// the bootstrap's samples (5,300) and the 4x run about 83x (20,700), so b's standard error
+/// falls by about 1.9x (1.84x measured). Two checks, each with power against the break "b from the bootstrap only" (whose
+/// error is the same at any work):
+/// - the reported standard error falls 1.7-2.1x (a mean over 24 seeds of a figure each
+///   run computes from thousands of samples: precise);
+/// - the reported error is the real one: the seeds' spread over the mean reported error,
+///   at 1x and at 4x, lies in 0.7-1.4 (24 seeds estimate a spread within about 15%).
 #[test]
 fn b_tightens_with_work() {
     let norm = Normaliser::default();
-    let (s1, s4, se4) = b_over_seeds(norm, 24, 64);
-    let ratio = s1 / s4;
+    let (r1, r4) = (b_over_seeds(norm, 24, 64), b_over_seeds(norm, 24, 256));
+    let (s1, s4) = (spread(&r1.b), spread(&r4.b));
     eprintln!(
-        "normaliser | {norm:?}: spread of b {s1:.3e} at 1x, {s4:.3e} at 4x (ratio {ratio:.2}); reported se at 4x {se4:.3e}"
+        "normaliser | {norm:?}: samples {:.0} and {:.0}; reported se {:.3e} and {:.3e} \
+         (ratio {:.2}); spread over seeds {s1:.3e} and {s4:.3e} (ratio {:.2})",
+        r1.samples,
+        r4.samples,
+        r1.se,
+        r4.se,
+        r1.se / r4.se,
+        s1 / s4
     );
+    let ratio = r1.se / r4.se;
     assert!(
-        (1.3..2.6).contains(&ratio),
-        "{norm:?}: b's spread fell {ratio:.2}x with 4x the work, not about 2x"
+        (1.7..2.1).contains(&ratio),
+        "{norm:?}: b's error fell {ratio:.2}x with 4x the work, not about 2x"
     );
-    let calibration = se4 / s4;
-    assert!(
-        (0.7..1.45).contains(&calibration),
-        "{norm:?}: reported se {se4:.3e} against a spread of {s4:.3e}"
-    );
+    for (s, r) in [(s1, &r1), (s4, &r4)] {
+        assert!(
+            (0.7..1.4).contains(&(s / r.se)),
+            "{norm:?}: seeds' spread {s:.3e} against a reported se of {:.3e}",
+            r.se
+        );
+    }
 }
 
 /// At small work (500 bootstrap samples, 16 mutations per pixel: 16,384 chain states and
-/// 1,024 interleaved samples), over 96 seeds: the bridge against the plain BDPT mean of
+/// about 1,300 interleaved samples), over 96 seeds: the bridge against the plain BDPT mean of
 /// the same BDPT samples, which is unbiased. Their paired difference's mean is the bridge's
 /// bias (a ratio of means, O(1 / n); the chains' start), bounded by 4 of its standard
 /// errors.

@@ -134,9 +134,11 @@ pub struct RenderFlags {
     /// bootstrap's mean alone: its error never falls).
     #[arg(long, value_enum, default_value_t = VeachSettings::default().normaliser, help_heading = VEACH)]
     pub normaliser: Normaliser,
-    /// veach, fused: chain iterations per BDPT sample interleaved for b (bridge, bdpt).
-    #[arg(long, default_value_t = VeachSettings::default().interleave, value_parser = clap::value_parser!(u32).range(1..), help_heading = VEACH)]
-    pub b_interleave: u32,
+    /// veach, fused: BDPT samples interleaved through the run for b (bdpt, bridge), as a
+    /// share of the chains' rays (each chain makes one whenever its rays times this reach
+    /// the bootstrap's rays per sample once more); 0: none.
+    #[arg(long, default_value_t = VeachSettings::default().b_share, value_parser = parse_share, help_heading = VEACH)]
+    pub b_share: f32,
     /// fused: the probability of a primary-sample step (a Kelemen step of mmlt's primary
     /// sample, with --large-step and --small-step); the mutations of --mutations share the
     /// rest in their proportions.
@@ -209,7 +211,7 @@ impl RenderFlags {
                 },
                 fused_mix: self.fused_mix,
                 normaliser: self.normaliser,
-                interleave: self.b_interleave,
+                b_share: self.b_share,
             },
             shard: None,
         }
@@ -237,6 +239,13 @@ fn parse_mutations(v: &str) -> Result<MutationMix, String> {
 /// `--rr-depth`: a walk index, or `off` (`None`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RrDepth(pub Option<u32>);
+
+fn parse_share(v: &str) -> Result<f32, String> {
+    match v.parse::<f32>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        _ => Err(format!("`{v}` is not a share in 0..=1")),
+    }
+}
 
 fn parse_rr_depth(v: &str) -> Result<RrDepth, String> {
     if v == "off" {

@@ -13,6 +13,7 @@ use crate::scene::toml::MAX_RESOLUTION;
 use crate::shard::file::{self as shard_file, Header, Timing};
 use crate::shard::merge::shard_path;
 use crate::stats::RenderStats;
+use crate::veach::normaliser::Normaliser;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
@@ -427,16 +428,22 @@ fn print_summary(
         m.bootstrap_seconds
     );
     if let Some(n) = out.veach.as_ref().map(|v| &v.normaliser) {
+        let bridge = match n.estimator {
+            Normaliser::Bridge => format!(
+                "; {} chain states; bridge numerator +- {:.2}%, denominator +- {:.2}%",
+                n.chain_states,
+                100.0 * n.numerator_rel_se,
+                100.0 * n.denominator_rel_se
+            ),
+            _ => String::new(),
+        };
         eprintln!(
-            "  b by {:?}: {} BDPT samples ({} interleaved; their plain mean {:.6} +- {:.6}), {} chain states; bridge numerator +- {:.2}%, denominator +- {:.2}%",
-            n.estimator,
+            "  b by {}: {} BDPT samples ({} interleaved; their plain mean {:.6} +- {:.6}){bridge}",
+            n.estimator.name(),
             n.bootstrap_samples + n.interleaved_samples,
             n.interleaved_samples,
             n.b_bdpt,
             n.b_se_bdpt,
-            n.chain_states,
-            100.0 * n.numerator_rel_se,
-            100.0 * n.denominator_rel_se
         );
     }
     for t in m.targets.iter().filter(|t| t.chains > 0) {

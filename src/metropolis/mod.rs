@@ -19,7 +19,7 @@ mod sums;
 mod window;
 
 pub use stats::{DebugImages, MltStats, RegionSums, TargetStats, effective_sample_size, region_of};
-pub use sums::{Flat, SampleSums, sample_all, sample_all_flat};
+pub use sums::{SampleSums, sample_all, sample_all_with};
 pub use window::RasterWindow;
 
 use crate::color::Rgb;

@@ -15,65 +15,43 @@ pub fn sample_all<S>(
     scratch: impl Fn() -> S + Sync,
     f: impl Fn(usize, &mut S, &mut Counters) -> f32 + Sync,
 ) -> (Vec<f32>, f64, f64) {
-    let (all, b, se, _) = sample_all_flat(n, c, scratch, |i, s, c, _| f(i, s, c));
+    let (all, b, se, _) = sample_all_with(n, c, scratch, |i, s, c| (f(i, s, c), 0.0));
     (all, b, se)
 }
 
-/// Per-sample extra values, flat: sample i's are `values[at[i]..at[i + 1]]`.
-#[derive(Clone, Debug, Default)]
-pub struct Flat {
-    pub values: Vec<f32>,
-    pub at: Vec<u32>,
-}
-
-impl Flat {
-    pub fn of(&self, i: usize) -> &[f32] {
-        &self.values[self.at[i] as usize..self.at[i + 1] as usize]
-    }
-}
-
-/// [`sample_all`] whose `f` also appends any number of extra values of its sample to the
-/// chunk's buffer (no allocation per sample); they come back in sample order as a [`Flat`].
-pub fn sample_all_flat<S>(
+/// [`sample_all`] whose `f` returns a second value per sample, handed back in sample order
+/// (the bootstrap of `veach`: each sample's bridge weight).
+pub fn sample_all_with<S>(
     n: usize,
     c: &mut Counters,
     scratch: impl Fn() -> S + Sync,
-    f: impl Fn(usize, &mut S, &mut Counters, &mut Vec<f32>) -> f32 + Sync,
-) -> (Vec<f32>, f64, f64, Flat) {
+    f: impl Fn(usize, &mut S, &mut Counters) -> (f32, f32) + Sync,
+) -> (Vec<f32>, f64, f64, Vec<f32>) {
     const CHUNK: usize = 256;
-    type Chunk = (Vec<f32>, Vec<f32>, Vec<u32>, Counters);
-    let chunks: Vec<Chunk> = (0..n.div_ceil(CHUNK))
+    let chunks: Vec<(Vec<(f32, f32)>, Counters)> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|k| {
             let mut s = scratch();
             let mut cc = Counters::default();
-            let (mut extra, mut ends) = (Vec::new(), Vec::new());
             let v = (k * CHUNK..((k + 1) * CHUNK).min(n))
-                .map(|i| {
-                    let v = f(i, &mut s, &mut cc, &mut extra);
-                    ends.push(extra.len() as u32);
-                    v
-                })
+                .map(|i| f(i, &mut s, &mut cc))
                 .collect();
-            (v, extra, ends, cc)
+            (v, cc)
         })
         .collect();
     let mut all = Vec::with_capacity(n);
-    let mut flat = Flat {
-        values: Vec::new(),
-        at: vec![0],
-    };
-    for (v, extra, ends, cc) in chunks {
-        all.extend(v);
-        let base = flat.values.len() as u32;
-        flat.at.extend(ends.iter().map(|e| base + e));
-        flat.values.extend(extra);
+    let mut second = Vec::with_capacity(n);
+    for (v, cc) in chunks {
+        for (a, b) in v {
+            all.push(a);
+            second.push(b);
+        }
         c.add(&cc);
     }
     let nn = all.len().max(1) as f64;
     let b = all.iter().map(|&v| v as f64).sum::<f64>() / nn;
     let var = all.iter().map(|&v| (v as f64 - b).powi(2)).sum::<f64>() / (nn - 1.0).max(1.0);
-    (all, b, (var / nn).sqrt(), flat)
+    (all, b, (var / nn).sqrt(), second)
 }
 
 /// Running sums of independent samples of b (large steps, whole-path regenerations): their

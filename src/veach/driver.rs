@@ -68,8 +68,10 @@ pub struct ShardPart {
 
 struct PathChain {
     id: u64,
-    /// Iterations made (the interleaved BDPT samples' clock).
-    iterations: u64,
+    /// Rays (closest-hit and shadow) the chain's iterations traced, and the BDPT samples
+    /// interleaved so far: the schedule's clock ([`Chains::b_share`]).
+    rays: u64,
+    samples: u64,
     rng: ChainRng,
     current: VeachPath,
     proposal: VeachPath,
@@ -116,11 +118,16 @@ struct Chains<'a> {
     /// end, when b is known).
     splat: f64,
     check: bool,
-    /// The normaliser's fixed part, the bootstrap's sampling, and the chain iterations per
-    /// interleaved BDPT sample (0: none).
+    /// The normaliser's fixed part and the bootstrap's sampling.
     norm: normaliser::Base,
     spec: BootstrapSpec,
-    interleave: u64,
+    /// The interleaved BDPT samples' schedule: a chain makes its k-th once its own rays
+    /// times `b_share` reach k times `sample_rays`, the bootstrap's mean rays per sample
+    /// (both fixed before the chains run, so the samples' number never depends on their
+    /// values; rays, not seconds, so that it is the same for any `--threads` or shard
+    /// split). `b_share` 0: none.
+    b_share: f64,
+    sample_rays: f64,
     /// The primary-sample step's parameters and the deepest path (its buffers' size).
     primary: super::pss::PssStep,
     max_depth: u32,
@@ -140,11 +147,11 @@ impl Group {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
         let mut pss = super::pss::PssScratch::new(run.primary, run.max_depth);
-        let mut bdpt = (run.interleave > 0).then(|| Interleaved::new(run.max_depth));
-        let states = run.norm.needs_states();
+        let mut bdpt = (run.b_share > 0.0).then(|| Interleaved::new(run.max_depth));
         let mut chains = std::mem::take(&mut self.chains);
         for ch in chains.iter_mut() {
             for _ in 0..iterations {
+                let rays = self.counters.rays + self.counters.shadow_rays;
                 let u = ch.rng.uniform();
                 match run.select.choose(&run.mix, &ch.current, u) {
                     Some((m, w_x)) => self.step(run, ch, m, w_x, &mut pdfs, &mut eye, &mut pss),
@@ -162,18 +169,8 @@ impl Group {
                         v[r.y as usize * w as usize + r.x as usize] += 1.0;
                     }
                 }
-                if states {
-                    self.norm.denominator += run.norm.denominator_term(ch.current.c_balance);
-                    self.norm.states += 1;
-                }
-                ch.iterations += 1;
-                if let Some(b) = bdpt
-                    .as_mut()
-                    .filter(|_| ch.iterations % run.interleave == 0)
-                {
-                    let k = ch.iterations / run.interleave;
-                    b.sample(run, (ch.id << 32) | k, &mut self.counters, &mut self.norm);
-                }
+                ch.rays += self.counters.rays + self.counters.shadow_rays - rays;
+                self.normaliser_step(run, ch, bdpt.as_mut());
                 let d = ch.current.depth();
                 if self.stats.depth_counts.len() <= d {
                     self.stats.depth_counts.resize(d + 1, 0);
@@ -182,6 +179,32 @@ impl Group {
             }
         }
         self.chains = chains;
+    }
+
+    /// The normaliser's part of an iteration: the chain state's denominator term (bridge),
+    /// and an interleaved BDPT sample when the schedule says so ([`Chains::b_share`]).
+    fn normaliser_step(
+        &mut self,
+        run: &Chains,
+        ch: &mut PathChain,
+        bdpt: Option<&mut Interleaved>,
+    ) {
+        if run.norm.needs_states() {
+            self.norm.denominator += run.norm.denominator_term(ch.current.c_balance);
+            self.norm.states += 1;
+        }
+        let Some(b) = bdpt else {
+            return;
+        };
+        if (ch.samples + 1) as f64 * run.sample_rays <= run.b_share * ch.rays as f64 {
+            ch.samples += 1;
+            b.sample(
+                run,
+                (ch.id << 32) | ch.samples,
+                &mut self.counters,
+                &mut self.norm,
+            );
+        }
     }
 
     /// One proposal of mutation `m` from the chain's current path x: splat the proposal y
@@ -358,6 +381,8 @@ pub fn render(
         &mut counters,
     )?;
     let norm = normaliser::Base::new(vs.normaliser, &seeds);
+    // The bootstrap's cost per sample (`counters` holds the bootstrap's alone here).
+    let sample_rays = (counters.rays + counters.shadow_rays) as f64 / ms.bootstrap.max(1) as f64;
     let mut groups = start_chains(scene, run, ms, vs, &seeds, n_chains, &mut counters, mix.p)?;
     stats.chains = n_chains;
     // What every shard spends alike (bootstrap, chains' start); the direct pass's counters
@@ -378,10 +403,11 @@ pub fn render(
         check: vs.check,
         norm,
         spec: seeds.spec,
-        interleave: match vs.normaliser {
-            normaliser::Normaliser::Bootstrap => 0,
-            _ => vs.interleave as u64,
+        b_share: match vs.normaliser {
+            normaliser::Normaliser::Bootstrap => 0.0,
+            _ => vs.b_share as f64,
         },
+        sample_rays,
         primary: vs.primary,
         max_depth: run.max_depth,
     };
@@ -666,7 +692,8 @@ fn start_chains(
         }
         groups[id % groups_n].chains.push(PathChain {
             id: id as u64,
-            iterations: 0,
+            rays: 0,
+            samples: 0,
             rng,
             proposal: VeachPath::default(),
             current,

@@ -50,9 +50,9 @@ pub struct VeachSettings {
     pub fused_mix: f32,
     /// Which estimate of b normalises the image (`--normaliser`).
     pub normaliser: normaliser::Normaliser,
-    /// Chain iterations per BDPT sample interleaved through the run for b (`--b-interleave`;
-    /// 0: none).
-    pub interleave: u32,
+    /// The BDPT samples interleaved through the run for b: their rays as a share of the
+    /// chains' (`--b-share`; 0: none).
+    pub b_share: f32,
     /// Who renders direct illumination (`--direct`).
     pub direct: DirectKind,
     /// `--direct separate`: samples per pixel of the direct-lighting pass.
@@ -74,7 +74,7 @@ impl Default for VeachSettings {
             primary: pss::PssStep::default(),
             fused_mix: 0.2,
             normaliser: normaliser::Normaliser::Bdpt,
-            interleave: 64,
+            b_share: 0.05,
             direct: DirectKind::Mlt,
             direct_spp: 16,
             check: cfg!(debug_assertions),

@@ -1,8 +1,9 @@
 //! The normaliser b = integral of f of the path-space chains (`veach`, `fused`), estimated
 //! so that its error falls with the run (issue 28; `papers/normaliser.md`).
 //!
-//! Every chain makes one BDPT sample (the bootstrap's sampler on a random-number task of
-//! its own) per [`VeachSettings::interleave`](super::VeachSettings) iterations. Each
+//! Every chain makes BDPT samples (the bootstrap's sampler on a random-number task of its
+//! own) through the run, their rays a fixed share of the chain's
+//! ([`VeachSettings::b_share`](super::VeachSettings)). Each
 //! sample's total F = sum_s w_s f(x_s) / p_s(x_s) (MIS-weighted, Russian roulette and the
 //! raster window in the densities) is an unbiased estimate of b, independent of the chains.
 //!
@@ -67,6 +68,17 @@ pub enum Normaliser {
     Bootstrap,
 }
 
+impl Normaliser {
+    /// The `--normaliser` value.
+    pub fn name(self) -> &'static str {
+        match self {
+            Normaliser::Bdpt => "bdpt",
+            Normaliser::Bridge => "bridge",
+            Normaliser::Bootstrap => "bootstrap",
+        }
+    }
+}
+
 /// What is fixed before the chains run: the estimator, r0 and lambda, the bootstrap's
 /// numerator terms and plain values.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
@@ -89,8 +101,11 @@ impl Base {
             numerator: SampleSums::default(),
             plain: SampleSums::default(),
         };
+        let bridge = kind == Normaliser::Bridge;
         for (&f, &c) in boot.f.iter().zip(&boot.c_pick) {
-            base.numerator.add(base.numerator_term(f as f64, c as f64));
+            if bridge {
+                base.numerator.add(base.numerator_term(f as f64, c as f64));
+            }
             base.plain.add(f as f64);
         }
         base
@@ -111,7 +126,7 @@ impl Base {
         1.0 / (c + self.lambda * self.r0)
     }
 
-    /// Does the run need the chain states' C (the bridge) or interleaved samples?
+    /// Does the run need the chain states' C and the samples' drawn paths (the bridge)?
     pub fn needs_states(&self) -> bool {
         self.kind == Normaliser::Bridge && self.r0 > 0.0
     }
@@ -149,7 +164,7 @@ pub struct Estimate {
     pub interleaved_samples: u64,
     pub chain_states: u64,
     /// The bridge's numerator and denominator, and their relative standard errors (the
-    /// shares of b's relative variance are their squares).
+    /// shares of b's relative variance are their squares); 0 for the other estimators.
     pub numerator: f64,
     pub numerator_rel_se: f64,
     pub denominator: f64,

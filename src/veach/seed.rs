@@ -9,7 +9,7 @@ use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
 use crate::distribution::Distribution1D;
 use crate::metropolis::RasterWindow;
-use crate::metropolis::sample_all_flat;
+use crate::metropolis::sample_all_with;
 use crate::path::Counters;
 use crate::path::mis::PathPdfs;
 use crate::path::mis::RR_START;
@@ -155,34 +155,30 @@ pub struct PathBootstrap {
 impl PathBootstrap {
     /// `n` samples; with `pick`, each draws a path and records its C (the bridge's needs).
     pub fn run(scene: &Scene, spec: BootstrapSpec, n: usize, pick: bool, c: &mut Counters) -> Self {
-        let (f, b, b_se, c_pick) = sample_all_flat(
+        let (f, b, b_se, c_pick) = sample_all_with(
             n,
             c,
             || (PickScratch::new(spec.max_depth), Vec::new(), Vec::new()),
-            |i, (ps, cands, path), c, out| {
+            |i, (ps, cands, path), c| {
                 let task = (BOOTSTRAP_TASK, i as u64);
                 let (sc, p) = (&mut ps.scratch, pick.then_some(&mut ps.pick));
                 bdpt_sample(scene, &spec, task, sc, c, cands, p, None, path);
                 // A sum that overflows is discarded and counted, as in pssmlt.
                 let f = cands.iter().sum::<f32>();
-                let (f, cp) = if f.is_finite() {
-                    (
-                        f,
-                        if pick {
-                            ps.weight(scene, &spec) as f32
-                        } else {
-                            0.0
-                        },
-                    )
-                } else {
+                if !f.is_finite() {
                     c.nonfinite += 1;
-                    (0.0, 0.0)
-                };
-                out.push(cp);
-                f
+                    return (0.0, 0.0);
+                }
+                (
+                    f,
+                    if pick {
+                        ps.weight(scene, &spec) as f32
+                    } else {
+                        0.0
+                    },
+                )
             },
         );
-        let c_pick = c_pick.values;
         let distribution = Distribution1D::new(&f);
         Self {
             spec,
