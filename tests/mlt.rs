@@ -139,3 +139,32 @@ fn debug_images_are_consistent() {
         "mean visit density {visits}"
     );
 }
+
+/// `--mmlt-alloc cost` shares the chains in proportion to b_k / sqrt(k + 2) and `b` in
+/// proportion to b_k: with equal b_k at depths 0..=6 the cost rule gives depth 0 twice
+/// depth 6's chains (sqrt(8 / 2)), the b rule the same to each, both within the rounding.
+#[test]
+fn mmlt_allocation_follows_its_rule() {
+    use mlt::pssmlt::{MmltAlloc, share_chains};
+    for rule in [MmltAlloc::B, MmltAlloc::Cost] {
+        let w: Vec<f64> = (0..7).map(|k| rule.weight(1.0, k)).collect();
+        let total: f64 = w.iter().sum();
+        let a = share_chains(&w, 10_000, false);
+        assert_eq!(a.iter().sum::<usize>(), 10_000);
+        for (k, (&n, wk)) in a.iter().zip(&w).enumerate() {
+            let expect = 10_000.0 * wk / total;
+            assert!(
+                (n as f64 - expect).abs() <= 1.0,
+                "{rule:?} depth {k}: {n} for {expect}"
+            );
+        }
+        let ratio = a[0] as f64 / a[6] as f64;
+        let want = if rule == MmltAlloc::Cost { 2.0 } else { 1.0 };
+        assert!(
+            (ratio - want).abs() < 0.01,
+            "{rule:?}: depth 0 / depth 6 = {ratio}"
+        );
+    }
+    // A dark depth gets none; a live one at least one chain.
+    assert_eq!(share_chains(&[1.0, 0.0, 1e-9], 100, false)[1..], [0, 1]);
+}

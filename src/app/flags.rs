@@ -11,7 +11,7 @@
 use crate::bdpt::BdptSettings;
 use crate::filter::FilterKind;
 use crate::metropolis::MetropolisSettings;
-use crate::pssmlt::{MmltBootstrap, PssmltSettings, SmallStepKind};
+use crate::pssmlt::{MmltAlloc, MmltBootstrap, PssmltSettings, SmallStepKind};
 use crate::render::{Mode, RenderSettings, UNBOUNDED_SPP};
 use crate::scene::{RenderDefaults, SceneIntegrator};
 use crate::veach::lens_subpath::LensPoints;
@@ -91,6 +91,11 @@ pub struct RenderFlags {
     /// samples, one random strategy each, as before issue 15)
     #[arg(long, value_enum, default_value_t = PssmltSettings::default().mmlt_bootstrap, help_heading = PSSMLT)]
     pub mmlt_bootstrap: MmltBootstrap,
+    /// mmlt: how the chains are shared among the depths: `b` (in proportion to b_k) or
+    /// `cost` (to b_k / sqrt(k + 2): the split of least variance at equal cost if every
+    /// depth's chains had the same relative variance per mutation; measured worse).
+    #[arg(long, value_enum, default_value_t = PssmltSettings::default().mmlt_alloc, help_heading = PSSMLT)]
+    pub mmlt_alloc: MmltAlloc,
 
     /// pssmlt, mmlt: what one bootstrap sample counts as, in large steps, when b is refined
     /// by the large steps
@@ -194,6 +199,7 @@ impl RenderFlags {
                 small_step: self.small_step,
                 kelemen_weights: self.kelemen_weights,
                 mmlt_bootstrap: self.mmlt_bootstrap,
+                mmlt_alloc: self.mmlt_alloc,
                 bootstrap_weight: self.bootstrap_weight,
                 small_step_scale: self.small_step_scale,
             },

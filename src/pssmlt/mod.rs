@@ -66,6 +66,35 @@ pub struct PssmltSettings {
     pub bootstrap_weight: f64,
     /// The small-step kernel's size, relative to its default.
     pub small_step_scale: f32,
+    /// mmlt: how the chains are shared among the depths.
+    pub mmlt_alloc: MmltAlloc,
+}
+
+/// mmlt: how the chains are shared among the depths (`--mmlt-alloc`), from the bootstrap's
+/// b_k alone, so fixed before any chain's sample is splatted (each depth's image is
+/// normalised by its own chains' mutations, so the split changes noise, never the mean).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum MmltAlloc {
+    /// In proportion to b_k (Hachisuka et al.; before issue 28).
+    B,
+    /// In proportion to b_k / sqrt(c_k), c_k = k + 2 the vertices of a depth-k path (its
+    /// walks' rays and the connection: a mutation's cost): the split that minimises
+    /// sum_k b_k^2 v / n_k at a fixed cost sum_k n_k c_k (Lagrange: n_k ~ b_k sqrt(v / c_k))
+    /// when the relative variance v per mutation is the same at every depth. Measured
+    /// worse than `b` (door-ajar 1.17x, 95% 1.00-1.36x; veach-ajar 1.24x, a tie): the
+    /// chains' variance per mutation grows with depth faster than their cost.
+    Cost,
+}
+
+impl MmltAlloc {
+    /// The weight of a depth with normaliser `b` at `depth` bounces.
+    pub fn weight(self, b: f64, depth: u32) -> f64 {
+        match self {
+            MmltAlloc::B => b,
+            MmltAlloc::Cost => b / (depth as f64 + 2.0).sqrt(),
+        }
+    }
 }
 
 /// mmlt's default bootstrap size: whole BDPT samples ([`MmltBootstrap::Bdpt`]); 8,000 cost
@@ -98,6 +127,7 @@ impl Default for PssmltSettings {
             mmlt_bootstrap: MmltBootstrap::Bdpt,
             bootstrap_weight: 1.0,
             small_step_scale: 1.0,
+            mmlt_alloc: MmltAlloc::B,
         }
     }
 }
@@ -175,7 +205,7 @@ pub fn render(
             stats.bootstrap_samples
         ));
     }
-    let alloc = allocate_chains(&boots, ms.chains, ms.keep_groups);
+    let alloc = allocate_chains(&boots, ms.chains, ms.keep_groups, setup.ps.mmlt_alloc);
     let total_chains: usize = alloc.iter().sum();
     stats.chains = total_chains;
     let (mut groups, distinct_starts) =
@@ -376,18 +406,33 @@ fn bootstrap_stats(boots: &[Bootstrap]) -> MltStats {
     }
 }
 
-/// Chains per target in proportion to b_k, at least one where b_k > 0, the rounding
-/// remainder handed to the largest targets deterministically; with `keep_groups` a
-/// multiple of [`GROUPS`] each.
-fn allocate_chains(boots: &[Bootstrap], chains: usize, keep_groups: bool) -> Vec<usize> {
-    let b: f64 = boots.iter().map(|x| x.b).sum();
-    let live: Vec<usize> = (0..boots.len()).filter(|&i| boots[i].b > 0.0).collect();
-    let n_chains = chains.max(live.len());
-    let mut alloc: Vec<usize> = boots
+/// Chains per target in proportion to its weight under `rule` ([`MmltAlloc`]), at least one
+/// where b_k > 0 ([`share_chains`]).
+fn allocate_chains(
+    boots: &[Bootstrap],
+    chains: usize,
+    keep_groups: bool,
+    rule: MmltAlloc,
+) -> Vec<usize> {
+    let w: Vec<f64> = boots
         .iter()
-        .map(|x| {
-            if x.b > 0.0 {
-                ((x.b / b) * n_chains as f64).floor() as usize
+        .map(|x| rule.weight(x.b, x.target.depth()))
+        .collect();
+    share_chains(&w, chains, keep_groups)
+}
+
+/// `chains` chains shared in proportion to the weights `w`, at least one per positive
+/// weight, the rounding remainder handed to the heaviest deterministically; with
+/// `keep_groups` a multiple of [`GROUPS`] each.
+pub fn share_chains(w: &[f64], chains: usize, keep_groups: bool) -> Vec<usize> {
+    let total: f64 = w.iter().sum();
+    let live: Vec<usize> = (0..w.len()).filter(|&i| w[i] > 0.0).collect();
+    let n_chains = chains.max(live.len());
+    let mut alloc: Vec<usize> = w
+        .iter()
+        .map(|&wi| {
+            if wi > 0.0 {
+                ((wi / total) * n_chains as f64).floor() as usize
             } else {
                 0
             }
@@ -397,7 +442,7 @@ fn allocate_chains(boots: &[Bootstrap], chains: usize, keep_groups: bool) -> Vec
         alloc[i] = alloc[i].max(1);
     }
     let mut order = live.clone();
-    order.sort_by(|&a, &c| boots[c].b.partial_cmp(&boots[a].b).unwrap().then(a.cmp(&c)));
+    order.sort_by(|&a, &c| w[c].partial_cmp(&w[a]).unwrap().then(a.cmp(&c)));
     let mut k = 0;
     while alloc.iter().sum::<usize>() < n_chains {
         alloc[order[k % order.len()]] += 1;

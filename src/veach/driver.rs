@@ -123,9 +123,11 @@ struct Chains<'a> {
     spec: BootstrapSpec,
     /// The interleaved BDPT samples' schedule: a chain makes its k-th once its own rays
     /// times `b_share` reach k times `sample_rays`, the bootstrap's mean rays per sample
-    /// (both fixed before the chains run, so the samples' number never depends on their
-    /// values; rays, not seconds, so that it is the same for any `--threads` or shard
-    /// split). `b_share` 0: none.
+    /// (at most one per iteration). The number never depends on the interleaved samples'
+    /// values, only on the chains' rays and the bootstrap's (so the weight of the
+    /// bootstrap's mean in b varies with the bootstrap, a second-order effect: see
+    /// `papers/normaliser.md`); rays, not seconds, so that it is the same for any
+    /// `--threads` or shard split. `b_share` 0: none.
     b_share: f64,
     sample_rays: f64,
     /// The primary-sample step's parameters and the deepest path (its buffers' size).
@@ -310,7 +312,8 @@ impl Interleaved {
         tally: &mut normaliser::Tally,
     ) {
         let (task, ps) = ((INTERLEAVED_TASK, index), &mut self.ps);
-        let (sc, pick) = (&mut ps.scratch, Some(&mut ps.pick));
+        let bridge = run.norm.needs_states();
+        let (sc, pick) = (&mut ps.scratch, bridge.then_some(&mut ps.pick));
         bdpt_sample(
             run.scene,
             &run.spec,
@@ -322,14 +325,19 @@ impl Interleaved {
             None,
             &mut self.path,
         );
-        let f = self.cands.iter().sum::<f32>() as f64;
+        // A sum that overflows counts as 0 and is counted, as in the bootstrap.
+        let mut f = self.cands.iter().sum::<f32>() as f64;
         if !f.is_finite() {
             c.nonfinite += 1;
-            return;
+            f = 0.0;
         }
         tally.plain.add(f);
-        if run.norm.needs_states() {
-            let cp = ps.weight(run.scene, &run.spec);
+        if bridge {
+            let cp = if f > 0.0 {
+                ps.weight(run.scene, &run.spec)
+            } else {
+                0.0
+            };
             tally.numerator.add(run.norm.numerator_term(f, cp));
         }
     }

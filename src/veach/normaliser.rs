@@ -8,7 +8,9 @@
 //! raster window in the densities) is an unbiased estimate of b, independent of the chains.
 //!
 //! [`Normaliser::Bdpt`] (the default): b = the mean of F over the bootstrap's and the
-//! interleaved samples; unbiased, its standard error that of independent samples.
+//! interleaved samples, independent samples weighted equally; its standard error that of
+//! independent samples. (Their count follows the chains' rays, so the bootstrap mean's
+//! weight can vary with the bootstrap the chains start from: a second-order bias.)
 //!
 //! [`Normaliser::Bridge`]: bridge sampling (Meng and Wong 1996, eq. 2.1) between the BDPT
 //! samples and the chains' states, which are distributed as f / b. For any function
@@ -56,8 +58,9 @@ pub const LAMBDA: f64 = 1.0;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Normaliser {
-    /// The plain BDPT mean of the bootstrap and the interleaved samples: unbiased, its
-    /// error from independent samples.
+    /// The plain BDPT mean of the bootstrap and the interleaved samples: independent
+    /// samples weighted equally (their count follows the chains' rays: a second-order
+    /// dependence on the bootstrap, `papers/normaliser.md`).
     #[default]
     Bdpt,
     /// Bridge sampling between BDPT samples (bootstrap and interleaved) and chain states:
