@@ -133,10 +133,10 @@ pub struct RenderFlags {
     /// the direct way, delta vertices included) and report in the stats; on in debug builds.
     #[arg(long, help_heading = VEACH)]
     pub check: bool,
-    /// veach, fused: the estimate of b the image is scaled by: `bridge` (bridge sampling
-    /// between BDPT samples and the chains' states: its error falls with the run), `bdpt`
-    /// (the mean of the bootstrap's and the interleaved BDPT samples) or `bootstrap` (the
-    /// bootstrap's mean alone: its error never falls).
+    /// veach, fused: the estimate of b the image is scaled by: `bdpt` (the mean of the
+    /// bootstrap's and the interleaved BDPT samples: its error falls with the run),
+    /// `bridge` (bridge sampling between those samples and the chains' states; for
+    /// measurements) or `bootstrap` (the bootstrap's mean alone: its error never falls).
     #[arg(long, value_enum, default_value_t = VeachSettings::default().normaliser, help_heading = VEACH)]
     pub normaliser: Normaliser,
     /// veach, fused: BDPT samples interleaved through the run for b (bdpt, bridge), as a

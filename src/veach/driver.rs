@@ -302,8 +302,9 @@ impl Interleaved {
         }
     }
 
-    /// BDPT sample `index` of the interleaved task: its plain value and bridge numerator term
-    /// into `tally` (a sum that overflows is discarded and counted, as in the bootstrap).
+    /// BDPT sample `index` of the interleaved task: its plain value and (bridge) numerator
+    /// term into `tally`; a sum that overflows counts as 0 and is counted, as in the
+    /// bootstrap.
     fn sample(
         &mut self,
         run: &Chains,

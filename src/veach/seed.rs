@@ -39,8 +39,9 @@ pub const INTERLEAVED_TASK: u64 = 0xB1_1D6E;
 #[derive(Default)]
 pub struct Pick {
     total: f64,
-    /// The path drawn, light to camera, when `found`.
-    pub path: Vec<Vertex>,
+    /// The path drawn (its vertices light to camera) when `found`; its caches are filled
+    /// only by [`PickScratch::weight`].
+    pub path: VeachPath,
     pub found: bool,
 }
 
@@ -127,7 +128,7 @@ pub fn bdpt_sample(
                 let u = to_unit_f32(hash_u64(&[spec.seed, task, index, out.len() as u64]));
                 if (u as f64) * p.total < lum as f64 {
                     let (l, cam) = (&scratch.light, &scratch.cam);
-                    p.found = join_subpaths(l, cam, s, t, conn.sampled, &mut p.path).is_some();
+                    p.found = join_subpaths(l, cam, s, t, conn.sampled, &mut p.path.x).is_some();
                 }
             }
             if build == Some(out.len()) {
@@ -268,7 +269,6 @@ impl PathBootstrap {
 pub struct PickScratch {
     pub scratch: BdptScratch,
     pub pick: Pick,
-    state: VeachPath,
     pdfs: PathPdfs,
 }
 
@@ -277,7 +277,6 @@ impl PickScratch {
         Self {
             scratch: BdptScratch::new(max_depth),
             pick: Pick::default(),
-            state: VeachPath::default(),
             pdfs: PathPdfs::default(),
         }
     }
@@ -292,14 +291,7 @@ impl PickScratch {
             // The path drawn could not be joined: not a chain state, weight 0.
             return f64::INFINITY;
         }
-        std::mem::swap(&mut self.state.x, &mut self.pick.path);
-        let c = super::normaliser::pick_weight(
-            scene,
-            spec.window.margin,
-            &mut self.state,
-            &mut self.pdfs,
-        );
-        std::mem::swap(&mut self.state.x, &mut self.pick.path);
-        c
+        let margin = spec.window.margin;
+        super::normaliser::pick_weight(scene, margin, &mut self.pick.path, &mut self.pdfs)
     }
 }
