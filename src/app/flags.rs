@@ -17,7 +17,7 @@ use crate::scene::{RenderDefaults, SceneIntegrator};
 use crate::veach::lens_subpath::LensPoints;
 use crate::veach::normaliser::Normaliser;
 use crate::veach::params::MutationMix;
-use crate::veach::pss::PssStep;
+use crate::veach::pss::{PssStep, Refresh};
 use crate::veach::select::MutationSelect;
 use crate::veach::{DirectKind, VeachSettings};
 use clap::Parser;
@@ -149,6 +149,11 @@ pub struct RenderFlags {
     /// rest in their proportions.
     #[arg(long, default_value_t = VeachSettings::default().fused_mix, help_heading = FUSED)]
     pub fused_mix: f32,
+    /// fused: when the primary-sample step redraws the current path's strategy and primary
+    /// sample (inverting and tracing it): `stale` (default) only after another mutation
+    /// moved the chain, else it keeps the last step's; `always` every step.
+    #[arg(long, value_enum, default_value_t = PssStep::default().refresh, help_heading = FUSED)]
+    pub fused_refresh: Refresh,
 }
 
 impl RenderFlags {
@@ -214,6 +219,7 @@ impl RenderFlags {
                 primary: PssStep {
                     large_step: self.large_step,
                     kernel: self.small_step.kernel(self.small_step_scale),
+                    refresh: self.fused_refresh,
                 },
                 fused_mix: self.fused_mix,
                 normaliser: self.normaliser,

@@ -76,6 +76,8 @@ struct PathChain {
     current: VeachPath,
     proposal: VeachPath,
     lens: LensCursor,
+    /// The primary-sample step's auxiliaries of `current` (fused).
+    aux: super::pss::Held,
 }
 
 struct Group {
@@ -152,6 +154,7 @@ impl Group {
         let mut bdpt = (run.b_share > 0.0).then(|| Interleaved::new(run.max_depth));
         let mut chains = std::mem::take(&mut self.chains);
         for ch in chains.iter_mut() {
+            pss.hold(&mut ch.aux);
             for _ in 0..iterations {
                 let rays = self.counters.rays + self.counters.shadow_rays;
                 let u = ch.rng.uniform();
@@ -179,7 +182,10 @@ impl Group {
                 }
                 self.stats.depth_counts[d] += 1;
             }
+            pss.hold(&mut ch.aux);
         }
+        self.stats.pss_reused += std::mem::take(&mut pss.reused);
+        self.stats.pss_refreshed += std::mem::take(&mut pss.refreshed);
         self.chains = chains;
     }
 
@@ -234,7 +240,7 @@ impl Group {
             pdfs,
             eye,
             lens: &mut ch.lens,
-            pss,
+            pss: &mut *pss,
             replaced: Default::default(),
             b_sample: None,
         };
@@ -279,6 +285,7 @@ impl Group {
         if a > 0.0 && ch.rng.uniform_f64() < a {
             self.stats.mutations[mi].accepted += 1;
             std::mem::swap(&mut ch.current, &mut ch.proposal);
+            pss.accepted(m);
             if run.norm.needs_states() {
                 ch.current.c_balance = normaliser::balance_contribution(&ch.current, RR_START);
             }
@@ -712,6 +719,7 @@ fn start_chains(
                 chain: id as u64,
                 index: 0,
             },
+            aux: Default::default(),
         });
     }
     if failed_starts > 0 {

@@ -59,6 +59,9 @@ pub struct GroupTally {
     pub depth_counts: Vec<u64>,
     pub none_applicable: u64,
     pub check: Option<CheckStats>,
+    /// fused: primary-sample steps that reused / redrew the auxiliaries.
+    #[serde(default)]
+    pub pss: [u64; 2],
 }
 
 impl GroupTally {
@@ -85,6 +88,7 @@ impl GroupTally {
             depth_counts: s.depth_counts.clone(),
             none_applicable: s.none_applicable,
             check: s.check,
+            pss: [s.pss_reused, s.pss_refreshed],
         }
     }
 
@@ -97,6 +101,7 @@ impl GroupTally {
         }
         v.depth_counts = self.depth_counts.clone();
         v.none_applicable = self.none_applicable;
+        [v.pss_reused, v.pss_refreshed] = self.pss;
         v.check = self.check.map(|mut c| {
             // Names are not stored: a mutation has one where it was checked.
             for (e, m) in c.by_mutation.iter_mut().zip(Mutation::ALL) {

@@ -22,6 +22,15 @@
 //! That ratio is what [`Mutator::propose`] returns; the driver splats and accepts as for any
 //! other mutation. The step keeps the depth (mmlt's chains do), so the Veach mutations are
 //! what change it.
+//!
+//! Step 1 is one kernel of the extended chain among others, not a part of step 2: any
+//! kernel that leaves pi(s, a | x) alone may stand in its place, the identity included. So
+//! while no other mutation has moved x since the last primary-sample step, the chain keeps
+//! that step's u (x = T(u) exactly, the state it accepted or kept) and F(u), and skips both
+//! the inversion and the trace of x that step 1 needs to learn F(u) (`--fused-refresh
+//! stale`, the default; `always` redraws them every step). A Veach mutation that moves x
+//! makes them stale; one that is rejected leaves (x, s, a) as it was, still distributed as
+//! pi. `papers/fused.md` has the argument.
 
 use super::Outcome;
 use super::local::MutationContext;
@@ -36,13 +45,26 @@ use crate::sampler::{Explicit, SmallStep};
 use crate::scene::Scene;
 use rand::Rng;
 
+/// When the step redraws the auxiliaries (s, a) of the current path (`--fused-refresh`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Refresh {
+    /// Only when another mutation has moved the chain since the last primary-sample step;
+    /// otherwise that step's u and F(u) stand.
+    Stale,
+    /// Every step: invert x and trace T(u) again (the behaviour before issue 28's reuse).
+    Always,
+}
+
 /// The step's own parameters: the probability of a large step and the small-step kernel
-/// (`--large-step`, `--small-step`, `--small-step-scale`, as for pssmlt and mmlt).
+/// (`--large-step`, `--small-step`, `--small-step-scale`, as for pssmlt and mmlt), and when
+/// the auxiliaries are redrawn (`--fused-refresh`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct PssStep {
     pub large_step: f32,
     #[serde(skip)]
     pub kernel: SmallStep,
+    pub refresh: Refresh,
 }
 
 impl Default for PssStep {
@@ -50,8 +72,18 @@ impl Default for PssStep {
         Self {
             large_step: 0.3,
             kernel: SmallStep::KELEMEN,
+            refresh: Refresh::Stale,
         }
     }
+}
+
+/// A chain's auxiliaries as its last primary-sample step left them: `u` with x = T(u),
+/// and (s, F(u)) while they still describe the chain's current path (`None`: stale).
+/// Kept per chain; the step works in [`PssScratch`], which [`PssScratch::hold`] swaps in.
+#[derive(Clone, Debug, Default)]
+pub struct Held {
+    pub u: Explicit,
+    pub value: Option<(usize, f64)>,
 }
 
 /// Per-thread buffers of the step (reused: no allocation once grown), with the strategies
@@ -67,6 +99,18 @@ pub struct PssScratch {
     /// The strategies of x (drawn) and of y (generated) in the last proposal.
     pub s_x: usize,
     pub s_y: usize,
+    /// F(u) of x in the last proposal.
+    pub f_x: f64,
+    /// (s, F(u)) of the chain's current path while `u` is its primary sample (see
+    /// [`Held`]), and (s', F(u')) of the last proposal, which [`PssScratch::accepted`] makes
+    /// the current one.
+    pub held: Option<(usize, f64)>,
+    proposed: Option<(usize, f64)>,
+    /// Whether the last step took the held u and F(u) (for `--check`: [`held_remakes`]).
+    pub reused_last: bool,
+    /// Steps that reused the held u and F(u) / that had to invert and trace x.
+    pub reused: u64,
+    pub refreshed: u64,
 }
 
 impl PssScratch {
@@ -81,6 +125,29 @@ impl PssScratch {
             weights: Vec::new(),
             s_x: 0,
             s_y: 0,
+            f_x: 0.0,
+            held: None,
+            proposed: None,
+            reused_last: false,
+            reused: 0,
+            refreshed: 0,
+        }
+    }
+
+    /// Swap chain `h`'s held auxiliaries in (before its iterations) or back (after).
+    pub fn hold(&mut self, h: &mut Held) {
+        std::mem::swap(&mut self.u, &mut h.u);
+        std::mem::swap(&mut self.held, &mut h.value);
+    }
+
+    /// The chain moved to the proposal of mutation `m`: a primary-sample proposal's u' and
+    /// F(u') become the held ones; any other mutation's move makes them stale.
+    pub fn accepted(&mut self, m: Mutation) {
+        if m == Mutation::PrimarySample {
+            std::mem::swap(&mut self.u, &mut self.v);
+            self.held = self.proposed.take();
+        } else {
+            self.held = None;
         }
     }
 }
@@ -104,6 +171,68 @@ fn pick(weights: &[f32], u: f32) -> Option<usize> {
         }
     }
     last
+}
+
+/// Step 1 of the module comment, the Gibbs step on the auxiliaries: the strategy s by its
+/// weight at x, u = T_s^{-1}(x) into the scratch's `u`, and F(u) from T(u), which must remake
+/// x with strategy s. Not applicable when no strategy can make x; rejected when T(u) does
+/// not give back s.
+fn auxiliaries(
+    ctx: &mut MutationContext,
+    x: &VeachPath,
+    depth: u32,
+) -> Result<(usize, f64), Outcome> {
+    let (scene, window, pss) = (ctx.scene, ctx.window, &mut *ctx.pss);
+    strategy_weights(scene, x, ctx.pdfs, &mut pss.weights);
+    let s = pick(&pss.weights, ctx.rng.uniform()).ok_or(Outcome::NotApplicable)?;
+    if !invert(scene, &window, x, s, &mut pss.u, ctx.rng) {
+        return Err(Outcome::NotApplicable);
+    }
+    let made = generate(
+        scene,
+        &window,
+        depth,
+        &mut pss.u,
+        &mut pss.bdpt,
+        ctx.counters,
+        &mut pss.out,
+        &mut pss.path,
+    );
+    if made != Some(s) {
+        return Err(Outcome::Rejected);
+    }
+    Ok((s, pss.out.f as f64))
+}
+
+/// `--check` of a step that reused the held auxiliaries: T(u) must give the held strategy
+/// and F(u) bit for bit, and remake x: exactly when x came from an accepted step, to the
+/// inversion's roundoff (1e-4 of the path's extent) when u is a mapped-back preimage whose
+/// step was rejected. A missed hand-over between steps, or a Veach move that left them
+/// held, breaks it by far more.
+pub fn held_remakes(ctx: &mut MutationContext, x: &VeachPath, f_x: f64) -> bool {
+    let (scene, window, pss) = (ctx.scene, ctx.window, &mut *ctx.pss);
+    let depth = (x.len() - 2) as u32;
+    let made = generate(
+        scene,
+        &window,
+        depth,
+        &mut pss.u,
+        &mut pss.bdpt,
+        ctx.counters,
+        &mut pss.out,
+        &mut pss.path,
+    );
+    let extent =
+        x.x.iter()
+            .map(|v| v.p.abs().max_element())
+            .fold(0.0, f32::max);
+    let near = |a: &Vertex, b: &Vertex| {
+        a.kind == b.kind && (a.p - b.p).abs().max_element() <= 1e-4 * extent
+    };
+    made == Some(pss.s_x)
+        && pss.out.f as f64 == f_x
+        && pss.path.len() == x.len()
+        && pss.path.iter().zip(&x.x).all(|(a, b)| near(a, b))
 }
 
 /// The primary-sample step as a mutation of the path-space chain (see the module comment).
@@ -130,29 +259,28 @@ impl Mutator for PrimarySampleStep {
         let scene = ctx.scene;
         let window = ctx.window;
         let pss = &mut *ctx.pss;
-        // 1. The auxiliaries: the strategy by its weight at x, then the preimage.
-        strategy_weights(scene, x, ctx.pdfs, &mut pss.weights);
-        let Some(s) = pick(&pss.weights, ctx.rng.uniform()) else {
-            return Outcome::NotApplicable;
+        pss.proposed = None;
+        let held = match pss.step.refresh {
+            Refresh::Stale => pss.held.take(),
+            Refresh::Always => None,
         };
-        if !invert(scene, &window, x, s, &mut pss.u, ctx.rng) {
-            return Outcome::NotApplicable;
-        }
-        // F(u): x's value under mmlt, from T(u), which remakes x.
-        let made = generate(
-            scene,
-            &window,
-            depth,
-            &mut pss.u,
-            &mut pss.bdpt,
-            ctx.counters,
-            &mut pss.out,
-            &mut pss.path,
-        );
-        if made != Some(s) {
-            return Outcome::Rejected;
-        }
-        let f_x = pss.out.f as f64;
+        pss.reused_last = held.is_some();
+        let (s, f_x) = match held {
+            Some(h) => {
+                pss.reused += 1;
+                h
+            }
+            None => {
+                pss.refreshed += 1;
+                match auxiliaries(ctx, x, depth) {
+                    Ok(h) => h,
+                    Err(outcome) => return outcome,
+                }
+            }
+        };
+        let pss = &mut *ctx.pss;
+        // From here on u is x's primary sample whatever y turns out to be.
+        pss.held = Some((s, f_x));
         // 2. The step in u, and y = T(u'). Coordinates y's strategy reads beyond x's are the
         // primary sample's uniform tail, drawn on demand (`Explicit`).
         pss.v.copy_from(&pss.u);
@@ -176,6 +304,8 @@ impl Mutator for PrimarySampleStep {
         };
         let f_y = pss.out.f as f64;
         (pss.s_x, pss.s_y) = (s, s_y);
+        pss.proposed = Some((s_y, f_y));
+        pss.f_x = f_x;
         let margin = window.margin;
         if !y.update(scene, margin, ctx.pdfs) {
             return Outcome::Rejected;

@@ -148,6 +148,10 @@ pub struct VeachStats {
     pub none_applicable: u64,
     /// Of all iterations, the share whose proposal was accepted.
     pub acceptance: f64,
+    /// fused: primary-sample steps that took the auxiliaries (u, F(u)) the last such step
+    /// left, and steps that redrew them by inverting and tracing x (`--fused-refresh`).
+    pub pss_reused: u64,
+    pub pss_refreshed: u64,
     /// b as the bidirectional mutations that regenerated the whole path estimate it (each
     /// such attempt is an independent unbiased sample given the current path), its
     /// standard error and the attempts: a check of the bootstrap's b, not the normaliser.
@@ -194,6 +198,8 @@ impl VeachStats {
             *a += b;
         }
         self.none_applicable += o.none_applicable;
+        self.pss_reused += o.pss_reused;
+        self.pss_refreshed += o.pss_refreshed;
         if let Some(oc) = o.check {
             self.check.get_or_insert_with(CheckStats::default).add(&oc);
         }

@@ -87,7 +87,10 @@ pub fn verify(
     let kept_ok = (0..=r.l).all(|i| same(&x.x[i as usize], &y.x[i as usize]))
         && x.len() - r.m == y.len() - r.m_y
         && (r.m..x.len()).all(|i| same(&x.x[i], &y.x[i - r.m + r.m_y]));
-    if !kept_ok {
+    // A primary-sample step that kept the last one's u and F(u) must have them of x.
+    let held_ok = !(m == Mutation::PrimarySample && ctx.pss.reused_last)
+        || super::pss::held_remakes(ctx, x, ctx.pss.f_x);
+    if !kept_ok || !held_ok {
         c.record(m, false, f64::INFINITY, 0.0);
         return;
     }
