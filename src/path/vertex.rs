@@ -58,6 +58,9 @@ pub struct Vertex {
     pub pdf_rev: f32,
     /// Scattering here is a Dirac delta: no connection may end at this vertex.
     pub delta: bool,
+    /// The triangle a surface vertex lies on (`u32::MAX` on other vertices): what its
+    /// differential geometry comes from ([`Scene::differential`], the manifold walk's).
+    pub tri: u32,
 }
 
 impl Vertex {
@@ -74,6 +77,7 @@ impl Vertex {
             pdf_fwd: 0.0,
             pdf_rev: 0.0,
             delta: false,
+            tri: u32::MAX,
         }
     }
 
@@ -100,6 +104,7 @@ impl Vertex {
             pdf_fwd,
             pdf_rev: 0.0,
             delta: false,
+            tri: u32::MAX,
         }
     }
 
@@ -178,6 +183,7 @@ impl Vertex {
             pdf_fwd,
             pdf_rev: 0.0,
             delta: false,
+            tri: hit.tri,
         }
     }
 

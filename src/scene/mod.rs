@@ -4,6 +4,7 @@
 
 pub mod builder;
 pub mod bvh;
+pub mod differential;
 pub mod mesh;
 pub mod mitsuba;
 mod obj;
