@@ -6,6 +6,7 @@
 pub mod connect;
 pub mod contribution;
 pub mod counters;
+pub mod manifold;
 pub mod mis;
 pub mod vertex;
 pub mod walk;

@@ -1,0 +1,512 @@
+//! The specular manifold walk (issue 29, `src/path/manifold.rs`).
+//!
+//! - The half-vector constraint against Snell's law and the mirror law computed here,
+//!   apart from it: chains traced by this file's own reflection and refraction satisfy it.
+//! - Its derivative blocks A, B, C against central differences of the constraint, with a
+//!   bound from the step (as `tests/differential.rs` derives it); the normal's motion from
+//!   the mesh itself, not from the code's dn/ds.
+//! - Walks against closed forms: a plane mirror (the image method gives the reflection
+//!   point and the generalised geometric term), a glass slab of parallel faces (the ray
+//!   leaves parallel to how it entered), and through a glass sphere the tangents and the
+//!   generalised geometric term against finite differences of solved chains.
+//! - The failure modes: total internal reflection, a ray that misses, a surface changed.
+
+mod common;
+
+use common::{load, scene_from_text};
+use glam::{DMat2, DVec2, DVec3, Vec3};
+use mlt::color::Rgb;
+use mlt::geometry::Ray;
+use mlt::path::manifold::{Chain, ChainVertex, EPSILON, Role, WalkFailure, blocks, constraint};
+use mlt::path::{Counters, Vertex, VertexKind};
+use mlt::scene::Scene;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// The walks the finite differences are taken of converge this far (f32 hit points allow
+/// about 1e-6 of the coordinates).
+const FINE: f64 = 1e-6;
+
+const MIRROR: &str = r#"
+[camera]
+eye = [0.0, 0.5, 0.0]
+look_at = [1.5, 0.2, 0.0]
+fov = 30
+width = 32
+height = 32
+
+[materials.floor]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[materials.chrome]
+type = "mirror"
+reflectance = [0.8, 0.8, 0.8]
+
+[materials.wall]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "floor"
+transform = { scale = 3.0, rotate = [1, 0, 0, -90] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "chrome"
+transform = { scale = [1.0, 0.45, 1.0], rotate = [0, 1, 0, -90], translate = [1.5, 0.5, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "wall"
+transform = { scale = [0.1, 0.1, 1.0], rotate = [0, 1, 0, -90], translate = [1.499, 0.5, -0.9] }
+
+[[light]]
+type = "point"
+position = [0.0, 2.5, 0.0]
+intensity = [1.0, 1.0, 1.0]
+"#;
+
+const SLAB: &str = r#"
+[camera]
+eye = [2.5, 1.6, 0.0]
+look_at = [0.0, 0.0, 0.0]
+fov = 25
+width = 32
+height = 32
+
+[materials.floor]
+type = "diffuse"
+reflectance = [0.5, 0.5, 0.5]
+
+[materials.glass]
+type = "dielectric"
+ior = 1.5
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "floor"
+transform = { scale = 1.5, rotate = [1, 0, 0, -90] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "glass"
+transform = { scale = [0.5, 0.25, 1.0], rotate = [0, 1, 0, 90], translate = [2.2, 1.3, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "glass"
+transform = { scale = [0.5, 0.25, 1.0], rotate = [0, 1, 0, -90], translate = [2.15, 1.3, 0.0] }
+
+[[light]]
+type = "point"
+position = [0.0, 2.5, 0.0]
+intensity = [1.0, 1.0, 1.0]
+"#;
+
+/// A point endpoint (no surface) at `p`.
+fn point(p: DVec3) -> Vertex {
+    Vertex::light_endpoint(
+        VertexKind::PointLight,
+        0,
+        p.as_vec3(),
+        Vec3::ZERO,
+        Vec3::ZERO,
+        Rgb::ONE,
+        1.0,
+    )
+}
+
+/// This file's own optics: the mirror direction and Snell's law (eta: the index the ray
+/// enters over the one it leaves), for unit `d` travelling towards the surface.
+fn reflect(d: DVec3, n: DVec3) -> DVec3 {
+    d - n * (2.0 * d.dot(n))
+}
+
+fn snell(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
+    let n = if d.dot(n) > 0.0 { -n } else { n };
+    let cos_i = -d.dot(n);
+    let sin_t2 = (1.0 - cos_i * cos_i) / (eta * eta);
+    (sin_t2 < 1.0).then(|| (d / eta + n * (cos_i / eta - (1.0 - sin_t2).sqrt())).normalize())
+}
+
+/// Trace from `p0` along `d0` through specular surfaces (this file's optics, the glass's
+/// index from outside 1.5) until a diffuse hit, and make the chain of it: x_0 pinned at
+/// `p0`, the specular hits, the diffuse hit free. Also returns the index each hit entered.
+fn traced_chain(scene: &Scene, p0: DVec3, d0: DVec3) -> Chain {
+    let mut verts = vec![point(p0)];
+    let mut hits = Vec::new();
+    let (mut o, mut d) = (p0, d0.normalize());
+    loop {
+        let hit = scene
+            .intersect(&Ray::new(o.as_vec3(), d.as_vec3()))
+            .expect("the chain hits something");
+        let m = scene.material(&hit);
+        let bsdf = m.bsdf(hit.uv, &scene.textures);
+        let n = scene.differential(hit.tri, hit.p).unwrap().n;
+        let p = hit.p.as_dvec3();
+        match bsdf {
+            mlt::bsdf::Bsdf::Conductor { .. } => d = reflect(d, n),
+            mlt::bsdf::Bsdf::Dielectric { eta } => {
+                let entering = d.dot(hit.ng.as_dvec3()) < 0.0;
+                let ratio = if entering {
+                    eta as f64
+                } else {
+                    1.0 / eta as f64
+                };
+                d = snell(d, n, ratio).expect("no total internal reflection on the way");
+            }
+            _ => {
+                verts.push(Vertex::surface(scene, &hit, Rgb::ONE, 1.0));
+                break;
+            }
+        }
+        hits.push(hit);
+        o = p + d * 1e-4 * p.abs().max_element().max(1.0);
+        assert!(hits.len() < 8);
+    }
+    let mut chain = Chain::default();
+    let end = verts.last().unwrap().p.as_dvec3();
+    let first = hits.first().map(|h| h.p.as_dvec3()).unwrap_or(end);
+    chain
+        .v
+        .push(ChainVertex::endpoint(&verts[0], Role::Pinned, first - p0));
+    let mut pts = vec![p0];
+    pts.extend(hits.iter().map(|h| h.p.as_dvec3()));
+    pts.push(end);
+    for (i, h) in hits.iter().enumerate() {
+        let v = ChainVertex::specular(scene, h.tri, h.p, h.p_err, pts[i], pts[i + 2])
+            .expect("a specular vertex");
+        chain.v.push(v);
+    }
+    let last = pts[pts.len() - 2];
+    chain.v.push(ChainVertex::endpoint(
+        verts.last().unwrap(),
+        Role::Free,
+        end - last,
+    ));
+    chain
+}
+
+fn residual(chain: &Chain) -> f64 {
+    (1..chain.v.len() - 1)
+        .map(|i| constraint(chain.v[i - 1].p, &chain.v[i], chain.v[i + 1].p).length())
+        .fold(0.0, f64::max)
+}
+
+/// Chains traced by this file's own optics satisfy the constraints (to the f32 rays'
+/// precision): the half-vector form is Snell's and the mirror's law.
+#[test]
+fn traced_chains_satisfy_the_constraints() {
+    let mirror = scene_from_text("manifold-mirror.toml", MIRROR);
+    let s = mirror.scale as f64;
+    let c = traced_chain(
+        &mirror,
+        DVec3::new(0.0, 0.8, 0.2) * s,
+        DVec3::new(1.5, -0.3, -0.1),
+    );
+    assert_eq!(c.v.len(), 3);
+    assert_eq!(c.v[1].role, Role::Reflect);
+    assert!(residual(&c) < 1e-5, "{}", residual(&c));
+    let slab = scene_from_text("manifold-slab.toml", SLAB);
+    let s = slab.scale as f64;
+    let c = traced_chain(
+        &slab,
+        DVec3::new(3.0, 2.6, 0.05) * s,
+        DVec3::new(-0.8, -1.3, -0.05),
+    );
+    assert_eq!(c.v.len(), 4);
+    assert!(matches!(c.v[1].role, Role::Refract { .. }));
+    assert!(residual(&c) < 1e-5, "{}", residual(&c));
+    let sphere = load("caustic.toml");
+    let c = sphere_chain(&sphere);
+    assert_eq!(c.v.len(), 4, "in and out of the ball");
+    assert!(residual(&c) < 1e-4, "{}", residual(&c));
+    // A wrong law is far from zero: the mirror's law at a refraction.
+    let mut wrong = c.clone();
+    wrong.v[1].role = Role::Reflect;
+    assert!(residual(&wrong) > 1e-2);
+}
+
+fn sphere_chain(scene: &Scene) -> Chain {
+    let s = scene.scale as f64;
+    let p0 = DVec3::new(0.17, 1.2, 0.14) * s;
+    traced_chain(scene, p0, DVec3::new(0.1, 0.3, 0.1) * s - p0)
+}
+
+/// Central difference of `f` in `h`, and the bound of its error against a true
+/// derivative (truncation estimated from the step 2h, roundoff of values of size `scale`).
+fn central(f: &dyn Fn(f64) -> DVec2, h: f64, scale: f64) -> (DVec2, f64) {
+    let d = |h: f64| (f(h) - f(-h)) / (2.0 * h);
+    let (d1, d2) = (d(h), d(2.0 * h));
+    (
+        d1,
+        2.0 * (d2 - d1).length() / 3.0 + 64.0 * f64::EPSILON * scale / h + 1e-12,
+    )
+}
+
+/// The barycentric motion of triangle `tri` that moves its point by `w` (least squares).
+fn uv_of(scene: &Scene, tri: u32, p: DVec3) -> DVec2 {
+    let [p0, p1, p2] = scene.positions[tri as usize].map(|p| p.as_dvec3());
+    let (e1, e2, r) = (p1 - p0, p2 - p0, p - p0);
+    let (g11, g12, g22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let det = g11 * g22 - g12 * g12;
+    let (r1, r2) = (r.dot(e1), r.dot(e2));
+    DVec2::new(g22 * r1 - g12 * r2, g11 * r2 - g12 * r1) / det
+}
+
+/// A, B, C against central differences of c_i at random configurations around the caustic
+/// scene's glass sphere, reflecting and refracting: the middle vertex's normal moves as the
+/// mesh's interpolated normal does (`Scene::differential_at`).
+#[test]
+fn constraint_derivatives_match_finite_differences() {
+    let scene = load("caustic.toml");
+    let s = scene.scale as f64;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+    let glass: Vec<u32> = (0..scene.attrs.len() as u32)
+        .filter(|&t| scene.attrs[t as usize].normals.is_some())
+        .collect();
+    let mut unit = || {
+        DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+    };
+    let mut checked = [0; 2];
+    for k in 0..300 {
+        let tri = glass[(k * 7919) % glass.len()];
+        let d = scene.differential_at(tri, DVec2::new(0.3, 0.3)).unwrap();
+        let prev_p = d.p + (d.n + unit() * 0.5).normalize() * 0.5 * s;
+        let side = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let next_p = d.p + (d.n * side + unit() * 0.5).normalize() * 0.4 * s;
+        let (pn, nn) = (unit().normalize(), unit().normalize());
+        let prev = ChainVertex::endpoint(
+            &Vertex::camera(prev_p.as_vec3(), pn.as_vec3()),
+            Role::Pinned,
+            d.p - prev_p,
+        );
+        let next = ChainVertex::endpoint(
+            &Vertex::camera(next_p.as_vec3(), nn.as_vec3()),
+            Role::Free,
+            next_p - d.p,
+        );
+        let Some(mut v) =
+            ChainVertex::specular(&scene, tri, d.p.as_vec3(), Vec3::ZERO, prev.p, next.p)
+        else {
+            continue;
+        };
+        let tan = d.tangent().unwrap();
+        (v.p, v.n, v.s, v.t, v.dnds, v.dndt) = (d.p, d.n, tan.s, tan.t, tan.dnds, tan.dndt);
+        checked[matches!(v.role, Role::Refract { .. }) as usize] += 1;
+        let (a, b, c) = blocks(&prev, &v, &next);
+        let h = 1e-5 * s;
+        for (j, dir) in [(0, 0usize), (1, 1)] {
+            let along = |x: &ChainVertex| if dir == 0 { x.s } else { x.t };
+            let fa = |e: f64| constraint(prev.p + along(&prev) * e, &v, next.p);
+            let fc = |e: f64| constraint(prev.p, &v, next.p + along(&next) * e);
+            let fb = |e: f64| {
+                let mut w = v;
+                w.p = v.p + along(&v) * e;
+                w.n = scene
+                    .differential_at(tri, uv_of(&scene, tri, w.p))
+                    .unwrap()
+                    .n;
+                constraint(prev.p, &w, next.p)
+            };
+            for (name, m, f) in [
+                ("A", a, &fa as &dyn Fn(f64) -> DVec2),
+                ("B", b, &fb),
+                ("C", c, &fc),
+            ] {
+                let (fd, bound) = central(f, h, 1.0);
+                let col = m.col(j);
+                let err = (col - fd).length();
+                assert!(
+                    err <= bound,
+                    "{name} column {j} at tri {tri} ({:?}): {col:?} against {fd:?} (error {err:.3e}, bound {bound:.3e})",
+                    v.role
+                );
+            }
+        }
+    }
+    assert!(
+        checked[0] > 50 && checked[1] > 50,
+        "reflections and refractions: {checked:?}"
+    );
+}
+
+/// A plane mirror: the walk moves the free end on the floor to a target, and the
+/// reflection point is where the image method puts it; the generalised geometric term is
+/// cos / L^2 with L the unfolded length; x_1's motion per unit motion of the end matches
+/// walks to nearby targets.
+#[test]
+fn mirror_walk_matches_the_image_method() {
+    let scene = scene_from_text("manifold-mirror.toml", MIRROR);
+    let s = scene.scale as f64;
+    let p0 = DVec3::new(0.0, 0.8, 0.2) * s;
+    let start = traced_chain(&scene, p0, DVec3::new(1.5, -0.3, -0.1));
+    let mut c = Counters::default();
+    let image = DVec3::new(2.0 * 1.5 * s - p0.x, p0.y, p0.z);
+    for (k, off) in [(0.05, -0.07), (-0.2, 0.1), (0.3, 0.25)].iter().enumerate() {
+        let mut chain = start.clone();
+        let end = chain.v[2].p;
+        let target = end + DVec3::new(off.0, 0.0, off.1) * s;
+        chain
+            .walk(&scene, target, EPSILON, &mut c)
+            .unwrap_or_else(|e| panic!("walk {k}: {e:?}"));
+        assert!(
+            (chain.v[2].p - target).length() < 1e-5 * s,
+            "walk {k} reaches its target"
+        );
+        let u = (1.5 * s - image.x) / (target.x - image.x);
+        let m = image + (target - image) * u;
+        assert!(
+            (chain.v[1].p - m).length() < 1e-5 * s,
+            "walk {k}: {:?} against {m:?}",
+            chain.v[1].p
+        );
+        let l = (target - image).length();
+        let g = ((target - image).y.abs() / l) / (l * l);
+        let gg = chain.generalized_g().unwrap();
+        assert!(
+            (gg / g - 1.0).abs() < 1e-5,
+            "walk {k}: G {gg:e} against {g:e}"
+        );
+        assert!(chain.iterations <= 6, "{} iterations", chain.iterations);
+    }
+    check_tangents(&scene, &start);
+}
+
+/// X_1 (x_1's motion per unit motion of the free end) against walks to targets moved by
+/// +-h and +-2h along the end's frame. The bound: the central difference's truncation
+/// (estimated from the two steps, as in `central`) plus the walks' own convergence, FINE
+/// of the coordinates at each end, over the step.
+fn check_tangents(scene: &Scene, start: &Chain) {
+    let mut chain = start.clone();
+    assert!(chain.tangents());
+    let n = chain.v.len();
+    let end = chain.v[n - 1];
+    let h = 1e-2 * (end.p - chain.v[n - 2].p).length();
+    let scale = end.p.abs().max_element();
+    let mut c = Counters::default();
+    for (j, dir) in [(0, end.s), (1, end.t)] {
+        let mut at = |e: f64| {
+            let mut w = start.clone();
+            w.walk(scene, end.p + dir * e, FINE, &mut c)
+                .expect("a nearby target");
+            w.v[1].p
+        };
+        let (d1, d2) = (
+            (at(h) - at(-h)) / (2.0 * h),
+            (at(2.0 * h) - at(-2.0 * h)) / (4.0 * h),
+        );
+        let x1 = &chain.v[1];
+        let col: DMat2 = x1.x;
+        let analytic = x1.s * col.col(j).x + x1.t * col.col(j).y;
+        let err = (analytic - d1).length();
+        let bound = 2.0 * (d2 - d1).length() / 3.0 + 4.0 * FINE * scale * analytic.length() / h;
+        assert!(
+            err <= bound,
+            "dx_1/d{j}: {analytic:?} against {d1:?} (error {err:.2e}, bound {bound:.2e})"
+        );
+    }
+}
+
+/// A slab of parallel faces: the walked chain leaves parallel to how it entered, obeys
+/// Snell's law at the first face (this file's, by sines), and reaches its target.
+#[test]
+fn slab_walk_leaves_parallel() {
+    let scene = scene_from_text("manifold-slab.toml", SLAB);
+    let s = scene.scale as f64;
+    let p0 = DVec3::new(3.0, 2.6, 0.05) * s;
+    let start = traced_chain(&scene, p0, DVec3::new(-0.8, -1.3, -0.05));
+    let mut c = Counters::default();
+    for off in [(0.04, 0.03), (-0.1, -0.08)] {
+        let mut chain = start.clone();
+        let target = chain.v[3].p + DVec3::new(off.0, 0.0, off.1) * s;
+        chain
+            .walk(&scene, target, EPSILON, &mut c)
+            .expect("the walk converges");
+        let v = &chain.v;
+        let (w_in, w_mid, w_out) = (
+            (v[1].p - v[0].p).normalize(),
+            (v[2].p - v[1].p).normalize(),
+            (v[3].p - v[2].p).normalize(),
+        );
+        let n = DVec3::X;
+        let (sin_i, sin_t) = (w_in.cross(n).length(), w_mid.cross(n).length());
+        // f32 hit points, each good to a few ulps of the coordinates, across the thin slab.
+        let tol =
+            8.0 * f32::EPSILON as f64 * v[1].p.abs().max_element() / (v[2].p - v[1].p).length();
+        assert!(
+            (sin_i - 1.5 * sin_t).abs() < tol,
+            "{sin_i} {sin_t} (tolerance {tol:.1e})"
+        );
+        assert!((w_in - w_out).length() < tol, "{w_in:?} {w_out:?}");
+        assert!((v[3].p - target).length() < 1e-5 * s);
+    }
+    check_tangents(&scene, &start);
+}
+
+/// Through the glass ball (curved, interpolated normals): walks converge, the tangents
+/// match nearby walks, and the generalised geometric term matches the solid angle at x_0
+/// per unit area at the end, by central differences of solved chains.
+#[test]
+fn sphere_walk_tangents_and_generalized_g() {
+    let scene = load("caustic.toml");
+    let start = sphere_chain(&scene);
+    check_tangents(&scene, &start);
+    let mut chain = start.clone();
+    let g = chain.generalized_g().unwrap();
+    let n = chain.v.len();
+    let end = chain.v[n - 1];
+    let h = 1e-2 * (end.p - chain.v[n - 2].p).length();
+    let mut c = Counters::default();
+    let mut dir_at = |e: DVec3| {
+        let mut w = start.clone();
+        w.walk(&scene, end.p + e, FINE, &mut c)
+            .expect("a nearby target");
+        (w.v[1].p - w.v[0].p).normalize()
+    };
+    let dws = (dir_at(end.s * h) - dir_at(-end.s * h)) / (2.0 * h);
+    let dwt = (dir_at(end.t * h) - dir_at(-end.t * h)) / (2.0 * h);
+    let w0 = (chain.v[1].p - chain.v[0].p).normalize();
+    let fd = chain.v[0].ng.dot(w0).abs() * dws.cross(dwt).length();
+    // Each direction's derivative carries the walks' convergence (FINE of the coordinates)
+    // over the step, and a truncation of (h / L)^2.
+    let tol = 8.0 * FINE * end.p.abs().max_element() / h + 1e-4;
+    assert!(
+        (g / fd - 1.0).abs() < tol,
+        "G {g:e} against {fd:e} (tolerance {tol:.1e})"
+    );
+}
+
+/// Failures, counted: a target whose reflection point lies behind the small wall in front
+/// of the mirror (the rays hit the wall: the chain would change its surface) and one past
+/// the mirror's edge (they miss it) are not reached.
+#[test]
+fn walks_fail_where_the_chain_cannot_follow() {
+    let scene = scene_from_text("manifold-mirror.toml", MIRROR);
+    let s = scene.scale as f64;
+    let p0 = DVec3::new(0.0, 0.8, 0.2) * s;
+    let start = traced_chain(&scene, p0, DVec3::new(1.5, -0.3, -0.1));
+    let mut c = Counters::default();
+    // The image method: the floor point whose reflection point is (1.5, 0.5, -0.9), behind
+    // the wall, and one whose is (1.5, 0.5, -1.3), past the mirror's edge z = -1.
+    let image = DVec3::new(3.0, 0.8, 0.2);
+    for (m, failure) in [
+        (DVec3::new(1.5, 0.5, -0.9), WalkFailure::ChangedSurface),
+        (DVec3::new(1.5, 0.5, -1.3), WalkFailure::Missed),
+    ] {
+        let target = (image + (m - image) * (0.8 / 0.3)) * s;
+        assert!(target.y.abs() < 1e-9 * s);
+        let mut chain = start.clone();
+        let e = chain.walk(&scene, target, EPSILON, &mut c).unwrap_err();
+        assert_eq!(e, WalkFailure::NoConvergence);
+        let t = chain.tally;
+        assert_eq!((t.walks, t.converged), (1, 0));
+        assert!(t.failures[failure as usize] > 0, "{failure:?} steps: {t:?}");
+    }
+}
