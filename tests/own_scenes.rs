@@ -1,4 +1,5 @@
-//! Our own benchmark scenes (scenes/door-ajar.toml, caustic.toml, glossy.toml): they load,
+//! Our own benchmark scenes (scenes/door-ajar.toml, caustic.toml, glossy.toml,
+//! torus-cube.toml): they load,
 //! hold what their header comments promise, and render cheaply without non-finite samples.
 
 mod common;
@@ -11,10 +12,11 @@ use mlt::material::MaterialKind;
 use mlt::render::Mode;
 use mlt::scene::Scene;
 
-const SCENES: [(&str, u32); 3] = [
+const SCENES: [(&str, u32); 4] = [
     ("door-ajar.toml", 16),
     ("caustic.toml", 12),
     ("glossy.toml", 12),
+    ("torus-cube.toml", 12),
 ];
 
 fn material<'a>(scene: &'a Scene, name: &str) -> &'a MaterialKind {
@@ -178,4 +180,88 @@ fn glossy_has_rough_metals_of_several_roughnesses_and_a_rough_dielectric() {
     ));
     let a = light_area(&scene);
     assert!((a - 0.6).abs() < 1e-3, "lamp area {a} m^2");
+}
+
+/// The torus lies inside the closed glass cube and the lamp outside it, so every path that
+/// lights the torus from the lamp refracts on both sides of it (E S+ D S+ L, what issue 29's
+/// manifold perturbation is for); and the camera sees the torus only through the glass:
+/// no camera ray's first hit is on it, and many hit it after entering the glass (followed
+/// straight on there: a proxy for the refracted ray, enough to count them).
+#[test]
+fn torus_cube_hides_the_torus_behind_glass() {
+    let scene = load("torus-cube.toml");
+    let s = scene.scale;
+    let material_of = |t: usize| {
+        scene.materials[scene.attrs[t].material as usize]
+            .name
+            .as_str()
+    };
+    let inside = |p: glam::Vec3| {
+        let q = p / s;
+        q.x.abs() < 0.4 && q.z.abs() < 0.4 && q.y > 0.001 && q.y < 0.801
+    };
+    let (mut torus, mut lamp) = (0, 0);
+    for (t, tri) in scene.positions.iter().enumerate() {
+        match material_of(t) {
+            "torus" => {
+                torus += 1;
+                assert!(
+                    tri.iter().all(|&p| inside(p)),
+                    "torus triangle {t} leaves the cube"
+                );
+            }
+            "lamp" => {
+                lamp += 1;
+                assert!(
+                    tri.iter().all(|&p| !inside(p)),
+                    "the lamp is outside the cube"
+                );
+            }
+            _ => {}
+        }
+    }
+    assert!(
+        torus > 1000 && lamp == 2,
+        "{torus} torus and {lamp} lamp triangles"
+    );
+    assert!(matches!(
+        material(&scene, "glass"),
+        MaterialKind::Dielectric {
+            roughness: None,
+            ..
+        }
+    ));
+    let a = light_area(&scene);
+    assert!((a - 0.0025).abs() < 1e-5, "lamp area {a} m^2");
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut through_glass = 0;
+    for y in (0..h).step_by(4) {
+        for x in (0..w).step_by(4) {
+            let ray = scene.camera.generate_ray(
+                glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5),
+                glam::Vec2::splat(0.5),
+            );
+            let Some(hit) = scene.intersect(&ray) else {
+                continue;
+            };
+            let first = material_of(hit.tri as usize);
+            assert_ne!(first, "torus", "pixel ({x}, {y}) sees the torus directly");
+            if first == "glass" {
+                let d = ray.d.normalize();
+                let inner = mlt::geometry::SpawnPoint {
+                    p: hit.p,
+                    p_err: hit.p_err,
+                    ng: hit.ng,
+                }
+                .spawn(d);
+                if let Some(h2) = scene.intersect(&inner) {
+                    through_glass += (material_of(h2.tri as usize) == "torus") as usize;
+                }
+            }
+        }
+    }
+    assert!(
+        through_glass > 100,
+        "{through_glass} sampled pixels see the torus through the glass"
+    );
 }

@@ -3,7 +3,8 @@
 
     python3 scenes/tools/gen_scenes.py        (from anywhere; writes next to scenes/*.toml)
 
-Writes scenes/door-ajar/*.obj, scenes/caustic/*.obj and scenes/glossy/*.obj. One OBJ per
+Writes scenes/door-ajar/*.obj, scenes/caustic/*.obj, scenes/glossy/*.obj and
+scenes/torus-cube/*.obj. One OBJ per
 material: the materials themselves (rough conductors and dielectrics, which MTL cannot
 express) live in the scene's TOML and are assigned per [[shape]]. Spheres are not generated
 here: the scenes reuse scenes/sphere.obj (a unit UV sphere with smooth vertex normals)
@@ -364,7 +365,71 @@ def glossy():
     plinth.write(f"{SCENES}/glossy/plinth.obj")
 
 
+# --------------------------------------------------------------------------------------
+# torus-cube: a diffuse torus inside a closed glass cube, lit by a small lamp outside it
+# (the scene of Jakob and Marschner 2012 and Li et al. 2015).
+# --------------------------------------------------------------------------------------
+def torus_cube():
+    W, H = 2.0, 3.0
+    room = Mesh("torus-cube: walls and ceiling of a closed room x, z in [-2, 2], y in [0, 3];\n"
+                "faces inwards.")
+    room.object("walls")
+    room.box((-W, 0, -W), (W, H, W), inward=True, skip=("-y",))
+    room.write(f"{SCENES}/torus-cube/room.obj")
+    floor = Mesh("torus-cube: the floor, vt = (x, z) in metres.")
+    floor.object("floor")
+    floor.quad_xz(-W, W, -W, W, 0.0, up=True, uv=True)
+    floor.write(f"{SCENES}/torus-cube/floor.obj")
+
+    # The cube: side 0.8 m, 1 mm above the floor (so that its bottom face and the floor do
+    # not coincide), flat faces outwards: the glass is behind them.
+    C, S = 0.401, 0.4
+    cube = Mesh("torus-cube: a closed glass cube of side 0.8 m centred at (0, 0.401, 0),\n"
+                "faces outwards (the glass is behind them), flat normals.")
+    cube.object("cube")
+    cube.box((-S, C - S, -S), (S, C + S, S))
+    cube.write(f"{SCENES}/torus-cube/cube.obj")
+
+    # The torus floats at the cube's centre, tilted 30 degrees about x so that both its
+    # hole and its rim face the camera; smooth vertex normals.
+    torus = Mesh("torus-cube: a torus, major radius 0.2, minor 0.075, at the cube's centre,\n"
+                 "tilted 30 degrees about x, smooth vertex normals.")
+    torus.object("torus")
+    Rm, r = 0.2, 0.075
+    tilt = math.radians(30.0)
+
+    def rot_x(v):
+        return (v[0], v[1] * math.cos(tilt) - v[2] * math.sin(tilt),
+                v[1] * math.sin(tilt) + v[2] * math.cos(tilt))
+
+    def tor(u, v):
+        a, b = 2 * math.pi * u, 2 * math.pi * v
+        ring = (math.cos(a), 0.0, math.sin(a))  # lying in the xz plane, then tilted
+        n = (ring[0] * math.cos(b), math.sin(b), ring[2] * math.cos(b))
+        p = rot_x(tuple(Rm * ring[i] + r * n[i] for i in range(3)))
+        return (p[0], p[1] + C, p[2]), rot_x(n)
+
+    torus.surface(tor, 64, 24, closed_v=True)
+    torus.write(f"{SCENES}/torus-cube/torus.obj")
+
+    # The lamp: a 5 cm square 1.2 m from the cube's centre, up and to the right of it,
+    # facing the cube: everything it lights on the torus it lights through the glass.
+    d = normalize((0.6, 0.9, 0.35))
+    c = tuple(d[i] * 1.2 + (0, C, 0)[i] for i in range(3))
+    n = tuple(-x for x in d)
+    t1 = normalize(cross(n, (0, 1, 0)))
+    t2 = cross(n, t1)
+    s = 0.025
+    pts = [tuple(c[i] + a * t1[i] * s + b * t2[i] * s for i in range(3))
+           for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    lamp = Mesh("torus-cube: a 5 x 5 cm lamp 1.2 m from the cube's centre, facing it.")
+    lamp.object("lamp")
+    lamp.polygon(pts, n)
+    lamp.write(f"{SCENES}/torus-cube/lamp.obj")
+
+
 if __name__ == "__main__":
     door_ajar()
     caustic()
     glossy()
+    torus_cube()
