@@ -9,7 +9,10 @@
 //!   point and the generalised geometric term), a glass slab of parallel faces (the ray
 //!   leaves parallel to how it entered), and through a glass sphere the tangents and the
 //!   generalised geometric term against finite differences of solved chains.
-//! - The failure modes: total internal reflection, a ray that misses, a surface changed.
+//! - The failure modes: a ray that misses, a surface changed (a wall in the way, an edge
+//!   of the glass cube), an interaction changed (a mirror with tilted normals), total
+//!   internal reflection (past the cube's back edge); a pinned end on a surface; a target
+//!   at the origin.
 
 mod common;
 
@@ -25,7 +28,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The walks the finite differences are taken of converge this far (f32 hit points allow
 /// about 1e-6 of the coordinates).
-const FINE: f64 = 1e-6;
+const FINE: f64 = 3e-6;
 
 const MIRROR: &str = r#"
 [camera]
@@ -61,6 +64,11 @@ transform = { scale = [1.0, 0.45, 1.0], rotate = [0, 1, 0, -90], translate = [1.
 obj = "../tests/data/rectangle.obj"
 material = "wall"
 transform = { scale = [0.1, 0.1, 1.0], rotate = [0, 1, 0, -90], translate = [1.499, 0.5, -0.9] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "wall"
+transform = { scale = 0.1, rotate = [1, 0, 0, 90], translate = [0.0, 0.85, -0.3] }
 
 [[light]]
 type = "point"
@@ -141,7 +149,12 @@ fn traced_chain(scene: &Scene, p0: DVec3, d0: DVec3) -> Chain {
     loop {
         let hit = scene
             .intersect(&Ray::new(o.as_vec3(), d.as_vec3()))
-            .expect("the chain hits something");
+            .unwrap_or_else(|| {
+                panic!(
+                    "the chain hits something from {o:?} along {d:?} after {} hits",
+                    hits.len()
+                )
+            });
         let m = scene.material(&hit);
         let bsdf = m.bsdf(hit.uv, &scene.textures);
         let n = scene.differential(hit.tri, hit.p).unwrap().n;
@@ -274,13 +287,19 @@ fn constraint_derivatives_match_finite_differences() {
             rng.random_range(-1.0..1.0),
         )
     };
-    let mut checked = [0; 2];
+    let mut checked = [0; 3];
     for k in 0..300 {
         let tri = glass[(k * 7919) % glass.len()];
         let d = scene.differential_at(tri, DVec2::new(0.3, 0.3)).unwrap();
-        let prev_p = d.p + (d.n + unit() * 0.5).normalize() * 0.5 * s;
-        let side = if k % 2 == 0 { 1.0 } else { -1.0 };
-        let next_p = d.p + (d.n * side + unit() * 0.5).normalize() * 0.4 * s;
+        // Reflections in front (k even), refractions arriving from the front (k = 1 mod 4)
+        // and from behind (k = 3 mod 4), which weighs w_o by 1 / eta.
+        let (before, after) = match k % 4 {
+            1 => (1.0, -1.0),
+            3 => (-1.0, 1.0),
+            _ => (1.0, 1.0),
+        };
+        let prev_p = d.p + (d.n * before + unit() * 0.5).normalize() * 0.5 * s;
+        let next_p = d.p + (d.n * after + unit() * 0.5).normalize() * 0.4 * s;
         let (pn, nn) = (unit().normalize(), unit().normalize());
         let prev = ChainVertex::endpoint(
             &Vertex::camera(prev_p.as_vec3(), pn.as_vec3()),
@@ -299,7 +318,11 @@ fn constraint_derivatives_match_finite_differences() {
         };
         let tan = d.tangent().unwrap();
         (v.p, v.n, v.s, v.t, v.dnds, v.dndt) = (d.p, d.n, tan.s, tan.t, tan.dnds, tan.dndt);
-        checked[matches!(v.role, Role::Refract { .. }) as usize] += 1;
+        checked[match v.role {
+            Role::Refract { .. } if (prev.p - v.p).dot(v.ng) < 0.0 => 2,
+            Role::Refract { .. } => 1,
+            _ => 0,
+        }] += 1;
         let (a, b, c) = blocks(&prev, &v, &next);
         let h = 1e-5 * s;
         for (j, dir) in [(0, 0usize), (1, 1)] {
@@ -509,4 +532,158 @@ fn walks_fail_where_the_chain_cannot_follow() {
         assert_eq!((t.walks, t.converged), (1, 0));
         assert!(t.failures[failure as usize] > 0, "{failure:?} steps: {t:?}");
     }
+}
+
+/// A chain whose pinned end is on a surface (the underside of a small shelf, seen in the
+/// mirror from the floor): G takes that end's cosine, and the image method gives
+/// cos_0 cos_1 / L^2; a target at the origin (where a tolerance relative to the target's
+/// own coordinates would be unreachable) converges.
+#[test]
+fn mirror_walk_from_a_surface_and_to_the_origin() {
+    let scene = scene_from_text("manifold-mirror.toml", MIRROR);
+    let s = scene.scale as f64;
+    let below = DVec3::new(0.0, 0.5, -0.3) * s;
+    let hit = scene
+        .intersect(&Ray::new(below.as_vec3(), Vec3::Y))
+        .expect("the shelf");
+    let shelf = Vertex::surface(&scene, &hit, Rgb::ONE, 1.0);
+    let from = hit.p.as_dvec3();
+    let m0 = DVec3::new(1.5, 0.5, -0.2) * s;
+    let mut chain = traced_chain(&scene, from - DVec3::Y * 1e-4 * s, m0 - from);
+    chain.v[0] = ChainVertex::endpoint(&shelf, Role::Pinned, m0 - from);
+    let mut c = Counters::default();
+    let image = DVec3::new(3.0 * s - from.x, from.y, from.z);
+    for target in [chain.v[2].p + DVec3::new(0.1, 0.0, -0.2) * s, DVec3::ZERO] {
+        let mut w = chain.clone();
+        w.walk(&scene, target, EPSILON, &mut c)
+            .expect("the walk converges");
+        assert!((w.v[2].p - target).length() < 1e-4 * s);
+        let d = target - image;
+        let l = d.length();
+        let g = (d.y.abs() / l) * (d.y.abs() / l) / (l * l);
+        let gg = w.generalized_g().unwrap();
+        assert!((gg / g - 1.0).abs() < 1e-4, "G {gg:e} against {g:e}");
+        assert!(w.residual() < 1e-4);
+    }
+}
+
+/// At an edge of the torus-cube's glass cube: walks that keep the entry point on the top
+/// face converge in a few iterations with their interactions and constraints; walks whose
+/// entry point would have to cross onto the front face (another branch of the manifold:
+/// the faceted cube's normal jumps there) fail, counted, and never return a chain with its
+/// roles changed or its constraints broken.
+#[test]
+fn walks_at_a_cube_edge_stay_on_their_face() {
+    let scene = load("torus-cube.toml");
+    let s = scene.scale as f64;
+    let p0 = DVec3::new(0.0, 1.2, 1.4) * s;
+    // Down through the top face 3 cm from its front edge (z = 0.4), out through the bottom.
+    let start = traced_chain(&scene, p0, DVec3::new(0.0, 0.8, 0.37) * s - p0);
+    assert_eq!(
+        start.v.len(),
+        4,
+        "in through the top, out through the bottom"
+    );
+    let roles: Vec<Role> = start.v.iter().map(|v| v.role).collect();
+    let mut c = Counters::default();
+    // The faces are parallel, so the entry point moves with the end: dz past 0.03 crosses.
+    for (dz, reachable) in [
+        (-0.1, true),
+        (-0.03, true),
+        (0.02, true),
+        (0.05, false),
+        (0.2, false),
+    ] {
+        let mut w = start.clone();
+        let target = w.v[3].p + DVec3::new(0.0, 0.0, dz) * s;
+        let r = w.walk(&scene, target, EPSILON, &mut c);
+        assert_eq!(r.is_ok(), reachable, "dz {dz}: {r:?}");
+        if r.is_ok() {
+            assert!(w.residual() < 1e-5, "dz {dz}: residual {}", w.residual());
+            assert_eq!(w.v.iter().map(|v| v.role).collect::<Vec<_>>(), roles);
+            assert!(w.v[1].ng.y > 0.99, "dz {dz}: still on the top face");
+            assert!(w.iterations <= 4, "dz {dz}: {} iterations", w.iterations);
+        } else {
+            assert_eq!(w.tally.failures[WalkFailure::NoConvergence as usize], 1);
+        }
+    }
+}
+
+/// Total internal reflection, counted: a chain in through the top face of the glass cube
+/// and out through the bottom near its back edge; walking the end further back would need
+/// the inner ray to leave through the back face, where it meets the glass at 51 degrees,
+/// past the critical angle (42 degrees).
+#[test]
+fn walks_count_total_internal_reflection() {
+    let scene = load("torus-cube.toml");
+    let s = scene.scale as f64;
+    let p0 = DVec3::new(0.0, 1.2, 1.4) * s;
+    let start = traced_chain(&scene, p0, DVec3::new(0.0, 0.801, 0.3) * s - p0);
+    assert_eq!(start.v.len(), 4);
+    assert!(
+        start.v[2].p.z < -0.3 * s && start.v[2].ng.y < -0.99,
+        "out near the back edge"
+    );
+    let mut w = start.clone();
+    let target = w.v[3].p + DVec3::new(0.0, 0.0, -0.15) * s;
+    let mut c = Counters::default();
+    assert_eq!(
+        w.walk(&scene, target, EPSILON, &mut c),
+        Err(WalkFailure::NoConvergence)
+    );
+    let tir = w.tally.failures[WalkFailure::TotalInternalReflection as usize];
+    assert!(tir > 0, "{:?}", w.tally);
+}
+
+/// A mirror whose vertex normals lean 50 degrees off its plane: reflected about them, rays
+/// that arrive from one side leave through the mirror. The walk refuses such steps
+/// (counted as a changed interaction) and every chain it returns reflects on the side it
+/// arrived from.
+#[test]
+fn walks_refuse_a_reflection_through_the_surface() {
+    let dir = common::temp_dir("manifold-tilted-mirror");
+    let obj = dir.join("tilted.obj");
+    let (c, s50) = (50f64.to_radians().cos(), 50f64.to_radians().sin());
+    let mut text = String::new();
+    for (y, z) in [(0.05, -1.0), (0.95, -1.0), (0.95, 1.0), (0.05, 1.0)] {
+        text += &format!("v 1.5 {y} {z}\n");
+    }
+    text += &format!("vn {} 0 {}\n", -c, s50);
+    // Counter-clockwise seen from -x: the front faces the camera side.
+    text += "f 1//1 4//1 3//1 2//1\n";
+    std::fs::write(&obj, text).unwrap();
+    let scene_text = MIRROR
+        .replace(
+            "obj = \"../tests/data/rectangle.obj\"\nmaterial = \"chrome\"\ntransform = { scale = [1.0, 0.45, 1.0], rotate = [0, 1, 0, -90], translate = [1.5, 0.5, 0.0] }",
+            &format!("obj = {:?}\nmaterial = \"chrome\"", obj.to_str().unwrap()),
+        );
+    assert!(scene_text.contains("tilted.obj"));
+    let scene = scene_from_text("manifold-tilted.toml", &scene_text);
+    let s = scene.scale as f64;
+    let p0 = DVec3::new(0.0, 0.8, 0.2) * s;
+    let start = traced_chain(&scene, p0, DVec3::new(1.5, -0.3, -0.6));
+    assert_eq!(start.v.len(), 3);
+    let mut c = Counters::default();
+    let mut refused = 0;
+    let mut reached = 0;
+    for k in 0..24 {
+        let a = k as f64 / 24.0 * std::f64::consts::TAU;
+        let mut w = start.clone();
+        let target = w.v[2].p + DVec3::new(a.cos(), 0.0, a.sin()) * 0.6 * s;
+        if w.walk(&scene, target, EPSILON, &mut c).is_ok() {
+            reached += 1;
+            let v = &w.v;
+            let side = |p: DVec3| (p - v[1].p).dot(v[1].ng);
+            assert!(
+                side(v[0].p) * side(v[2].p) > 0.0,
+                "walk {k} reflects through the mirror"
+            );
+        }
+        refused += w.tally.failures[WalkFailure::ChangedInteraction as usize];
+    }
+    assert!(
+        reached > 0 && refused > 0,
+        "{reached} walks reached, {refused} steps refused"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -24,8 +24,9 @@
 //!
 //! Failures, each a rejection the caller counts ([`WalkFailure`]): no convergence within
 //! [`MAX_ITERATIONS`], a singular derivative (the chain at a caustic), a ray that misses or
-//! hits another material (the chain would change its surfaces), total internal reflection,
-//! a free end approached at grazing incidence. The arithmetic is f64 but the rays are the
+//! hits another material (the chain would change its surfaces), a reflection or refraction
+//! that would leave on the wrong side (it would change its interactions), total internal
+//! reflection, a free end approached at grazing incidence. The arithmetic is f64 but the rays are the
 //! renderer's f32 ones, so convergence is to [`EPSILON`] of the scene's coordinates.
 
 use crate::bsdf::Bsdf;
@@ -39,6 +40,9 @@ pub const MAX_ITERATIONS: u32 = 20;
 /// Convergence: the free end within this fraction of the target's largest coordinate
 /// (Mitsuba's is 1e-4; f32 hit points limit it to about 1e-6).
 pub const EPSILON: f64 = 1e-5;
+/// The largest constraint value a converged chain may keep: f32 hit points leave about
+/// 1e-5 (`tests/manifold.rs`); a vertex that changed its interaction, about 1.
+pub const RESIDUAL: f64 = 1e-3;
 
 /// What a chain vertex does.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -89,16 +93,21 @@ pub enum WalkFailure {
     Singular,
     Missed,
     ChangedSurface,
+    /// A reflection that would leave on the far side of its surface, a refraction on the
+    /// near side (a shading normal tilted past the ray), or a converged chain whose
+    /// constraints do not hold.
+    ChangedInteraction,
     TotalInternalReflection,
     Grazing,
 }
 
 impl WalkFailure {
-    pub const ALL: [WalkFailure; 6] = [
+    pub const ALL: [WalkFailure; 7] = [
         WalkFailure::NoConvergence,
         WalkFailure::Singular,
         WalkFailure::Missed,
         WalkFailure::ChangedSurface,
+        WalkFailure::ChangedInteraction,
         WalkFailure::TotalInternalReflection,
         WalkFailure::Grazing,
     ];
@@ -109,6 +118,7 @@ impl WalkFailure {
             WalkFailure::Singular => "singular",
             WalkFailure::Missed => "missed",
             WalkFailure::ChangedSurface => "changed_surface",
+            WalkFailure::ChangedInteraction => "changed_interaction",
             WalkFailure::TotalInternalReflection => "total_internal_reflection",
             WalkFailure::Grazing => "grazing",
         }
@@ -122,7 +132,7 @@ pub struct WalkTally {
     pub walks: u64,
     pub converged: u64,
     pub iterations: u64,
-    pub failures: [u64; 6],
+    pub failures: [u64; 7],
 }
 
 impl WalkTally {
@@ -171,7 +181,8 @@ impl ChainVertex {
 
     /// A specular vertex at triangle `tri`, point `p`, of `material` with BSDF `bsdf`,
     /// reflecting or refracting as its neighbours `prev` and `next` lie; `None` for a
-    /// BSDF that is not a delta, a degenerate triangle or a vanishing normal.
+    /// BSDF that is not a delta (or an index-matched one), a degenerate triangle or a
+    /// vanishing normal.
     pub fn specular(
         scene: &Scene,
         tri: u32,
@@ -187,6 +198,9 @@ impl ChainVertex {
         let role = match scene.materials[material as usize].bsdf(glam::Vec2::ZERO, &scene.textures)
         {
             Bsdf::Conductor { .. } => Role::Reflect,
+            // An index-matched interface bends nothing (its half vector vanishes): not a
+            // vertex of any chain.
+            Bsdf::Dielectric { eta: 1.0 } => return None,
             Bsdf::Dielectric { eta } => {
                 if (prev - p64).dot(d.ng) * (next - p64).dot(d.ng) < 0.0 {
                     Role::Refract { eta: eta as f64 }
@@ -312,8 +326,9 @@ impl Chain {
     /// The generalised geometric term G(x_0 <-> x_{k+1}) through the chain (the paper's
     /// eq. 12): |cos theta_0| dw_0 / dA_{k+1}, the solid angle at x_0 per unit area of the
     /// free end's plane, from x_1's motion; cosines with the geometric normals (a vertex
-    /// without one, a pinhole or point light, counts 1), as [`crate::path::geometry`] does
-    /// for one edge. `None` at a singular chain.
+    /// without a surface, a point light, counts 1; a lens its frame's normal), as
+    /// [`crate::path::contribution::geometry_ng`] does for one edge, which the `veach`
+    /// mode's factors use. `None` at a singular chain.
     pub fn generalized_g(&mut self) -> Option<f64> {
         if !self.tangents() {
             return None;
@@ -365,16 +380,29 @@ impl Chain {
             let next_guess = self.v[i + 1].p;
             let mut v = ChainVertex::specular(scene, hit.tri, hit.p, hit.p_err, prev, next_guess)
                 .ok_or(WalkFailure::ChangedSurface)?;
+            // Which side the ray arrives from, by the new triangle's geometric normal (the one
+            // `eta` and `constraint` read), and the shading normal turned to that side.
             let wi = -d;
-            let n_s = v.n;
+            v.role = old.role;
+            let front = wi.dot(v.ng) > 0.0;
+            let n_s = if (v.n.dot(v.ng) > 0.0) == front {
+                v.n
+            } else {
+                -v.n
+            };
             let out = match old.role {
                 Role::Reflect => n_s * (2.0 * wi.dot(n_s)) - wi,
                 Role::Refract { .. } => {
-                    v.role = old.role;
-                    refract(wi, n_s, old.eta(wi)).ok_or(WalkFailure::TotalInternalReflection)?
+                    refract(wi, n_s, v.eta(wi)).ok_or(WalkFailure::TotalInternalReflection)?
                 }
                 _ => unreachable!("inner vertices are specular"),
             };
+            // The interaction must stay what it was: a reflection leaves on the side it
+            // arrived from, a refraction on the other.
+            let stays = (out.dot(v.ng) > 0.0) == front;
+            if stays != (old.role == Role::Reflect) {
+                return Err(WalkFailure::ChangedInteraction);
+            }
             v.role = old.role;
             self.scratch[i] = v;
             o = SpawnPoint {
@@ -400,8 +428,11 @@ impl Chain {
     }
 
     /// Walk the free end to `target` (a point of its plane) by Newton steps on the manifold
-    /// (module comment), until it is within `eps` ([`EPSILON`]) of the target's largest
-    /// coordinate; the chain holds the result. The free end's frame stays its own.
+    /// (module comment), until it is within `eps` ([`EPSILON`]) of the chain's largest
+    /// coordinate (what f32 hit points resolve, whatever the origin); the chain holds the
+    /// result, whose constraints are checked once more. The free end's frame stays its
+    /// own. The last edge is not traced (the end is met on its plane): the caller checks
+    /// that x_k sees the end, and that the end lies on its surface.
     pub fn walk(
         &mut self,
         scene: &Scene,
@@ -430,14 +461,22 @@ impl Chain {
         if n < 3 {
             return Err(WalkFailure::Singular);
         }
-        let scale = target.abs().max_element().max(1e-30);
+        let scale = self
+            .v
+            .iter()
+            .map(|v| v.p.abs().max_element())
+            .fold(target.abs().max_element(), f64::max)
+            .max(1e-30);
         let mut step = 1.0;
         self.iterations = 0;
         loop {
             let rel = target - self.v[n - 1].p;
             let dist = rel.length();
             if dist < eps * scale {
-                return Ok(());
+                return match self.residual() < RESIDUAL {
+                    true => Ok(()),
+                    false => Err(WalkFailure::ChangedInteraction),
+                };
             }
             if self.iterations >= MAX_ITERATIONS {
                 return Err(WalkFailure::NoConvergence);
@@ -462,13 +501,23 @@ impl Chain {
     }
 }
 
-/// Refraction of unit `wi` (pointing away from the surface) about unit normal `n` with
-/// ratio `eta` (the half vector's: index of the far side over the near side); `None` at
-/// total internal reflection.
+impl Chain {
+    /// The largest |c_i| over the chain's specular vertices.
+    pub fn residual(&self) -> f64 {
+        (1..self.v.len().saturating_sub(1))
+            .map(|i| constraint(self.v[i - 1].p, &self.v[i], self.v[i + 1].p).length())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Refraction of unit `wi` (pointing away from the surface) about unit normal `n` on
+/// `wi`'s side, with ratio `eta` (the half vector's: index of the far side over the near
+/// side); `None` at total internal reflection (or a shading normal tilted past `wi`).
 fn refract(wi: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
     let cos_i = wi.dot(n);
-    let n = if cos_i < 0.0 { -n } else { n };
-    let cos_i = cos_i.abs();
+    if !(cos_i > 0.0) {
+        return None;
+    }
     let sin2_t = (1.0 - cos_i * cos_i).max(0.0) / (eta * eta);
     if sin2_t >= 1.0 {
         return None;
