@@ -108,12 +108,13 @@ fn materials(scene: &Scene) -> String {
     )
 }
 
-/// Which Veach mutations can ever apply at the scene's depth (the others are switched off
-/// at the start of a veach or fused render; fused adds the primary-sample step `pss`, which
-/// applies everywhere).
+/// Which path-space mutations (Veach's and the manifold perturbation) can ever apply at the
+/// scene's depth (the others are switched off at the start of a veach or fused render;
+/// fused adds the primary-sample step `pss`, which applies everywhere).
 fn mutations(scene: &Scene) -> String {
     let (on, off): (Vec<_>, Vec<_>) = Mutation::VEACH
         .iter()
+        .chain(&[Mutation::Manifold])
         .partition(|&&m| m.applies(scene, scene.defaults.max_depth));
     let names = |v: &[&Mutation]| v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ");
     format!(

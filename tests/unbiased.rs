@@ -219,6 +219,52 @@ transform = { scale = [0.5, 0.25, 1.0], rotate = [0, 1, 0, -90], translate = [2.
 "#
 );
 
+/// `mirror` with the lamp moved to x = -2 and turned to face up, under a mirror ceiling
+/// at height 1.5 (reflectance 0.8, facing down): the floor is lit only by the lamp's image
+/// in the ceiling (a square of side 1 at height 2, facing down), so the checked pixels,
+/// which see the floor in the vertical mirror, carry E S D S L only (max depth 3): a
+/// specular vertex on both sides of the diffuse one, the manifold perturbation's form. The
+/// floor points they see have x > -0.5, where the lamp itself shadows nothing of its image.
+const MIRRORS: &str = concat!(
+    r#"
+[camera]
+eye = [0.0, 0.5, 0.0]
+look_at = [1.5, 0.2, 0.0]
+up = [0.0, 1.0, 0.0]
+fov = 30
+width = 32
+height = 32
+
+"#,
+    grey_floor_and_lamp_materials!(),
+    r#"
+
+[materials.chrome]
+type = "mirror"
+reflectance = [0.8, 0.8, 0.8]
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "floor"
+transform = { scale = 3.0, rotate = [1, 0, 0, -90] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "lamp"
+transform = { scale = 0.5, rotate = [1, 0, 0, -90], translate = [-2.0, 1.0, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "chrome"
+transform = { scale = 3.0, rotate = [1, 0, 0, 90], translate = [0.0, 1.5, 0.0] }
+
+[[shape]]
+obj = "../tests/data/rectangle.obj"
+material = "chrome"
+transform = { scale = [1.0, 0.45, 1.0], rotate = [0, 1, 0, -90], translate = [1.5, 0.5, 0.0] }
+"#
+);
+
 const RHO: f64 = 0.5;
 /// The emitter of `floor`.
 const FLOOR_LAMP: SquareLight = SquareLight {
@@ -275,6 +321,33 @@ fn mirror_radiance(o: DVec3, d: DVec3) -> f64 {
     MIRROR_R
         * lit_floor(&LAMP, q, r, 3.0)
             .unwrap_or_else(|| panic!("the floor in the mirror is lit ({q} {p})"))
+}
+
+/// The lamp of `mirrors` as its image in the ceiling sees the floor.
+const MIRRORS_IMAGE: SquareLight = SquareLight {
+    cx: -2.0,
+    cz: 0.0,
+    half: 0.5,
+    height: 2.0,
+    le: 10.0,
+};
+
+fn mirrors_radiance(o: DVec3, d: DVec3) -> f64 {
+    let q = o + hit_plane(o, d, 0, 1.5).expect("towards the mirror") * d;
+    assert!(
+        q.y >= 0.05 && q.y <= 0.95 && q.z.abs() <= 1.0,
+        "the checked pixels see the mirror ({q})"
+    );
+    let r = DVec3::new(-d.x, d.y, d.z);
+    assert!(r.y < 0.0, "the mirror shows the floor");
+    let p = q + hit_plane(q, r, 1, 0.0).unwrap() * r;
+    // The segment from the image (x in [-2.5, -1.5], height 2) to p crosses the lamp's
+    // height 1 at its midpoint, clear of the lamp (x in [-2.5, -1.5]) when p.x > -0.5.
+    assert!(
+        p.x > -0.5 && p.x.abs() <= 3.0 && p.z.abs() <= 3.0,
+        "an unshadowed floor point ({p})"
+    );
+    MIRROR_R * MIRROR_R * MIRRORS_IMAGE.floor_radiance(p, RHO)
 }
 
 const SLAB_DEPTH: u32 = 6;
@@ -389,6 +462,15 @@ fn mirror() -> Setup {
         region("left", 3, 17),
     ];
     setup("mirror", MIRROR, 2, &regions, &mirror_radiance)
+}
+
+fn mirrors() -> Setup {
+    let regions = [
+        region("centre", 14, 14),
+        region("low", 14, 17),
+        region("left", 3, 17),
+    ];
+    setup("mirrors", MIRRORS, 3, &regions, &mirrors_radiance)
 }
 
 fn slab() -> Setup {
@@ -565,6 +647,18 @@ macro_rules! all_cases {
         });
     };
 }
+
+// The manifold perturbation's closed form (E S D S L; issue 29): the bidirectional mutation
+// alone (ergodic: its eye subpath can hit the lamp's image), with the manifold
+// perturbation, and the default mixture with it.
+cases!(mirrors {
+    bdpt => Estimator::Bdpt,
+    veach_bidir => Estimator::Veach(Some("bidir=1")),
+    veach_bidir_manifold => Estimator::Veach(Some("bidir=1,manifold=1")),
+    veach_default_manifold => Estimator::Veach(Some(
+        "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1,manifold=0.2"
+    )),
+});
 
 all_cases!(floor {});
 all_cases!(floor_oblique {});

@@ -638,21 +638,24 @@ fn multi_chain_perturbation_keeps_its_form() {
     );
 }
 
-/// `mlt info` says which mutations can apply: all five with delta BSDFs, no multi-chain
-/// without (the glossy scene's microfacets are not delta), none of the perturbations at
-/// depth 0; and it lists the features and the BVH build time.
+/// `mlt info` says which mutations can apply: all five and the manifold perturbation with
+/// delta BSDFs, neither multi-chain nor manifold without (the glossy scene's microfacets
+/// are not delta), none of the perturbations at depth 0; and it lists the features and the
+/// BVH build time.
 #[test]
 fn info_lists_the_mutations_that_apply() {
     let with = mlt::info::summary(&load("glass-mirror.toml"));
     assert!(
-        with.contains("mutations    veach: bidir, lens, caustic, multichain, lenssubpath\n"),
+        with.contains(
+            "mutations    veach: bidir, lens, caustic, multichain, lenssubpath, manifold\n"
+        ),
         "{with}"
     );
     assert!(with.contains("specular true, glossy false"), "{with}");
     assert!(with.contains("bvh          built in"), "{with}");
     let glossy = mlt::info::summary(&load("glossy.toml"));
     assert!(
-        glossy.contains("(never apply here: multichain)"),
+        glossy.contains("(never apply here: multichain, manifold)"),
         "{glossy}"
     );
     assert!(glossy.contains("specular false, glossy true"), "{glossy}");
@@ -660,7 +663,9 @@ fn info_lists_the_mutations_that_apply() {
     flat.defaults.max_depth = 0;
     let flat = mlt::info::summary(&flat);
     assert!(
-        flat.contains("veach: bidir, lenssubpath (never apply here: lens, caustic, multichain)"),
+        flat.contains(
+            "veach: bidir, lenssubpath (never apply here: lens, caustic, multichain, manifold)"
+        ),
         "{flat}"
     );
 }

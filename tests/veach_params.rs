@@ -96,7 +96,7 @@ fn log_uniform_densities_integrate_to_one() {
 #[test]
 fn mutation_mix_parses_and_restricts() {
     let d = MutationMix::default();
-    assert_eq!(d.p, [0.4, 0.2, 0.2, 0.1, 0.1, 0.0]);
+    assert_eq!(d.p, [0.4, 0.2, 0.2, 0.1, 0.1, 0.0, 0.0]);
     // The fused chain's mixture: the primary-sample step at its probability, the rest in
     // proportion; a probability outside [0, 1] is refused.
     let f = d.fused(0.5).unwrap();

@@ -151,6 +151,7 @@ impl Group {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
         let mut pss = super::pss::PssScratch::new(run.primary, run.max_depth);
+        let mut manifold = super::manifold::ManifoldScratch::default();
         let mut bdpt = (run.b_share > 0.0).then(|| Interleaved::new(run.max_depth));
         let mut chains = std::mem::take(&mut self.chains);
         for ch in chains.iter_mut() {
@@ -159,7 +160,10 @@ impl Group {
                 let rays = self.counters.rays + self.counters.shadow_rays;
                 let u = ch.rng.uniform();
                 match run.select.choose(&run.mix, &ch.current, u) {
-                    Some((m, w_x)) => self.step(run, ch, m, w_x, &mut pdfs, &mut eye, &mut pss),
+                    Some((m, w_x)) => {
+                        let scratch = (&mut pss, &mut manifold);
+                        self.step(run, ch, m, w_x, &mut pdfs, &mut eye, scratch)
+                    }
                     None => {
                         self.stats.none_applicable += 1;
                         let r = ch.current.raster;
@@ -186,6 +190,7 @@ impl Group {
         }
         self.stats.pss_reused += std::mem::take(&mut pss.reused);
         self.stats.pss_refreshed += std::mem::take(&mut pss.refreshed);
+        self.stats.manifold.add(&manifold);
         self.chains = chains;
     }
 
@@ -227,7 +232,10 @@ impl Group {
         w_x: f64,
         pdfs: &mut PathPdfs,
         eye: &mut Vec<Vertex>,
-        pss: &mut super::pss::PssScratch,
+        (pss, manifold): (
+            &mut super::pss::PssScratch,
+            &mut super::manifold::ManifoldScratch,
+        ),
     ) {
         let mi = m.index();
         let mut ctx = MutationContext {
@@ -241,6 +249,7 @@ impl Group {
             eye,
             lens: &mut ch.lens,
             pss: &mut *pss,
+            manifold,
             replaced: Default::default(),
             b_sample: None,
         };

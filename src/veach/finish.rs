@@ -62,6 +62,8 @@ pub struct GroupTally {
     /// fused: primary-sample steps that reused / redrew the auxiliaries.
     #[serde(default)]
     pub pss: [u64; 2],
+    #[serde(default)]
+    pub manifold: super::stats::ManifoldStats,
 }
 
 impl GroupTally {
@@ -89,6 +91,7 @@ impl GroupTally {
             none_applicable: s.none_applicable,
             check: s.check,
             pss: [s.pss_reused, s.pss_refreshed],
+            manifold: s.manifold,
         }
     }
 
@@ -102,6 +105,7 @@ impl GroupTally {
         v.depth_counts = self.depth_counts.clone();
         v.none_applicable = self.none_applicable;
         [v.pss_reused, v.pss_refreshed] = self.pss;
+        v.manifold = self.manifold;
         v.check = self.check.map(|mut c| {
             // Names are not stored: a mutation has one where it was checked.
             for (e, m) in c.by_mutation.iter_mut().zip(Mutation::ALL) {

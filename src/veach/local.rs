@@ -51,6 +51,8 @@ pub struct MutationContext<'a> {
     pub lens: &'a mut super::lens_subpath::LensCursor,
     /// The primary-sample step's buffers (`--mode fused`).
     pub pss: &'a mut super::pss::PssScratch,
+    /// The manifold perturbation's buffers and counts.
+    pub manifold: &'a mut super::manifold::ManifoldScratch,
     /// What the last proposal changed, for `--check`.
     pub replaced: Replaced,
     /// Set by a bidirectional mutation that deleted the whole path (both endpoints): then y

@@ -15,6 +15,7 @@ pub mod driver;
 pub mod finish;
 pub mod lens_subpath;
 pub mod local;
+pub mod manifold;
 pub mod mutator;
 pub mod normaliser;
 pub mod params;

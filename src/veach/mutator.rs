@@ -8,7 +8,7 @@ use super::Outcome;
 use super::local::MutationContext;
 use super::params::Mutation;
 use super::state::VeachPath;
-use super::{bidir, lens_subpath, perturb, pss};
+use super::{bidir, lens_subpath, manifold, perturb, pss};
 use crate::scene::Scene;
 
 /// One kind of path-space mutation.
@@ -44,6 +44,7 @@ impl Mutation {
             Mutation::MultiChain => f.call::<perturb::MultiChainPerturbation>(),
             Mutation::LensSubpath => f.call::<lens_subpath::LensSubpath>(),
             Mutation::PrimarySample => f.call::<pss::PrimarySampleStep>(),
+            Mutation::Manifold => f.call::<manifold::ManifoldPerturbation>(),
         }
     }
 

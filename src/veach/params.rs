@@ -198,11 +198,14 @@ pub enum Mutation {
     /// A Kelemen step in mmlt's primary sample space, taken from the path through the
     /// inverse mappings (`--mode fused`; see [`super::pss`]).
     PrimarySample,
+    /// Jakob and Marschner's manifold perturbation of E S* D S+ (D|L) (see
+    /// [`super::manifold`]).
+    Manifold,
 }
 
 impl Mutation {
     /// How many there are: the length of every per-mutation array.
-    pub const COUNT: usize = 6;
+    pub const COUNT: usize = 7;
 
     pub const ALL: [Mutation; Mutation::COUNT] = [
         Mutation::Bidirectional,
@@ -211,6 +214,7 @@ impl Mutation {
         Mutation::MultiChain,
         Mutation::LensSubpath,
         Mutation::PrimarySample,
+        Mutation::Manifold,
     ];
 
     /// Veach's own mutations (those of `--mode veach`'s default mixture).
@@ -237,6 +241,7 @@ impl Mutation {
             Mutation::MultiChain => "multichain",
             Mutation::LensSubpath => "lenssubpath",
             Mutation::PrimarySample => "pss",
+            Mutation::Manifold => "manifold",
         }
     }
 }
@@ -253,7 +258,7 @@ impl Default for MutationMix {
     /// steps: `veach` is the path-space chain alone).
     fn default() -> Self {
         Self {
-            p: [0.4, 0.2, 0.2, 0.1, 0.1, 0.0],
+            p: [0.4, 0.2, 0.2, 0.1, 0.1, 0.0, 0.0],
         }
     }
 }
@@ -281,7 +286,7 @@ impl MutationMix {
                 .position(|m| m.name() == name.trim())
                 .ok_or_else(|| {
                     MixError(format!(
-                        "unknown mutation '{}' (bidir, lens, caustic, multichain, lenssubpath, pss)",
+                        "unknown mutation '{}' (bidir, lens, caustic, multichain, lenssubpath, pss, manifold)",
                         name.trim()
                     ))
                 })?;

@@ -32,7 +32,7 @@ use std::f32::consts::PI;
 /// Follow `ray` through new specular vertices that take, one by one, the lobes x takes at
 /// `lobes` (in walk order), then to one more hit, which must be a non-delta surface. The new
 /// vertices are pushed onto `out`; `false` when the form changes or a ray escapes.
-fn retrace(
+pub(super) fn retrace(
     ctx: &mut MutationContext,
     x: &VeachPath,
     mut ray: Ray,
@@ -130,14 +130,14 @@ fn accept(
 }
 
 /// The first non-delta vertex below x_{n-1}, if the eye subpath is E S* D with D a surface.
-fn first_diffuse(x: &VeachPath) -> Option<usize> {
+pub(super) fn first_diffuse(x: &VeachPath) -> Option<usize> {
     let n = x.len();
     let d = n - 2 - x.specular_run_down(n - 2);
     (d >= 1 && x.x[d].kind == VertexKind::Surface).then_some(d)
 }
 
 /// A new raster point for the lens perturbation, or `None` outside the window.
-fn perturbed_ray(ctx: &mut MutationContext, x: &VeachPath) -> Option<Ray> {
+pub(super) fn perturbed_ray(ctx: &mut MutationContext, x: &VeachPath) -> Option<Ray> {
     let cam = &ctx.scene.camera;
     let r = lens_radii(cam.width, cam.height).sample(ctx.rng.uniform());
     let phi = 2.0 * PI * ctx.rng.uniform();

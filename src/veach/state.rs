@@ -233,7 +233,6 @@ impl VeachPath {
         regen: Regen,
         perturbed: &[usize],
     ) -> Option<DVec3> {
-        let n = self.len();
         if !self.connectible((c + 1) as usize) {
             return None;
         }
@@ -259,22 +258,9 @@ impl VeachPath {
                 factor(self.f[j - 1] * self.g[j - 1], p);
             }
         }
-        for j in ((c + 1).max(a as isize)..=b).rev().map(|j| j as usize) {
-            if j == n - 1 {
-                factor(DVec3::ONE, self.p_eye[n - 1]);
-            } else if self.delta[j + 1] {
-                factor(
-                    self.dv_rad[j + 1],
-                    if probs { self.dp_rad[j + 1] } else { 1.0 },
-                );
-            } else {
-                let p = if perturbed.contains(&j) {
-                    self.conversion(j + 1, j)
-                } else {
-                    self.p_eye[j]
-                };
-                factor(self.f[j + 1] * self.g[j], p);
-            }
+        let lo = (c + 1).max(a as isize);
+        if lo <= b {
+            self.eye_factors(&mut r, lo as usize, b as usize, probs, perturbed);
         }
         if c < 0 {
             r *= self.f[0];
@@ -283,6 +269,37 @@ impl VeachPath {
             r *= self.f[c] * self.f[c + 1] * self.g[c];
         }
         Some(r)
+    }
+
+    /// Multiply into `r`, in order from `hi` down to `lo`, the factors of the vertices
+    /// lo..=hi regenerated from the eye side (f factor x G over the density of the vertex
+    /// generated across that edge; at a delta vertex its lobe, over the lobe's probability
+    /// when `probs`), as [`VeachPath::run_contribution`] counts them.
+    pub fn eye_factors(
+        &self,
+        r: &mut DVec3,
+        lo: usize,
+        hi: usize,
+        probs: bool,
+        perturbed: &[usize],
+    ) {
+        let n = self.len();
+        for j in (lo..=hi).rev() {
+            let (num, den) = if j == n - 1 {
+                (DVec3::ONE, self.p_eye[n - 1])
+            } else if self.delta[j + 1] {
+                let p = if probs { self.dp_rad[j + 1] } else { 1.0 };
+                (self.dv_rad[j + 1], p)
+            } else {
+                let p = if perturbed.contains(&j) {
+                    self.conversion(j + 1, j)
+                } else {
+                    self.p_eye[j]
+                };
+                (self.f[j + 1] * self.g[j], p)
+            };
+            *r *= num / den;
+        }
     }
 
     /// Q = (changed f factors) / T for a mutation that regenerated a..=b by local sampling

@@ -130,6 +130,31 @@ impl CheckStats {
     }
 }
 
+/// The manifold perturbation's figures: its walks (forward and back), the proposals whose
+/// light-side retrace did not end at the eye chain's new vertex, and those whose walk back
+/// did not return the current path's chain (not reversible: rejected).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct ManifoldStats {
+    pub walks: crate::path::manifold::WalkTally,
+    pub unmatched: u64,
+    pub irreversible: u64,
+}
+
+impl ManifoldStats {
+    /// Add a thread's counts.
+    pub fn add(&mut self, m: &super::manifold::ManifoldScratch) {
+        self.walks.add(&m.walks);
+        self.unmatched += m.unmatched;
+        self.irreversible += m.irreversible;
+    }
+
+    pub fn merge(&mut self, o: &ManifoldStats) {
+        self.walks.add(&o.walks);
+        self.unmatched += o.unmatched;
+        self.irreversible += o.irreversible;
+    }
+}
+
 /// The Veach-specific part of the statistics.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct VeachStats {
@@ -152,6 +177,8 @@ pub struct VeachStats {
     /// left, and steps that redrew them by inverting and tracing x (`--fused-refresh`).
     pub pss_reused: u64,
     pub pss_refreshed: u64,
+    /// The manifold perturbation's walks and rejections ([`ManifoldStats`]).
+    pub manifold: ManifoldStats,
     /// b as the bidirectional mutations that regenerated the whole path estimate it (each
     /// such attempt is an independent unbiased sample given the current path), its
     /// standard error and the attempts: a check of the bootstrap's b, not the normaliser.
@@ -199,6 +226,7 @@ impl VeachStats {
         }
         self.none_applicable += o.none_applicable;
         self.pss_reused += o.pss_reused;
+        self.manifold.merge(&o.manifold);
         self.pss_refreshed += o.pss_refreshed;
         if let Some(oc) = o.check {
             self.check.get_or_insert_with(CheckStats::default).add(&oc);

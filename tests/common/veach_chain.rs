@@ -31,6 +31,7 @@ pub struct Chain {
     pub lens: LensCursor,
     /// The primary-sample step's buffers (default step parameters).
     pub pss: PssScratch,
+    pub manifold: mlt::veach::manifold::ManifoldScratch,
     pub max_depth: u32,
 }
 
@@ -50,6 +51,7 @@ impl Chain {
                 index: 0,
             },
             pss: PssScratch::new(PssStep::default(), max_depth),
+            manifold: Default::default(),
             max_depth,
         }
     }
@@ -66,6 +68,7 @@ impl Chain {
             eye: &mut self.eye,
             lens: &mut self.lens,
             pss: &mut self.pss,
+            manifold: &mut self.manifold,
             replaced: Replaced::default(),
             b_sample: None,
         }

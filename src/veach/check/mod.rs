@@ -189,6 +189,9 @@ fn f_over_t(
         // The primary-sample step's ratio F(y) / F(x), F = n_k w_s C*_s of the strategy it
         // drew at x and the one it generated at y, from the path's densities and factors
         // (`contribution_over_pdf`, which needs a delta-free path: others are unchecked).
+        // Not yet recomputed apart (issue 29: the generalised geometric term by finite
+        // differences of solved chains): counted as unchecked.
+        Mutation::Manifold => (DVec3::NAN, DVec3::NAN),
         Mutation::PrimarySample => {
             let (sx, sy) = (ctx.pss.s_x, ctx.pss.s_y);
             let f = |ctx: &mut MutationContext, p: &[Vertex], s: usize| {
