@@ -43,8 +43,8 @@ pub struct ManifoldScratch {
     light: Vec<Vertex>,
     /// The walks' figures (forward and back).
     pub walks: WalkTally,
-    /// Proposals whose light-side retrace did not end at b', and whose walk back did not
-    /// return x's chain.
+    /// Proposals whose light-side retrace did not end at b' (its material, to the walk's
+    /// tolerance), and whose walk back (or its retrace) did not return x's chain.
     pub unmatched: u64,
     pub irreversible: u64,
 }
@@ -119,6 +119,33 @@ fn q(scene: &Scene, chain: &mut Chain, p: &VeachPath, e: usize, d: usize) -> Opt
     Some(r)
 }
 
+/// Retrace path `p`'s light chain from x_e towards `aim` (the walked x_{e+1}) through the
+/// same lobes into `out`: true when it ends on the material of `end`, within `MATCH` of
+/// the coordinates' scale `scale` from it.
+fn retrace_ends_at(
+    ctx: &mut MutationContext,
+    p: &VeachPath,
+    (e, d): (usize, usize),
+    aim: DVec3,
+    end: &Vertex,
+    scale: f64,
+    out: &mut Vec<Vertex>,
+) -> bool {
+    out.clear();
+    let from = &p.x[e];
+    let Some(w) = (aim - from.p.as_dvec3()).try_normalize() else {
+        return false;
+    };
+    let ray = from.spawn_point().spawn(w.as_vec3());
+    if !retrace(ctx, p, ray, e + 1..d, TransportMode::Importance, out) || out.len() != d - e {
+        return false;
+    }
+    let material = |v: &Vertex| ctx.scene.attrs[v.tri as usize].material;
+    let last = &out[d - e - 1];
+    material(last) == material(end)
+        && (last.p.as_dvec3() - end.p.as_dvec3()).length() <= MATCH * scale
+}
+
 /// The light side of a proposal whose eye chain `eye` (from the lens down to b') is
 /// retraced: walk, retrace from x_e, check reversibility, and the acceptance ratio.
 fn light_side(
@@ -131,30 +158,27 @@ fn light_side(
 ) -> Outcome {
     let (scene, n) = (ctx.scene, x.len());
     let b_new = *eye.last().expect("a retrace ends on a vertex");
-    let scale =
-        x.x.iter()
-            .map(|v| v.p.abs().max_element())
-            .fold(0.0, f32::max) as f64;
-    if !load(scene, &mut m.chain, &x.x, e, d) {
-        return Outcome::Rejected;
-    }
+    // The chain's own coordinates (not the lens's or a far light's) set what f32 resolves.
+    let scale = x.x[e..=d]
+        .iter()
+        .chain([&b_new])
+        .map(|v| v.p.abs().max_element())
+        .fold(0.0, f32::max) as f64;
     let Some(plane) = walk_plane(&x.x[d], &b_new) else {
         return Outcome::Rejected;
     };
+    if !load(scene, &mut m.chain, &x.x, e, d) {
+        return Outcome::Rejected;
+    }
     let walked = walk_in(ctx, &mut m.chain, plane, b_new.p.as_dvec3());
     m.walks.add(&std::mem::take(&mut m.chain.tally));
     if !walked {
         return Outcome::Rejected;
     }
     // The new light vertices, traced from x_e through the same lobes: they must end at b'.
-    let aim = (m.chain.v[1].p - x.x[e].p.as_dvec3()).normalize();
-    let ray = x.x[e].spawn_point().spawn(aim.as_vec3());
-    m.light.clear();
     let mut light = std::mem::take(&mut m.light);
-    let traced = retrace(ctx, x, ray, e + 1..d, TransportMode::Importance, &mut light);
-    let ends_at_b = traced
-        && light.len() == d - e
-        && (light[d - e - 1].p.as_dvec3() - b_new.p.as_dvec3()).length() <= MATCH * scale;
+    let aim = m.chain.v[1].p;
+    let ends_at_b = retrace_ends_at(ctx, x, (e, d), aim, &b_new, scale, &mut light);
     if ends_at_b {
         y.x.clear();
         y.x.extend_from_slice(&x.x[..=e]);
@@ -164,17 +188,22 @@ fn light_side(
     }
     m.light = light;
     if !ends_at_b {
-        m.unmatched += traced as u64;
+        m.unmatched += 1;
         return Outcome::Rejected;
     }
-    // Reversibility: y's chain walked back to b must give x's.
+    // Reversibility: y's chain walked back to b must give x's, and the reverse move's own
+    // retrace test must pass on x (a chain f32 cannot retrace could be left, never entered).
     if !load(scene, &mut m.back, &y.x, e, d) {
         return Outcome::Rejected;
     }
     let back = walk_in(ctx, &mut m.back, plane, x.x[d].p.as_dvec3());
     m.walks.add(&std::mem::take(&mut m.back.tally));
+    let near = |i: usize| (m.back.v[i - e].p - x.x[i].p.as_dvec3()).length() <= MATCH * scale;
+    let mut light = std::mem::take(&mut m.light);
     let returns = back
-        && (e + 1..d).all(|i| (m.back.v[i - e].p - x.x[i].p.as_dvec3()).length() <= MATCH * scale);
+        && (e + 1..d).all(near)
+        && retrace_ends_at(ctx, y, (e, d), m.back.v[1].p, &x.x[d], scale, &mut light);
+    m.light = light;
     if !returns {
         m.irreversible += 1;
         return Outcome::Rejected;
