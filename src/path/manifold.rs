@@ -4,9 +4,11 @@
 //! refraction) is a path only where every inner vertex satisfies its half-vector
 //! constraint: with w_i, w_o the unit directions towards x_{i-1} and x_{i+1},
 //!
-//!     h_i = (w_i + eta w_o) / |w_i + eta w_o|    (eta = 1 for a reflection; the index of
-//!                                                the side of w_o over that of w_i)
-//!     c_i = (h_i . S_i, h_i . T_i) = 0,   S_i = s - (s . n) n,  T_i = t - (t . n) n
+//! ```text
+//! h_i = (w_i + eta w_o) / |w_i + eta w_o|    (eta = 1 for a reflection; the index of
+//!                                            the side of w_o over that of w_i)
+//! c_i = (h_i . S_i, h_i . T_i) = 0,   S_i = s - (s . n) n,  T_i = t - (t . n) n
+//! ```
 //!
 //! n the shading normal and (s, t) an orthonormal frame of the triangle's plane, in which
 //! each vertex moves: x = p + a s + b t (`scene::differential`). The constraints define a
@@ -14,7 +16,9 @@
 //! comes from the derivative of c, which is block tridiagonal, c_i depending on x_{i-1},
 //! x_i and x_{i+1} only:
 //!
-//!     A_i dx_{i-1} + B_i dx_i + C_i dx_{i+1} = 0,   i = 1 .. k,   dx_0 = 0
+//! ```text
+//! A_i dx_{i-1} + B_i dx_i + C_i dx_{i+1} = 0,   i = 1 .. k,   dx_0 = 0
+//! ```
 //!
 //! ([`blocks`]), solved for dx_i = X_i dx_{k+1} by block elimination ([`Chain::tangents`]).
 //! A walk ([`Chain::walk`]) moves the free end x_{k+1} towards a target by Newton steps in

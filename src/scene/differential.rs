@@ -6,9 +6,11 @@
 //! Every shape here is a triangle mesh, so the coordinates are a triangle's barycentrics
 //! (u, v) = (b1, b2):
 //!
-//!     p(u, v) = p0 + u (p1 - p0) + v (p2 - p0)
-//!     n(u, v) = N / |N|,  N = (1 - u - v) n0 + u n1 + v n2      (interpolated vertex normals)
-//!     dn/du = (I - n n^T) (n1 - n0) / |N|,  dn/dv = (I - n n^T) (n2 - n0) / |N|
+//! ```text
+//! p(u, v) = p0 + u (p1 - p0) + v (p2 - p0)
+//! n(u, v) = N / |N|,  N = (1 - u - v) n0 + u n1 + v n2      (interpolated vertex normals)
+//! dn/du = (I - n n^T) (n1 - n0) / |N|,  dn/dv = (I - n n^T) (n2 - n0) / |N|
+//! ```
 //!
 //! with n flipped into the geometric normal's hemisphere as [`super::Scene::surface_hit`]
 //! flips it (its derivatives flip with it), and n = ng, dn = 0 on a triangle without vertex

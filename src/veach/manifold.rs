@@ -12,7 +12,9 @@
 //! of b', its factor the generalised geometric term G(x_e <-> b) and the lobes' throughput
 //! in importance transport:
 //!
-//!     Q = [eye run, as the lens perturbation's] f(b) G_gen(x_e <-> b) prod dv_imp f(x_e)
+//! ```text
+//! Q = [eye run, as the lens perturbation's] f(b) G_gen(x_e <-> b) prod dv_imp f(x_e)
+//! ```
 //!
 //! and a = Q(y) / Q(x). The walk runs in the plane through b and b' whose normal is the
 //! mean of their geometric normals (Mitsuba's choice, the same for the reverse move), and
