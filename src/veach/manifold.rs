@@ -178,21 +178,16 @@ fn light_side(
         return Outcome::Rejected;
     }
     // The new light vertices, traced from x_e through the same lobes: they must end at b'.
-    let mut light = std::mem::take(&mut m.light);
     let aim = m.chain.v[1].p;
-    let ends_at_b = retrace_ends_at(ctx, x, (e, d), aim, &b_new, scale, &mut light);
-    if ends_at_b {
-        y.x.clear();
-        y.x.extend_from_slice(&x.x[..=e]);
-        y.x.extend_from_slice(&light[..d - e - 1]);
-        y.x.extend(eye.iter().rev());
-        y.x.push(x.x[n - 1]);
-    }
-    m.light = light;
-    if !ends_at_b {
+    if !retrace_ends_at(ctx, x, (e, d), aim, &b_new, scale, &mut m.light) {
         m.unmatched += 1;
         return Outcome::Rejected;
     }
+    y.x.clear();
+    y.x.extend_from_slice(&x.x[..=e]);
+    y.x.extend_from_slice(&m.light[..d - e - 1]);
+    y.x.extend(eye.iter().rev());
+    y.x.push(x.x[n - 1]);
     // Reversibility: y's chain walked back to b must give x's, and the reverse move's own
     // retrace test must pass on x (a chain f32 cannot retrace could be left, never entered).
     if !load(scene, &mut m.back, &y.x, e, d) {
@@ -201,11 +196,9 @@ fn light_side(
     let back = walk_in(ctx, &mut m.back, plane, x.x[d].p.as_dvec3());
     m.walks.add(&std::mem::take(&mut m.back.tally));
     let near = |i: usize| (m.back.v[i - e].p - x.x[i].p.as_dvec3()).length() <= MATCH * scale;
-    let mut light = std::mem::take(&mut m.light);
     let returns = back
         && (e + 1..d).all(near)
-        && retrace_ends_at(ctx, y, (e, d), m.back.v[1].p, &x.x[d], scale, &mut light);
-    m.light = light;
+        && retrace_ends_at(ctx, y, (e, d), m.back.v[1].p, &x.x[d], scale, &mut m.light);
     if !returns {
         m.irreversible += 1;
         return Outcome::Rejected;

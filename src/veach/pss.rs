@@ -209,7 +209,7 @@ fn auxiliaries(
 /// inversion's roundoff (1e-4 of the path's extent) when u is a mapped-back preimage whose
 /// step was rejected. A missed hand-over between steps, or a Veach move that left them
 /// held, breaks it by far more.
-pub fn held_remakes(ctx: &mut MutationContext, x: &VeachPath, f_x: f64) -> bool {
+pub fn held_remakes(ctx: &mut MutationContext, x: &VeachPath) -> bool {
     let (scene, window, pss) = (ctx.scene, ctx.window, &mut *ctx.pss);
     let depth = (x.len() - 2) as u32;
     let made = generate(
@@ -230,7 +230,7 @@ pub fn held_remakes(ctx: &mut MutationContext, x: &VeachPath, f_x: f64) -> bool 
         a.kind == b.kind && (a.p - b.p).abs().max_element() <= 1e-4 * extent
     };
     made == Some(pss.s_x)
-        && pss.out.f as f64 == f_x
+        && pss.out.f as f64 == pss.f_x
         && pss.path.len() == x.len()
         && pss.path.iter().zip(&x.x).all(|(a, b)| near(a, b))
 }

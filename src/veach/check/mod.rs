@@ -88,8 +88,8 @@ pub fn verify(
         && x.len() - r.m == y.len() - r.m_y
         && (r.m..x.len()).all(|i| same(&x.x[i], &y.x[i - r.m + r.m_y]));
     // A primary-sample step that kept the last one's u and F(u) must have them of x.
-    let held_ok = !(m == Mutation::PrimarySample && ctx.pss.reused_last)
-        || super::pss::held_remakes(ctx, x, ctx.pss.f_x);
+    let held_ok =
+        !(m == Mutation::PrimarySample && ctx.pss.reused_last) || super::pss::held_remakes(ctx, x);
     if !kept_ok || !held_ok {
         c.record(m, false, f64::INFINITY, 0.0);
         return;
@@ -189,9 +189,6 @@ fn f_over_t(
         // The primary-sample step's ratio F(y) / F(x), F = n_k w_s C*_s of the strategy it
         // drew at x and the one it generated at y, from the path's densities and factors
         // (`contribution_over_pdf`, which needs a delta-free path: others are unchecked).
-        // Not yet recomputed apart (issue 29: the generalised geometric term by finite
-        // differences of solved chains): counted as unchecked.
-        Mutation::Manifold => (DVec3::NAN, DVec3::NAN),
         Mutation::PrimarySample => {
             let (sx, sy) = (ctx.pss.s_x, ctx.pss.s_y);
             let f = |ctx: &mut MutationContext, p: &[Vertex], s: usize| {
@@ -215,6 +212,9 @@ fn f_over_t(
             };
             (f(ctx, &x.x, sx), f(ctx, &y.x, sy))
         }
+        // Not yet recomputed apart (issue 29: the generalised geometric term by finite
+        // differences of solved chains): counted as unchecked.
+        Mutation::Manifold => (DVec3::NAN, DVec3::NAN),
     }
 }
 
