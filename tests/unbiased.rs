@@ -891,3 +891,14 @@ fn glass_mirror_fused_default() {
 fn glass_mirror_mmlt_bdpt() {
     check_against_reference(Estimator::MmltBdpt, SEEDS, MPP);
 }
+
+/// The manifold perturbation with the bidirectional mutation on curved glass and a mirror
+/// sphere (interpolated normals, chains through the glass ball: E S S D S S L among them),
+/// against the converged reference. Breaks: with the walk back from y not required to
+/// return x (the reversibility check removed) this still passes (level 1.0029, median |t|
+/// 0.87): of 524,170 manifold proposals at 1,024 per pixel only 378 are irreversible, too
+/// few to move a block by its standard error.
+#[test]
+fn glass_mirror_veach_manifold() {
+    check_against_reference(Estimator::Veach(Some("bidir=0.5,manifold=0.5")), 32, 1024);
+}

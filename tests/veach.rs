@@ -543,6 +543,30 @@ fn check_covers_specular_paths_and_multi_chain() {
     assert!(mc.checked >= 20, "{mc:?}");
 }
 
+/// `--check` on the manifold perturbation: on the torus in the glass cube (E S D S L, the
+/// light chain refracted into the cube's flat faces and landing on the tessellated torus),
+/// every proposal's acceptance is recomputed with the generalised geometric term measured
+/// by finite differences of retraced rays, not by the walk's derivatives: no mismatch
+/// beyond 1e-3 and the differences' own error estimate, none left unjudged. (Breaks: G
+/// inverted 2,294 mismatches, G dropped 1,924.)
+#[test]
+fn check_covers_the_manifold_perturbation() {
+    let mut scene = load("torus-cube.toml");
+    scene.set_resolution(32, 24);
+    let mut s = veach_settings(64, 12, 17, 256, 50_000);
+    s.veach.mutations = MutationMix::parse("bidir=0.5,manifold=0.5").unwrap();
+    let out = render(&scene, &s);
+    assert_checked(&out, "torus-cube manifold");
+    let m = out
+        .veach
+        .as_ref()
+        .unwrap()
+        .check
+        .unwrap()
+        .of(Mutation::Manifold);
+    assert!(m.checked_delta >= 200, "{m:?}");
+}
+
 /// `--direct separate`: direct lighting by light and BSDF sampling, the chain for two or
 /// more bounces; the sum matches BDPT.
 #[test]

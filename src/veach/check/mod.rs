@@ -34,6 +34,11 @@
 //! Each split's T / f is a scalar function on the path space whatever measure it was
 //! written in; T(x -> y) / f(y) is their sum with the splits' probabilities.
 //!
+//! The manifold perturbation has no split: its light chain is solved between two fixed
+//! vertices, and [`manifold`] measures its generalised geometric term by finite
+//! differences of retraced rays (the disagreement those differences' own error estimate
+//! explains is counted as `ill_conditioned`).
+//!
 //! Not recomputed here: the non-delta vertex factors, G and the BSDF / emitter / lens
 //! densities come from the path core ([`vertex_factor`](crate::path::contribution::vertex_factor), [`geometry_ng`], [`path_pdfs`]),
 //! which the delta-free check always relied on; the symmetric perturbation densities (raster
@@ -43,9 +48,11 @@
 //! `ill_conditioned`, not as a mismatch.
 mod direct;
 mod lobe;
+mod manifold;
 
 use direct::*;
 use lobe::*;
+use manifold::manifold_f_over_t;
 
 use super::local::MutationContext;
 use super::params::Mutation;
@@ -95,7 +102,19 @@ pub fn verify(
         return;
     }
     let (n, ny) = (x.len(), y.len());
-    let (wx, wy) = f_over_t(ctx, m, x, y);
+    let (wx, wy, fd_error) = match m {
+        Mutation::Manifold => {
+            let ((wx, ex), (wy, ey)) = (
+                manifold_f_over_t(ctx, x, r.l as usize),
+                manifold_f_over_t(ctx, y, r.l as usize),
+            );
+            (wx, wy, ex + ey)
+        }
+        _ => {
+            let (wx, wy) = f_over_t(ctx, m, x, y);
+            (wx, wy, 0.0)
+        }
+    };
     let delta = x.x.iter().chain(&y.x).any(is_delta);
     let (lx, ly) = (luminance_f64(wx), luminance_f64(wy));
     // A reverse move of density zero (f(x) / T(y->x) infinite) has acceptance zero.
@@ -104,7 +123,8 @@ pub fn verify(
     } else {
         (ly / lx).min(1.0)
     };
-    if !direct.is_finite() || !(lx > 0.0) {
+    // (`min` would turn a NaN ratio into 1.)
+    if !direct.is_finite() || !(lx > 0.0) || ly.is_nan() {
         c.unchecked += 1;
         if std::env::var("MLT_CHECK_DEBUG").is_ok() {
             eprintln!("unchecked {m:?} a={a} wx={wx} wy={wy} n={n} ny={ny} rec={r:?}");
@@ -112,15 +132,17 @@ pub fn verify(
         return;
     }
     let err = (direct - a).abs() / direct.max(1e-3);
-    // What f32 arithmetic can explain at grazing delta vertices.
-    let cond: f64 = [x, y]
-        .iter()
-        .flat_map(|p| {
-            (1..p.len() - 1)
-                .filter(|&i| is_delta(&p.x[i]))
-                .map(|i| conditioning(&p.x, i))
-        })
-        .sum();
+    // What f32 arithmetic can explain at grazing delta vertices, and twice the finite
+    // differences' own error estimate where G_gen was measured.
+    let cond: f64 = 2.0 * fd_error
+        + [x, y]
+            .iter()
+            .flat_map(|p| {
+                (1..p.len() - 1)
+                    .filter(|&i| is_delta(&p.x[i]))
+                    .map(|i| conditioning(&p.x, i))
+            })
+            .sum::<f64>();
     c.record(m, delta, err, cond);
     if err > 1e-3 && std::env::var("MLT_CHECK_DEBUG").is_ok() && c.mismatches < 20 {
         eprintln!(
@@ -212,9 +234,8 @@ fn f_over_t(
             };
             (f(ctx, &x.x, sx), f(ctx, &y.x, sy))
         }
-        // Not yet recomputed apart (issue 29: the generalised geometric term by finite
-        // differences of solved chains): counted as unchecked.
-        Mutation::Manifold => (DVec3::NAN, DVec3::NAN),
+        // In `verify`: its generalised geometric term comes with an error estimate.
+        Mutation::Manifold => unreachable!("the manifold perturbation is checked apart"),
     }
 }
 
