@@ -343,7 +343,7 @@ fn bench_bad_input_exits_2() {
     let d = temp_dir("bench-bad");
     let f = furnace();
     for (args, needle) in [
-        (vec![f.as_str(), "--modes", "pt,nope"], "nope"),
+        (vec![f.as_str(), "--modes", "pt,nope"], "veach, fused)"),
         (
             vec![f.as_str(), "--modes", "pt:large-step=0.1"],
             "large-step",

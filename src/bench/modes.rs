@@ -153,9 +153,14 @@ pub fn parse_modes(text: &str) -> InputResult<Vec<ModeSpec>> {
             None => (e.as_str(), None),
         };
         let mode = mode_name(name).ok_or_else(|| {
+            let names: Vec<String> = Mode::value_variants()
+                .iter()
+                .filter_map(|m| m.to_possible_value().map(|v| v.get_name().to_string()))
+                .collect();
             InputError::new(format!(
-                "--modes: unknown mode '{}' (pt, bdpt, pssmlt, mmlt, veach)",
-                name.trim()
+                "--modes: unknown mode '{}' ({})",
+                name.trim(),
+                names.join(", ")
             ))
         })?;
         let mut params = Vec::new();
