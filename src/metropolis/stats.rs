@@ -72,6 +72,35 @@ pub struct MltStats {
     /// Median over image regions of N sigma^2_iid / sigma^2_batch-means (groups as batches).
     pub effective_sample_size: f64,
     pub bootstrap_seconds: f64,
+    /// The largest share of b that chains start with on one bootstrap sample: over targets,
+    /// (b_k / b) max_i f_i / sum_i f_i ([`top_share`]). Chains are drawn in proportion to
+    /// f, so about this share of the chains start on that one path, and the image keeps
+    /// that share of its energy there for as long as they stay (a rare path of large f,
+    /// which no nearby proposal matches, can hold them for the whole run). Warned about
+    /// above [`TOP_SHARE_WARNING`].
+    #[serde(default)]
+    pub bootstrap_top_share: f64,
+}
+
+/// `bootstrap_top_share` above which a render warns: 1% of the image's energy on one path.
+pub const TOP_SHARE_WARNING: f64 = 0.01;
+
+/// max_i f_i / sum_i f_i of a bootstrap's start weights (0 when they sum to 0).
+pub fn top_share(f: &[f32]) -> f64 {
+    let sum: f64 = f.iter().map(|&v| v as f64).sum();
+    let top = f.iter().fold(0.0f32, |a, &v| a.max(v)) as f64;
+    if sum > 0.0 { top / sum } else { 0.0 }
+}
+
+/// The warning for a `bootstrap_top_share` of `share` with `chains` chains, if it is due.
+pub fn warn_top_share(share: f64, chains: usize) {
+    if share > TOP_SHARE_WARNING {
+        log::warn!(
+            "one bootstrap path holds {:.1}% of b: about {:.0} of the {chains} chains start on it, and the image keeps that energy there while they stay (more --bootstrap spreads it)",
+            100.0 * share,
+            share * chains as f64
+        );
+    }
 }
 
 /// The image region ([`super::REGIONS`] per side) of raster point `r` in a `w` x `h` image.
@@ -164,4 +193,16 @@ pub fn effective_sample_size(sum: &[f64], sq: &[f64], groups: &[(Vec<f64>, u64)]
     }
     ess.sort_by(|a, b| a.partial_cmp(b).unwrap());
     ess[ess.len() / 2]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::top_share;
+
+    #[test]
+    fn top_share_is_the_largest_weight_over_the_sum() {
+        assert_eq!(top_share(&[1.0, 3.0, 0.0]), 0.75);
+        assert_eq!(top_share(&[0.0, 0.0]), 0.0);
+        assert_eq!(top_share(&[]), 0.0);
+    }
 }

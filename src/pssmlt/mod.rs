@@ -210,6 +210,11 @@ pub fn render(
     stats.chains = total_chains;
     let (mut groups, distinct_starts) =
         start_chains(&setup, &boots, &alloc, &mut counters, &mut stats);
+    let b: f64 = boots.iter().map(|bt| bt.b).sum();
+    stats.bootstrap_top_share = boots
+        .iter()
+        .map(|bt| crate::metropolis::top_share(&bt.f) * bt.b / b.max(f64::MIN_POSITIVE))
+        .fold(0.0, f64::max);
     warn_about(&stats);
 
     let per_chain = mutations_per_chain(run, setup.wh, total_chains);
@@ -330,6 +335,7 @@ fn images(
 
 /// What the bootstrap and the chains' start found wrong.
 fn warn_about(stats: &MltStats) {
+    crate::metropolis::warn_top_share(stats.bootstrap_top_share, stats.chains);
     if !stats.depths_without_light.is_empty() {
         log::warn!(
             "no bootstrap sample carried light at depths {:?}; they are left out (more --bootstrap would find them)",

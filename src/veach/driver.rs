@@ -621,9 +621,13 @@ fn bootstrap(
         b_se_bootstrap: seeds.b_se,
         b_samples: seeds.f.len() as u64,
         bootstrap_seconds: start.elapsed().as_secs_f64(),
+        bootstrap_top_share: crate::metropolis::top_share(&seeds.f),
         ..Default::default()
     };
     let n_chains = if chain_part { ms.chains } else { 0 };
+    if chain_part {
+        crate::metropolis::warn_top_share(stats.bootstrap_top_share, n_chains);
+    }
     Ok((seeds, stats, n_chains))
 }
 
