@@ -98,7 +98,8 @@ pub struct RenderFlags {
     pub mmlt_alloc: MmltAlloc,
 
     /// pssmlt, mmlt: what one bootstrap sample counts as, in large steps, when b is refined
-    /// by the large steps
+    /// by the large steps (times n_k = depth + 2 for mmlt's all-strategies bootstrap, whose
+    /// sample is the MIS sum over the depth's n_k strategies)
     #[arg(long, default_value_t = PssmltSettings::default().bootstrap_weight, help_heading = PSSMLT)]
     pub bootstrap_weight: f64,
 

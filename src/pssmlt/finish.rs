@@ -6,6 +6,7 @@
 
 use super::bootstrap::Bootstrap;
 use super::chain::Group;
+use super::eval::{Target, strategies_at};
 use super::refined::Refined;
 use crate::film::Film;
 use crate::metropolis::{MltStats, REGIONS, SampleSums, TargetStats, effective_sample_size};
@@ -21,6 +22,14 @@ pub struct BootFigures {
     pub samples: usize,
     /// Start candidates that carried light.
     pub start_candidates: usize,
+    /// How many large steps one bootstrap sample stands for, before `--bootstrap-weight`:
+    /// n_k for mmlt's all-strategies bootstrap, 1 otherwise (see [`Refined`]).
+    #[serde(default = "one")]
+    pub strategies: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl BootFigures {
@@ -31,6 +40,10 @@ impl BootFigures {
             b_se: b.b_se,
             samples: b.samples,
             start_candidates: b.f.iter().filter(|&&f| f > 0.0).count(),
+            strategies: match b.target {
+                Target::Mmlt { depth } if b.shared => strategies_at(depth),
+                _ => 1,
+            },
         }
     }
 }

@@ -61,8 +61,9 @@ pub struct PssmltSettings {
     pub kelemen_weights: bool,
     /// mmlt: how the bootstrap samples b_k and the start states.
     pub mmlt_bootstrap: MmltBootstrap,
-    /// mmlt: what one bootstrap sample counts as, in large steps, when b_k is refined (a
-    /// constant fixed before anything is seen, so b_k stays unbiased; see `Refined`).
+    /// What one bootstrap sample counts as, in large steps, when b_k is refined, times
+    /// n_k for mmlt's all-strategies bootstrap (constants fixed before anything is seen, so
+    /// b_k stays unbiased; see `Refined`).
     pub bootstrap_weight: f64,
     /// The small-step kernel's size, relative to its default.
     pub small_step_scale: f32,
