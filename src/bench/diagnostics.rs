@@ -1,7 +1,7 @@
 //! Per-run figures beside the error, so that a report can say why a mode wins: acceptance
 //! (per mutation for veach, small and large steps for pssmlt and mmlt), where the chains
-//! spend their time by path depth, the effective sample size of the image regions, and the
-//! normaliser b with its standard error. Taken from the run's final statistics (the largest
+//! spend their time by path depth, the effective sample size of the image regions, the
+//! normaliser b with its standard error, and the largest share of b one start path holds. Taken from the run's final statistics (the largest
 //! budget), as named numbers: one list for every mode, so the CSV and the report need no
 //! per-mode columns.
 
@@ -24,6 +24,9 @@ pub fn of(out: &RenderOutput) -> Diagnostics {
             d.push(("acceptance_large".into(), m.acceptance_large));
         }
         d.push(("bootstrap_s".into(), m.bootstrap_seconds));
+        // The share of b the chains start with on one bootstrap path: where it is large,
+        // that many chains may hold a bright path for the whole run (the start-up error).
+        d.push(("bootstrap_top_share".into(), m.bootstrap_top_share));
         // mmlt: the mutations of each depth's chains (every chain makes the same number, so
         // this is the share of chains; the time share grows with depth beyond it).
         let total: u64 = m.targets.iter().map(|t| t.mutations).sum();
