@@ -1,9 +1,9 @@
 //! Per-run figures beside the error, so that a report can say why a mode wins: acceptance
 //! (per mutation for veach, small and large steps for pssmlt and mmlt), where the chains
 //! spend their time by path depth, the effective sample size of the image regions, the
-//! normaliser b with its standard error, and the largest share of b one start path holds. Taken from the run's final statistics (the largest
-//! budget), as named numbers: one list for every mode, so the CSV and the report need no
-//! per-mode columns.
+//! normaliser b with its standard error, and the largest share of b one start path holds.
+//! Taken from the run's final statistics (the largest budget), as named numbers: one list
+//! for every mode, so the CSV and the report need no per-mode columns.
 
 use crate::render::RenderOutput;
 

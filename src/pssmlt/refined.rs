@@ -112,8 +112,8 @@ mod tests {
     /// The bootstrap's weight in b_k counts each sample as C n large steps, n its
     /// strategies (mmlt's all-strategies bootstrap: n_k; else 1), against the large steps an
     /// equal share of the chains would make, fixed before either mean is seen. Breaks: n
-    /// dropped (depth 3's weight 1/3 instead of 5/7), the actual count of large steps used
-    /// instead of the share.
+    /// dropped (depth 3's weight 2/7 instead of 2/3), the actual count of large steps used
+    /// instead of the share (2/5).
     #[test]
     fn bootstrap_counts_as_its_strategies() {
         let boots = [boot(3, 1.0, 5), boot(0, 1.0, 1)];
