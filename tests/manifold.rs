@@ -13,6 +13,8 @@
 //!   of the glass cube), an interaction changed (a mirror with tilted normals), total
 //!   internal reflection (past the cube's back edge); a pinned end on a surface; a target
 //!   at the origin.
+//! - The manifold perturbation's reversibility check, on a corrugated mirror whose caustic
+//!   folds: every proposal made walks back to where it came from.
 
 mod common;
 
@@ -684,6 +686,160 @@ fn walks_refuse_a_reflection_through_the_surface() {
     assert!(
         reached > 0 && refused > 0,
         "{reached} walks reached, {refused} steps refused"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A mirror corrugated along its height (x = 1.5 + a sin(2 pi y / period), 144 strips with
+/// the surface's own normals at their edges) facing a point light and a floor: the light it
+/// reflects onto the floor folds over itself, so a floor point is reached by several
+/// reflection points and a walk that crosses a fold lands on another branch.
+fn corrugated_mirror(dir: &std::path::Path) -> Scene {
+    let (a, period, strips) = (0.04f64, 0.1f64, 144);
+    let k = std::f64::consts::TAU / period;
+    let mut obj = String::new();
+    for i in 0..=strips {
+        let y = 0.05 + 0.9 * i as f64 / strips as f64;
+        let (x, slope) = (1.5 + a * (k * y).sin(), a * k * (k * y).cos());
+        let l = (1.0 + slope * slope).sqrt();
+        obj += &format!(
+            "v {x} {y} -1\nv {x} {y} 1\nvn {} {} 0\n",
+            -1.0 / l,
+            slope / l
+        );
+    }
+    for i in 0..strips {
+        let (v, n) = (2 * i + 1, i + 1);
+        obj += &format!("f {v}//{n} {}//{} {}//{}\n", v + 2, n + 1, v + 3, n + 1);
+        obj += &format!("f {v}//{n} {}//{} {}//{n}\n", v + 3, n + 1, v + 1);
+    }
+    let path = dir.join("corrugated.obj");
+    std::fs::write(&path, obj).unwrap();
+    let text = MIRROR
+        .replace(
+            "obj = \"../tests/data/rectangle.obj\"\nmaterial = \"chrome\"\ntransform = { scale = [1.0, 0.45, 1.0], rotate = [0, 1, 0, -90], translate = [1.5, 0.5, 0.0] }",
+            &format!("obj = {:?}\nmaterial = \"chrome\"", path.to_str().unwrap()),
+        )
+        .replace("fov = 30\n", "")
+        .replace(
+            "eye = [0.0, 0.5, 0.0]\nlook_at = [1.5, 0.2, 0.0]",
+            "eye = [0.0, 1.6, 0.0]\nlook_at = [1.0, 0.0, 0.0]\nfov = 40",
+        );
+    assert!(text.contains("corrugated.obj") && text.contains("eye = [0.0, 1.6"));
+    scene_from_text("manifold-corrugated.toml", &text)
+}
+
+/// y's light chain (x_e pinned, x_d free in the plane of the proposal's walk: normal the
+/// mean of x_d's and y_d's geometric normals, made orthogonal to y_d - x_d) walked back to
+/// x_d by this test: the reflection points it ends at, or `None` where it does not converge.
+fn walked_back(
+    scene: &Scene,
+    x: &[Vertex],
+    y: &[Vertex],
+    (e, d): (usize, usize),
+) -> Option<Vec<DVec3>> {
+    let at = |i: usize| y[i].p.as_dvec3();
+    let mut chain = Chain::default();
+    chain.v.push(ChainVertex::endpoint(
+        &y[e],
+        Role::Pinned,
+        at(e + 1) - at(e),
+    ));
+    for (i, v) in y.iter().enumerate().take(d).skip(e + 1) {
+        let c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(i - 1), at(i + 1))?;
+        chain.v.push(c);
+    }
+    chain
+        .v
+        .push(ChainVertex::endpoint(&y[d], Role::Free, at(d) - at(d - 1)));
+    let (mut n1, n2) = (x[d].ng.as_dvec3(), y[d].ng.as_dvec3());
+    if n1.dot(n2) < 0.0 {
+        n1 = -n1;
+    }
+    let rel = (at(d) - x[d].p.as_dvec3()).try_normalize()?;
+    let plane = ((n1 + n2) - rel * rel.dot(n1 + n2)).try_normalize()?;
+    let end = chain.v.len() - 1;
+    let v = &mut chain.v[end];
+    (v.ng, v.n) = (plane, plane);
+    (v.s, v.t) = plane.any_orthonormal_pair();
+    let mut c = Counters::default();
+    chain.walk(scene, x[d].p.as_dvec3(), EPSILON, &mut c).ok()?;
+    Some(chain.v[1..chain.v.len() - 1].iter().map(|v| v.p).collect())
+}
+
+/// The manifold perturbation's reversibility check (issue 29): on the corrugated mirror,
+/// proposals from E D S L paths whose walk back from y would not return x are rejected and
+/// counted (a quarter of them here), and every proposal the mutation does make walks back to x's
+/// reflection point by this test's own walk. (Break: the check removed, the proposals it
+/// rejects are made and fail the walk back here.)
+#[test]
+fn manifold_proposals_walk_back_to_where_they_came_from() {
+    use common::veach_chain;
+    use mlt::veach::manifold::{manifold_form, propose};
+    use mlt::veach::seed::{BootstrapSpec, PathBootstrap};
+    use mlt::veach::{Outcome, state::VeachPath};
+    let dir = common::temp_dir("manifold-corrugated");
+    let mut ch = veach_chain::Chain::new(corrugated_mirror(&dir), 3);
+    let spec = BootstrapSpec {
+        seed: 3,
+        window: ch.window,
+        min_depth: 2,
+        max_depth: 3,
+    };
+    let seeds = PathBootstrap::run(&ch.scene, spec, 20_000, false, &mut ch.counters);
+    let mut scratch = mlt::bdpt::BdptScratch::new(3);
+    let (mut x, mut y) = (VeachPath::default(), VeachPath::default());
+    let scale = ch.scene.scale as f64;
+    let (mut starts, mut proposed, mut returned) = (0, 0, 0);
+    for i in 0..4000u32 {
+        let u = [
+            (i as f32 + 0.5) / 4000.0,
+            ((i * 7919) % 4000) as f32 / 4000.0,
+        ];
+        let found = seeds.start_state(
+            &ch.scene,
+            u,
+            0.5,
+            &mut scratch,
+            &mut ch.counters,
+            &mut ch.pdfs,
+            &mut x,
+        );
+        let Some(form) = found.then(|| manifold_form(&x)).flatten() else {
+            continue;
+        };
+        starts += 1;
+        for _ in 0..8 {
+            if let Outcome::Proposed { .. } = propose(&mut ch.ctx(), &x, &mut y) {
+                proposed += 1;
+                let back = walked_back(&ch.scene, &x.x, &y.x, form);
+                let home = back.is_some_and(|b| {
+                    b.iter()
+                        .zip(&x.x[form.0 + 1..form.1])
+                        .all(|(p, v)| (*p - v.p.as_dvec3()).length() < 1e-4 * scale)
+                });
+                returned += home as u32;
+            }
+        }
+        if starts == 250 {
+            break;
+        }
+    }
+    let m = &ch.manifold;
+    let figures = format!(
+        "{starts} starts, {proposed} proposed, {returned} walked back, {} irreversible",
+        m.irreversible
+    );
+    assert_eq!(starts, 250, "{figures}");
+    // Measured: 908 proposed and 347 irreversible (with the check removed, 1,255 proposed
+    // and 908 walked back).
+    assert!(
+        m.irreversible * 10 >= proposed as u64 && proposed >= 500,
+        "the folds are crossed: {figures}"
+    );
+    assert_eq!(
+        returned, proposed,
+        "every proposal is reversible: {figures}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

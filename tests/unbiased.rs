@@ -650,14 +650,12 @@ macro_rules! all_cases {
 
 // The manifold perturbation's closed form (E S D S L; issue 29): the bidirectional mutation
 // alone (ergodic: its eye subpath can hit the lamp's image), with the manifold
-// perturbation, and the default mixture with it.
+// perturbation, and the default mixture (manifold 0.05 in it).
 cases!(mirrors {
     bdpt => Estimator::Bdpt,
     veach_bidir => Estimator::Veach(Some("bidir=1")),
     veach_bidir_manifold => Estimator::Veach(Some("bidir=1,manifold=1")),
-    veach_default_manifold => Estimator::Veach(Some(
-        "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1,manifold=0.2"
-    )),
+    veach_default => Estimator::Veach(None),
 });
 
 all_cases!(floor {});

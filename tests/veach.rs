@@ -62,6 +62,9 @@ material = "grey"
 transform = { scale = 5.0, rotate = [1, 0, 0, -90], translate = [0.0, -1.5, 0.0] }
 "#;
 
+/// The default mixture before issue 29 (without the manifold perturbation).
+const VEACH_FIVE: &str = "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1";
+
 fn veach_settings(
     mpp: u32,
     max_depth: u32,
@@ -462,7 +465,12 @@ fn veach_matches_bdpt() {
         ("mirror", scene_from_text("mirror.toml", MIRROR), 4),
     ] {
         scene.set_resolution(32, 32);
-        let s = veach_settings(64, depth, 10, 512, 200_000);
+        let mut s = veach_settings(64, depth, 10, 512, 200_000);
+        // Veach's five mutations: the manifold perturbation's `--check` has its own test on
+        // torus-cube (its finite differences cannot judge every chain through the glass
+        // ball), and the default mixture is checked against references in
+        // `tests/unbiased.rs`.
+        s.veach.mutations = MutationMix::parse(VEACH_FIVE).unwrap();
         let out = check_against_bdpt_with(&scene, &s, name);
         assert_checked(&out, name);
         if name == "glass-mirror" {
@@ -507,10 +515,11 @@ fn fused_matches_bdpt() {
     let pss = v.check.unwrap().of(Mutation::PrimarySample);
     assert!(pss.checked > 1000, "{pss:?}");
     let m = &v.mutations[Mutation::PrimarySample.index()];
-    // The multi-chain perturbation (0.08 of the default fused mix) never applies here and is
-    // switched off; the rest renormalise.
+    // The multi-chain and manifold perturbations (0.8 x 0.1 / 1.05 and 0.8 x 0.05 / 1.05 of
+    // the default fused mix) never apply here and are switched off; the rest renormalise.
+    let off = 0.8 * (0.1 + 0.05) / 1.05;
     assert!(
-        (m.probability - 0.2 / 0.92).abs() < 1e-6,
+        (m.probability - 0.2 / (1.0 - off)).abs() < 1e-6,
         "{}",
         m.probability
     );

@@ -109,7 +109,7 @@ pub struct RenderFlags {
     pub small_step_scale: f32,
     /// veach: the fixed mutation mixture, NAME=WEIGHT,... (normalised; unnamed ones get 0).
     #[arg(long, value_parser = parse_mutations, help_heading = VEACH,
-        default_value = "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1")]
+        default_value = crate::veach::params::DEFAULT_MUTATIONS)]
     pub mutations: MutationMix,
     /// veach: how an iteration picks its mutation: `fixed` (the mixture whatever the path; an
     /// inapplicable choice is a rejection) or `applicable` (among the mutations that apply to

@@ -217,7 +217,7 @@ impl Mutation {
         Mutation::Manifold,
     ];
 
-    /// Veach's own mutations (those of `--mode veach`'s default mixture).
+    /// Veach's own mutations (the default mixture has these and the manifold perturbation).
     pub const VEACH: [Mutation; 5] = [
         Mutation::Bidirectional,
         Mutation::Lens,
@@ -246,6 +246,10 @@ impl Mutation {
     }
 }
 
+/// `--mutations`' default ([`MutationMix::default`]).
+pub const DEFAULT_MUTATIONS: &str =
+    "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1,manifold=0.05";
+
 /// Fixed selection probabilities, one per mutation; they never depend on the current path
 /// (a mutation that does not apply to it is a rejection), which keeps detailed balance.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -254,12 +258,12 @@ pub struct MutationMix {
 }
 
 impl Default for MutationMix {
-    /// bidir 0.4, lens 0.2, caustic 0.2, multichain 0.1, lenssubpath 0.1 (no primary-sample
-    /// steps: `veach` is the path-space chain alone).
+    /// bidir 0.4, lens 0.2, caustic 0.2, multichain 0.1, lenssubpath 0.1, manifold 0.05
+    /// (normalised; no primary-sample steps: `veach` is the path-space chain alone). The
+    /// manifold perturbation's 0.05 is measured in `papers/manifold.md`: 60x veach's
+    /// efficiency where E S+ D S+ L transport carries the image, a tie elsewhere.
     fn default() -> Self {
-        Self {
-            p: [0.4, 0.2, 0.2, 0.1, 0.1, 0.0, 0.0],
-        }
+        Self::parse(DEFAULT_MUTATIONS).expect("the default mixture parses")
     }
 }
 
