@@ -8,6 +8,8 @@
 //! - The bridge's bias (a ratio of means; the chains start away from f / b) is bounded: at
 //!   small work, over many seeds, the bridge against the plain BDPT mean of the same
 //!   samples (unbiased) is within 4 of the paired differences' standard errors.
+//! - The default's start term (its interleaved share against the bootstrap's own b, which
+//!   alone is exact for chains started from the bootstrap) is bounded the same way.
 
 mod common;
 
@@ -124,4 +126,49 @@ fn bridge_bias_is_bounded_at_small_work() {
         100.0 * se / level
     );
     assert!(m.abs() < 4.0 * se, "bridge bias {m:.3e} (se {se:.3e})");
+}
+
+/// The default normaliser's one first-order term, the chains' start (`papers/normaliser.md`):
+/// the chains start from the bootstrap's paths resampled in proportion to F, so only the
+/// bootstrap's own b0 makes the image exactly unbiased (Veach 11.3.4); the interleaved
+/// samples' share w1 of b carries the start's bias, -w1 Cov(b0, H) for the chains' image H
+/// of a region, until the chains mix. The chains are the same whatever the normaliser (the
+/// interleaved samples have random numbers of their own), so the default image times
+/// b0 / b is the exact one, and the mean over seeds of their difference, region by region,
+/// measures that bias. At small work on the glass and mirror box (500 bootstrap samples,
+/// `--b-share 1`, 16 mutations per pixel: w1 about 0.7, 256 iterations per chain), over 96
+/// seeds, each quadrant's is bounded by 4 of its standard errors (measured: +0.4% to
+/// +0.8%, -0.8%, se 0.6-1.0%). Break: an interleaved sample's F without its last
+/// strategy's path, -8.6% +- 0.4%.
+#[test]
+fn the_start_bias_is_bounded_at_small_work() {
+    let scene = small("glass-mirror.toml");
+    let seeds = 96;
+    let (mut diff, mut level) = (vec![Vec::new(); 4], [0.0; 4]);
+    for k in 0..seeds {
+        let out = run(&scene, Normaliser::Bdpt, 16, 500, 9000 + 13 * k);
+        let m = out.mlt.as_ref().unwrap();
+        let exact = m.b_bootstrap / m.b;
+        let mut q = [0.0f64; 4];
+        for (i, p) in out.pixels.iter().enumerate() {
+            let (x, y) = (i % 32, i / 32);
+            q[(x / 16) + 2 * (y / 16)] += p.luminance() as f64;
+        }
+        for r in 0..4 {
+            diff[r].push(q[r] * (1.0 - exact));
+            level[r] += q[r] * exact / seeds as f64;
+        }
+    }
+    for r in 0..4 {
+        let (m, se) = mean_se(&diff[r]);
+        eprintln!(
+            "normaliser | start bias, quadrant {r}: {:+.3}% +- {:.3}% of the exact image over {seeds} seeds",
+            100.0 * m / level[r],
+            100.0 * se / level[r]
+        );
+        assert!(
+            m.abs() < 4.0 * se,
+            "quadrant {r}: bias {m:.3e} (se {se:.3e})"
+        );
+    }
 }

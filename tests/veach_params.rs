@@ -95,15 +95,23 @@ fn log_uniform_densities_integrate_to_one() {
 
 #[test]
 fn mutation_mix_parses_and_restricts() {
+    // bidir 0.4, lens 0.2, caustic 0.2, multichain 0.1, lenssubpath 0.1, manifold 0.05,
+    // normalised.
     let d = MutationMix::default();
-    assert_eq!(d.p, [0.4, 0.2, 0.2, 0.1, 0.1, 0.0, 0.0]);
+    let want = [0.4f32, 0.2, 0.2, 0.1, 0.1, 0.0, 0.05].map(|p| p / 1.05);
+    assert!(
+        d.p.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
+        "{:?}",
+        d.p
+    );
     // The fused chain's mixture: the primary-sample step at its probability, the rest in
     // proportion; a probability outside [0, 1] is refused.
     let f = d.fused(0.5).unwrap();
     assert!((f.prob(Mutation::PrimarySample) - 0.5).abs() < 1e-6);
-    assert!((f.prob(Mutation::Bidirectional) - 0.2).abs() < 1e-6);
-    assert!((f.prob(Mutation::LensSubpath) - 0.05).abs() < 1e-6);
-    assert_eq!(d.fused(0.0).unwrap().p, d.p);
+    assert!((f.prob(Mutation::Bidirectional) - 0.5 * 0.4 / 1.05).abs() < 1e-6);
+    assert!((f.prob(Mutation::LensSubpath) - 0.5 * 0.1 / 1.05).abs() < 1e-6);
+    let none = d.fused(0.0).unwrap();
+    assert!(none.p.iter().zip(d.p).all(|(a, b)| (a - b).abs() < 1e-6));
     assert!(d.fused(1.5).is_err());
     let only = MutationMix::parse("pss=1").unwrap().fused(0.3).unwrap();
     assert_eq!(
@@ -128,9 +136,11 @@ fn mutation_mix_parses_and_restricts() {
         assert!(e.contains(what), "{bad}: {e}");
     }
     // A scene without delta BSDFs: lens, caustic and lens-subpath still apply (with zero
-    // specular vertices), the multi-chain perturbation never does.
-    let (r, off) = d.restricted(|m| m != Mutation::MultiChain).unwrap();
-    assert_eq!(off, vec!["multichain"]);
+    // specular vertices), the multi-chain and manifold perturbations never do.
+    let (r, off) = d
+        .restricted(|m| m != Mutation::MultiChain && m != Mutation::Manifold)
+        .unwrap();
+    assert_eq!(off, vec!["multichain", "manifold"]);
     assert_eq!(r.prob(Mutation::MultiChain), 0.0);
     assert!((r.prob(Mutation::Bidirectional) - 0.4 / 0.9).abs() < 1e-6);
     let total: f32 = Mutation::ALL.iter().map(|&m| r.prob(m)).sum();
