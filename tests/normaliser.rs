@@ -149,10 +149,11 @@ fn the_start_bias_is_bounded_at_small_work() {
         let out = run(&scene, Normaliser::Bdpt, 16, 500, 9000 + 13 * k);
         let m = out.mlt.as_ref().unwrap();
         let exact = m.b_bootstrap / m.b;
+        let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
         let mut q = [0.0f64; 4];
         for (i, p) in out.pixels.iter().enumerate() {
-            let (x, y) = (i % 32, i / 32);
-            q[(x / 16) + 2 * (y / 16)] += p.luminance() as f64;
+            let (x, y) = (i % w, i / w);
+            q[(2 * x / w) + 2 * (2 * y / h)] += p.luminance() as f64;
         }
         for r in 0..4 {
             diff[r].push(q[r] * (1.0 - exact));
