@@ -4,7 +4,7 @@
 use crate::light::Light;
 use crate::material::MaterialKind;
 use crate::scene::Scene;
-use crate::veach::params::Mutation;
+use crate::veach::params::{Mutation, MutatorOptions};
 use std::fmt::Write;
 
 /// A human-readable summary of `scene`, one fact per line.
@@ -115,15 +115,25 @@ fn mutations(scene: &Scene) -> String {
     let (on, off): (Vec<_>, Vec<_>) = Mutation::VEACH
         .iter()
         .chain(&[Mutation::Manifold])
-        .partition(|&&m| m.applies(scene, scene.defaults.max_depth));
+        .partition(|&&m| m.applies(scene, scene.defaults.max_depth, MutatorOptions::default()));
     let names = |v: &[&Mutation]| v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ");
+    let glossy = MutatorOptions {
+        manifold_glossy: true,
+    };
+    let with_glossy = off.contains(&&Mutation::Manifold)
+        && Mutation::Manifold.applies(scene, scene.defaults.max_depth, glossy);
     format!(
-        "mutations    veach: {}{}",
+        "mutations    veach: {}{}{}",
         names(&on),
         if off.is_empty() {
             String::new()
         } else {
             format!(" (never apply here: {})", names(&off))
+        },
+        if with_glossy {
+            "; manifold applies with --manifold-glossy on"
+        } else {
+            ""
         }
     )
 }

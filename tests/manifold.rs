@@ -1,4 +1,4 @@
-//! The specular manifold walk (issue 29, `src/path/manifold.rs`).
+//! The specular manifold walk (issue 29, `src/path/manifold/`).
 //!
 //! - The half-vector constraint against Snell's law and the mirror law computed here,
 //!   apart from it: chains traced by this file's own reflection and refraction satisfy it.
@@ -13,6 +13,8 @@
 //!   of the glass cube), an interaction changed (a mirror with tilted normals), total
 //!   internal reflection (past the cube's back edge); a pinned end on a surface; a target
 //!   at the origin.
+//! - A glossy vertex's offset (`--manifold-glossy`): the derivative blocks with world
+//!   reference axes, and |d omega_o / d o| against differences of the offset itself.
 //! - The manifold perturbation's reversibility check, on a corrugated mirror whose caustic
 //!   folds: every proposal made walks back to where it came from.
 
@@ -22,7 +24,10 @@ use common::{load, scene_from_text};
 use glam::{DMat2, DVec2, DVec3, Vec3};
 use mlt::color::Rgb;
 use mlt::geometry::Ray;
-use mlt::path::manifold::{Chain, ChainVertex, EPSILON, Role, WalkFailure, blocks, constraint};
+use mlt::path::manifold::{
+    Chain, ChainVertex, EPSILON, Role, WalkFailure, blocks, constraint, half_vector_offset,
+    solid_angle_per_offset,
+};
 use mlt::path::{Counters, Vertex, VertexKind};
 use mlt::scene::Scene;
 use rand::{RngExt, SeedableRng};
@@ -261,6 +266,15 @@ fn central(f: &dyn Fn(f64) -> DVec2, h: f64, scale: f64) -> (DVec2, f64) {
     )
 }
 
+/// A point uniform in the cube [-1, 1]^3.
+fn in_cube(rng: &mut Xoshiro256PlusPlus) -> DVec3 {
+    DVec3::new(
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+    )
+}
+
 /// The barycentric motion of triangle `tri` that moves its point by `w` (least squares).
 fn uv_of(scene: &Scene, tri: u32, p: DVec3) -> DVec2 {
     let [p0, p1, p2] = scene.positions[tri as usize].map(|p| p.as_dvec3());
@@ -282,14 +296,9 @@ fn constraint_derivatives_match_finite_differences() {
     let glass: Vec<u32> = (0..scene.attrs.len() as u32)
         .filter(|&t| scene.attrs[t as usize].normals.is_some())
         .collect();
-    let mut unit = || {
-        DVec3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        )
-    };
+    let mut unit = || in_cube(&mut rng);
     let mut checked = [0; 3];
+    let mut glossy = 0;
     for k in 0..300 {
         let tri = glass[(k * 7919) % glass.len()];
         let d = scene.differential_at(tri, DVec2::new(0.3, 0.3)).unwrap();
@@ -320,6 +329,13 @@ fn constraint_derivatives_match_finite_differences() {
         };
         let tan = d.tangent().unwrap();
         (v.p, v.n, v.s, v.t, v.dnds, v.dndt) = (d.p, d.n, tan.s, tan.t, tan.dnds, tan.dndt);
+        (v.rs, v.rt) = (tan.s, tan.t);
+        // Every third vertex as a glossy one: its offset kept on world reference axes, and
+        // its half vector turned to the normal's side (a sign the derivative must follow).
+        if k % 3 == 2 {
+            v.keep_offset(prev.p, next.p);
+            glossy += 1;
+        }
         checked[match v.role {
             Role::Refract { .. } if (prev.p - v.p).dot(v.ng) < 0.0 => 2,
             Role::Refract { .. } => 1,
@@ -357,7 +373,75 @@ fn constraint_derivatives_match_finite_differences() {
         }
     }
     assert!(
-        checked[0] > 50 && checked[1] > 50,
+        checked[0] > 50 && checked[1] > 50 && glossy > 50,
+        "reflections and refractions: {checked:?}, glossy {glossy}"
+    );
+}
+
+/// |d omega_o / d o| of a glossy vertex (`solid_angle_per_offset`, a closed form) against
+/// the inverse of the offset's own Jacobian by central differences: o as a function of the
+/// outgoing direction, moved on the sphere about w_o, the incoming direction fixed. On the
+/// glossy scene's curved rough conductors and its rough dielectric, reflecting and
+/// refracting from both sides, with world reference axes (`reference_axes`).
+#[test]
+fn offset_jacobian_matches_finite_differences() {
+    let scene = load("glossy.toml");
+    let s = scene.scale as f64;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+    let rough: Vec<u32> = (0..scene.attrs.len() as u32)
+        .filter(|&t| {
+            let a = &scene.attrs[t as usize];
+            let b = scene.materials[a.material as usize].bsdf(glam::Vec2::ZERO, &scene.textures);
+            a.normals.is_some() && !b.is_delta() && !matches!(b, mlt::bsdf::Bsdf::Diffuse { .. })
+        })
+        .collect();
+    let mut unit = || in_cube(&mut rng);
+    let mut checked = [0; 2];
+    for k in 0..400 {
+        let tri = rough[(k * 7919) % rough.len()];
+        let d = scene.differential_at(tri, DVec2::new(0.25, 0.35)).unwrap();
+        let side = if k % 4 == 3 { -1.0 } else { 1.0 };
+        let after = if k % 2 == 1 { -side } else { side };
+        let prev_p = d.p + (d.n * side + unit() * 0.5).normalize() * 0.5 * s;
+        let wo0 = (d.n * after + unit() * 0.5).normalize();
+        let Some(mut v) = ChainVertex::specular(
+            &scene,
+            tri,
+            d.p.as_vec3(),
+            Vec3::ZERO,
+            prev_p,
+            d.p + wo0 * s,
+        ) else {
+            continue;
+        };
+        v.p = d.p;
+        v.keep_offset(prev_p, d.p + wo0 * s);
+        let (e1, e2) = wo0.any_orthonormal_pair();
+        // At the centre, (a, b) -> normalize(w_o + a e1 + b e2) has d omega = da db.
+        let o = |a: f64, b: f64| {
+            let w = (wo0 + e1 * a + e2 * b).normalize();
+            half_vector_offset(prev_p, &v, d.p + w * s)
+        };
+        let h = 1e-4;
+        let (ca, ba) = central(&|t| o(t, 0.0), h, 1.0);
+        let (cb, bb) = central(&|t| o(0.0, t), h, 1.0);
+        let det = DMat2::from_cols(ca, cb).determinant().abs();
+        let fd = 1.0 / det;
+        let closed = solid_angle_per_offset(prev_p, &v, d.p + wo0 * s);
+        // The determinant's relative error from its columns' (|d det| <= |d a| |b| + |a| |d b|),
+        // and the inverse's with it.
+        let rel = (ba * cb.length() + ca.length() * bb) / det;
+        let err = (closed / fd - 1.0).abs();
+        assert!(
+            err <= 2.0 * rel + 1e-9,
+            "tri {tri} ({:?}): closed {closed:.6e} against {fd:.6e} (error {err:.2e}, bound {:.2e})",
+            v.role,
+            2.0 * rel
+        );
+        checked[usize::from(matches!(v.role, Role::Refract { .. }))] += 1;
+    }
+    assert!(
+        checked[0] > 100 && checked[1] > 20,
         "reflections and refractions: {checked:?}"
     );
 }
@@ -776,6 +860,7 @@ fn walked_back(
 fn manifold_proposals_walk_back_to_where_they_came_from() {
     use common::veach_chain;
     use mlt::veach::manifold::{manifold_form, propose};
+    use mlt::veach::params::MutatorOptions;
     use mlt::veach::seed::{BootstrapSpec, PathBootstrap};
     use mlt::veach::{Outcome, state::VeachPath};
     let dir = common::temp_dir("manifold-corrugated");
@@ -805,7 +890,10 @@ fn manifold_proposals_walk_back_to_where_they_came_from() {
             &mut ch.pdfs,
             &mut x,
         );
-        let Some(form) = found.then(|| manifold_form(&x)).flatten() else {
+        let Some(form) = found
+            .then(|| manifold_form(&x, MutatorOptions::default()))
+            .flatten()
+        else {
             continue;
         };
         starts += 1;

@@ -473,6 +473,80 @@ fn mirrors() -> Setup {
     setup("mirrors", MIRRORS, 3, &regions, &mirrors_radiance)
 }
 
+/// `mirrors` with a rough ceiling (GGX, alpha 0.05, reflectance 0.8): the checked pixels
+/// carry E S D G L, whose glossy vertex the manifold perturbation can walk as specular
+/// (`--manifold-glossy on`). No closed form: the expectation is BDPT's over seeds (an
+/// estimator the closed-form cases hold unbiased), see [`check_against_bdpt`].
+fn rough_mirrors() -> Setup {
+    let ceiling = "material = \"chrome\"\ntransform = { scale = 3.0, rotate = [1, 0, 0, 90]";
+    let text = MIRRORS.replace(ceiling, &ceiling.replace("chrome", "rough"))
+        + r#"
+[materials.rough]
+type = "roughconductor"
+metal = "none"
+reflectance = [0.8, 0.8, 0.8]
+distribution = "ggx"
+alpha = 0.05
+"#;
+    assert!(text.contains("material = \"rough\""), "ceiling replaced");
+    let regions = [
+        region("centre", 14, 14),
+        region("low", 14, 17),
+        region("left", 3, 17),
+    ];
+    setup("rough", &text, 3, &regions, &|_, _| 1.0)
+}
+
+/// [`check`] with the expectation from [`BDPT_SEEDS`] BDPT renders of [`BDPT_REFERENCE_SPP`]
+/// each (computed once per test process, for the one setup that uses it): a region fails when the two estimates' difference is more than 4 standard errors
+/// of the difference (both estimates' seed spreads).
+fn check_against_bdpt(setup: fn() -> Setup, est: Estimator) {
+    let su = setup();
+    let w = su.scene.camera.width as usize;
+    let means = |e: Estimator, seeds: u64, base: u64| {
+        let mut v = vec![Vec::new(); su.regions.len()];
+        for k in 0..seeds {
+            let mut s = e.settings(su.max_depth, base + 7919 * k);
+            if matches!(e, Estimator::Bdpt) {
+                s.spp = BDPT_REFERENCE_SPP;
+            }
+            let out = render(&su.scene, &s);
+            assert_eq!(out.counters.nonfinite, 0);
+            let lum = luminance(&out.pixels);
+            for (j, (r, _)) in su.regions.iter().enumerate() {
+                v[j].push(r.mean(&lum, w));
+            }
+        }
+        v.iter().map(|x| mean_se(x)).collect::<Vec<_>>()
+    };
+    static REFERENCE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    let reference = REFERENCE.get_or_init(|| means(Estimator::Bdpt, BDPT_SEEDS, 5000));
+    let tested = means(est, SEEDS, 1000);
+    let mut failed = Vec::new();
+    for (((r, _), (mr, ser)), (m, se)) in su.regions.iter().zip(reference).zip(&tested) {
+        let off = (m - mr) / (se * se + ser * ser).sqrt();
+        let bad = off.abs() > 4.0;
+        let line = format!(
+            "unbiased | {:<6} {:<6} {:<26} | bdpt {mr:.4} (se {ser:.4}) | ratio {:.4} | se {:.4} | {off:+6.1} se{}",
+            su.name,
+            r.name,
+            est.name(),
+            m / mr,
+            se / mr,
+            if bad { " | FAIL" } else { "" }
+        );
+        eprintln!("{line}");
+        if bad {
+            failed.push(line);
+        }
+    }
+    assert!(failed.is_empty(), "biased:\n{}", failed.join("\n"));
+}
+
+/// The BDPT expectation of [`check_against_bdpt`]: its seeds and samples per pixel.
+const BDPT_SEEDS: u64 = 16;
+const BDPT_REFERENCE_SPP: u32 = 1024;
+
 fn slab() -> Setup {
     let regions = [region("centre", 14, 14), region("low", 14, 24)];
     setup("slab", SLAB, SLAB_DEPTH, &regions, &slab_radiance)
@@ -490,6 +564,8 @@ enum Estimator {
     /// mmlt with its default all-strategies (BDPT) bootstrap.
     MmltBdpt,
     Veach(Option<&'static str>),
+    /// A Veach mixture (`None`: the default) with `--manifold-glossy on`.
+    VeachGlossy(Option<&'static str>),
     /// The default mixture with `--mutation-select applicable`.
     VeachApplicable,
     /// The fused chain: `--fused-mix` primary-sample steps with the given Veach mixture
@@ -509,6 +585,8 @@ impl Estimator {
             Estimator::Veach(None) => "veach default".into(),
             Estimator::Veach(Some(m)) => format!("veach {m}"),
             Estimator::VeachApplicable => "veach applicable".into(),
+            Estimator::VeachGlossy(None) => "veach default glossy".into(),
+            Estimator::VeachGlossy(Some(m)) => format!("veach {m} glossy"),
             Estimator::Fused(None) => "fused default".into(),
             Estimator::Fused(Some(m)) => format!("fused {m}"),
         }
@@ -559,6 +637,14 @@ impl Estimator {
             Estimator::VeachApplicable => {
                 let mut s = Estimator::Veach(None).settings(max_depth, seed);
                 s.veach.mutation_select = MutationSelect::Applicable;
+                s
+            }
+            Estimator::VeachGlossy(mix) => {
+                let mut s = Estimator::Veach(mix).settings(max_depth, seed);
+                s.veach.manifold_glossy = true;
+                // Twice the work: a dropped Jacobian of the offsets moves the low region by
+                // 20%, which one unit resolves at about 4 se.
+                s.spp *= 2;
                 s
             }
             Estimator::Fused(mix) => {
@@ -657,6 +743,55 @@ cases!(mirrors {
     veach_bidir_manifold => Estimator::Veach(Some("bidir=1,manifold=1")),
     veach_default => Estimator::Veach(None),
 });
+
+// The manifold perturbation through a glossy vertex (`--manifold-glossy on`, E S D G L),
+// against BDPT: alone with the bidirectional mutation, and in the default mixture.
+mod rough_mirrors {
+    use super::*;
+    #[test]
+    fn veach_bidir_manifold_glossy() {
+        check_against_bdpt(
+            super::rough_mirrors,
+            Estimator::VeachGlossy(Some("bidir=1,manifold=1")),
+        );
+    }
+    #[test]
+    fn veach_default_glossy() {
+        check_against_bdpt(super::rough_mirrors, Estimator::VeachGlossy(None));
+    }
+}
+
+/// `--check` on `rough_mirrors` with `--manifold-glossy on`: every manifold proposal's
+/// acceptance recomputed apart, the offsets' Jacobian by differences of the check's own
+/// bend and G_gen by turned rays that keep the offsets (`src/veach/check/manifold.rs`): no
+/// mismatch, and most proposals walk a glossy vertex. (Break: the Jacobian dropped from Q,
+/// 5,690 of 15,225 mismatch.)
+#[test]
+fn check_covers_the_glossy_manifold_perturbation() {
+    let su = rough_mirrors();
+    let est = Estimator::VeachGlossy(Some("bidir=0.5,manifold=0.5"));
+    let mut s = est.settings(su.max_depth, 1);
+    (s.veach.check, s.spp, s.metropolis.chains) = (true, 64, 1024);
+    let out = render(&su.scene, &s);
+    let v = out.veach.as_ref().expect("veach stats");
+    let c = v.check.expect("check ran");
+    let m = c.of(mlt::veach::params::Mutation::Manifold);
+    eprintln!(
+        "glossy manifold: {} checked, {} glossy chains, max relative error {:.1e}",
+        m.checked, v.manifold.glossy_chains, m.max_relative_error
+    );
+    assert_eq!(
+        (c.mismatches, c.unchecked, c.zero_reverse),
+        (0, 0, 0),
+        "{c:?}"
+    );
+    assert!(m.checked > 10_000, "{m:?}");
+    assert!(
+        v.manifold.glossy_chains * 10 > m.checked * 8,
+        "{:?}",
+        v.manifold
+    );
+}
 
 all_cases!(floor {});
 all_cases!(floor_oblique {});

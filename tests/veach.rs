@@ -673,8 +673,8 @@ fn multi_chain_perturbation_keeps_its_form() {
 
 /// `mlt info` says which mutations can apply: all five and the manifold perturbation with
 /// delta BSDFs, neither multi-chain nor manifold without (the glossy scene's microfacets
-/// are not delta), none of the perturbations at depth 0; and it lists the features and the
-/// BVH build time.
+/// are not delta; the manifold perturbation applies there with `--manifold-glossy on`), none
+/// of the perturbations at depth 0; and it lists the features and the BVH build time.
 #[test]
 fn info_lists_the_mutations_that_apply() {
     let with = mlt::info::summary(&load("glass-mirror.toml"));
@@ -688,7 +688,9 @@ fn info_lists_the_mutations_that_apply() {
     assert!(with.contains("bvh          built in"), "{with}");
     let glossy = mlt::info::summary(&load("glossy.toml"));
     assert!(
-        glossy.contains("(never apply here: multichain, manifold)"),
+        glossy.contains(
+            "(never apply here: multichain, manifold); manifold applies with --manifold-glossy on"
+        ),
         "{glossy}"
     );
     assert!(glossy.contains("specular false, glossy true"), "{glossy}");

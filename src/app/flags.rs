@@ -122,6 +122,11 @@ pub struct RenderFlags {
     /// `uniform` (independent uniform points).
     #[arg(long, value_enum, default_value_t = VeachSettings::default().lens_points, help_heading = VEACH)]
     pub lens_subpath_points: LensPoints,
+    /// veach, fused: the manifold perturbation may treat a rough conductor or dielectric
+    /// as specular (an offset manifold: its half vector's offset kept), with a probability
+    /// from its roughness (Jakob and Marschner 2012, section 5.4)
+    #[arg(long, value_enum, default_value_t = OnOff::from(VeachSettings::default().manifold_glossy), help_heading = VEACH)]
+    pub manifold_glossy: OnOff,
     /// veach: `separate` renders direct illumination (paths of up to one bounce) with light
     /// and BSDF sampling and MIS and leaves the chain the rest; `mlt` (default) the chain
     /// renders everything.
@@ -213,6 +218,7 @@ impl RenderFlags {
                 mutations: self.mutations,
                 mutation_select: self.mutation_select,
                 lens_points: self.lens_subpath_points,
+                manifold_glossy: self.manifold_glossy == OnOff::On,
                 direct: self.direct,
                 direct_spp: self.direct_spp,
                 check: self.check || cfg!(debug_assertions),
@@ -277,4 +283,17 @@ fn parse_strategy(v: &str) -> Result<(u32, u32), String> {
             .map_err(|_| format!("'{x}' is not a count"))
     };
     Ok((p(a)?, p(b)?))
+}
+
+/// A switch written `on` or `off` (`--manifold-glossy`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+impl From<bool> for OnOff {
+    fn from(on: bool) -> Self {
+        if on { OnOff::On } else { OnOff::Off }
+    }
 }

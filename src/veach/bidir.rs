@@ -13,8 +13,8 @@
 use super::Outcome;
 use super::local::{MutationContext, Replaced};
 use super::mutator::Mutator;
-use super::params::Mutation;
 use super::params::{LengthPmf, MAX_LENGTH, addition_lengths_for, deletion_lengths};
+use super::params::{Mutation, MutatorOptions};
 use super::state::{VeachPath, as_light_endpoint, normalized};
 use crate::color::luminance_f64;
 use crate::path::VertexKind;
@@ -332,10 +332,10 @@ pub struct Bidirectional;
 
 impl Mutator for Bidirectional {
     const KIND: Mutation = Mutation::Bidirectional;
-    fn applies(_: &Scene, _: u32) -> bool {
+    fn applies(_: &Scene, _: u32, _: MutatorOptions) -> bool {
         true
     }
-    fn suitable(_: &VeachPath) -> bool {
+    fn suitable(_: &VeachPath, _: MutatorOptions) -> bool {
         true
     }
     fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {

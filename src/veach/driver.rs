@@ -15,7 +15,7 @@ use super::finish::{Common, GroupTally};
 use super::lens_subpath::LensCursor;
 use super::local::{ChainRng, MutationContext};
 use super::normaliser;
-use super::params::{Mutation, MutationMix};
+use super::params::{Mutation, MutationMix, MutatorOptions};
 use super::seed::{BootstrapSpec, INTERLEAVED_TASK, PathBootstrap, PickScratch, bdpt_sample};
 use super::select::MutationSelect;
 use super::state::VeachPath;
@@ -113,6 +113,7 @@ struct Chains<'a> {
     scene: &'a Scene,
     window: RasterWindow,
     mix: MutationMix,
+    opts: MutatorOptions,
     select: MutationSelect,
     min_edges: usize,
     max_edges: usize,
@@ -151,7 +152,7 @@ impl Group {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
         let mut pss = super::pss::PssScratch::new(run.primary, run.max_depth);
-        let mut manifold = super::manifold::ManifoldScratch::default();
+        let mut manifold = super::manifold::ManifoldScratch::new(run.opts.manifold_glossy);
         let mut bdpt = (run.b_share > 0.0).then(|| Interleaved::new(run.max_depth));
         let mut chains = std::mem::take(&mut self.chains);
         for ch in chains.iter_mut() {
@@ -159,7 +160,7 @@ impl Group {
             for _ in 0..iterations {
                 let rays = self.counters.rays + self.counters.shadow_rays;
                 let u = ch.rng.uniform();
-                match run.select.choose(&run.mix, &ch.current, u) {
+                match run.select.choose(&run.mix, run.opts, &ch.current, u) {
                     Some((m, w_x)) => {
                         let scratch = (&mut pss, &mut manifold);
                         self.step(run, ch, m, w_x, &mut pdfs, &mut eye, scratch)
@@ -267,7 +268,7 @@ impl Group {
                 0.0
             }
             Outcome::Proposed { ratio } => {
-                let a = (ratio * run.select.ratio(&run.mix, m, w_x, y)).min(1.0);
+                let a = (ratio * run.select.ratio(&run.mix, run.opts, (m, w_x), y)).min(1.0);
                 let a = if a.is_finite() { a } else { 0.0 };
                 self.stats.mutations[mi].a_sum += a;
                 if run.check {
@@ -421,6 +422,7 @@ pub fn render(
         scene,
         window,
         mix,
+        opts: vs.options(),
         select: vs.mutation_select,
         min_edges: min_depth as usize + 1,
         max_edges: run.max_depth as usize + 1,
@@ -570,7 +572,7 @@ fn mixture(
 ) -> Result<(MutationMix, VeachStats), String> {
     let (mix, off) = vs
         .mutations
-        .restricted(|m| vs.keep_inapplicable || m.applies(scene, max_depth))
+        .restricted(|m| vs.keep_inapplicable || m.applies(scene, max_depth, vs.options()))
         .map_err(|e| format!("--mutations: {e}"))?;
     if !off.is_empty() {
         log::warn!(

@@ -17,7 +17,7 @@
 use super::Outcome;
 use super::local::{ChainRng, MutationContext, Replaced};
 use super::mutator::Mutator;
-use super::params::Mutation;
+use super::params::{Mutation, MutatorOptions};
 use super::state::{Regen, VeachPath, as_light_endpoint, normalized};
 use crate::bsdf::TransportMode;
 use crate::color::luminance_f64;
@@ -203,10 +203,10 @@ pub struct LensSubpath;
 
 impl Mutator for LensSubpath {
     const KIND: Mutation = Mutation::LensSubpath;
-    fn applies(_: &Scene, _: u32) -> bool {
+    fn applies(_: &Scene, _: u32, _: MutatorOptions) -> bool {
         true
     }
-    fn suitable(x: &VeachPath) -> bool {
+    fn suitable(x: &VeachPath, _: MutatorOptions) -> bool {
         form(x).is_some()
     }
     fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {

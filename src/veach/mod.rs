@@ -44,6 +44,9 @@ pub struct VeachSettings {
     pub mutation_select: MutationSelect,
     /// The lens subpath mutation's raster points (`--lens-subpath-points`).
     pub lens_points: LensPoints,
+    /// The manifold perturbation treats glossy vertices as specular by their roughness
+    /// (`--manifold-glossy`).
+    pub manifold_glossy: bool,
     /// The primary-sample step's parameters (`--mode fused`).
     pub primary: pss::PssStep,
     /// `--mode fused`: the probability of a primary-sample step (`--fused-mix`); the
@@ -72,6 +75,7 @@ impl Default for VeachSettings {
             mutations: MutationMix::default(),
             mutation_select: MutationSelect::default(),
             lens_points: LensPoints::default(),
+            manifold_glossy: false,
             primary: pss::PssStep::default(),
             fused_mix: 0.2,
             normaliser: normaliser::Normaliser::Bdpt,
@@ -80,6 +84,15 @@ impl Default for VeachSettings {
             direct_spp: 16,
             check: cfg!(debug_assertions),
             keep_inapplicable: false,
+        }
+    }
+}
+
+impl VeachSettings {
+    /// The options that decide, beside the mixture, which paths a mutation applies to.
+    pub fn options(&self) -> params::MutatorOptions {
+        params::MutatorOptions {
+            manifold_glossy: self.manifold_glossy,
         }
     }
 }

@@ -6,7 +6,7 @@
 
 use super::Outcome;
 use super::local::MutationContext;
-use super::params::Mutation;
+use super::params::{Mutation, MutatorOptions};
 use super::state::VeachPath;
 use super::{bidir, lens_subpath, manifold, perturb, pss};
 use crate::scene::Scene;
@@ -17,10 +17,10 @@ pub trait Mutator {
     const KIND: Mutation;
     /// Can it ever apply in `scene` with paths of at most `max_depth` bounces? (A mutation
     /// that cannot is switched off before the render and never tried.)
-    fn applies(scene: &Scene, max_depth: u32) -> bool;
+    fn applies(scene: &Scene, max_depth: u32, opts: MutatorOptions) -> bool;
     /// Does path `x` have the form it needs (Mitsuba's suitability)? The same test
     /// [`Self::propose`] makes first.
-    fn suitable(x: &VeachPath) -> bool;
+    fn suitable(x: &VeachPath, opts: MutatorOptions) -> bool;
     /// Propose y from x: [`Outcome::Proposed`] carries the uncapped ratio
     /// f(y) T(y -> x) / (f(x) T(x -> y)) (area-product measure on both sides, so the
     /// transition densities are each mutation's own; the driver multiplies in the choice of
@@ -49,27 +49,27 @@ impl Mutation {
     }
 
     /// [`Mutator::applies`] of this mutation.
-    pub fn applies(self, scene: &Scene, max_depth: u32) -> bool {
-        struct Applies<'a>(&'a Scene, u32);
+    pub fn applies(self, scene: &Scene, max_depth: u32, opts: MutatorOptions) -> bool {
+        struct Applies<'a>(&'a Scene, u32, MutatorOptions);
         impl WithMutator for Applies<'_> {
             type Output = bool;
             fn call<M: Mutator>(self) -> bool {
-                M::applies(self.0, self.1)
+                M::applies(self.0, self.1, self.2)
             }
         }
-        self.with(Applies(scene, max_depth))
+        self.with(Applies(scene, max_depth, opts))
     }
 
     /// [`Mutator::suitable`] of this mutation.
-    pub fn suitable(self, x: &VeachPath) -> bool {
-        struct Suitable<'a>(&'a VeachPath);
+    pub fn suitable(self, x: &VeachPath, opts: MutatorOptions) -> bool {
+        struct Suitable<'a>(&'a VeachPath, MutatorOptions);
         impl WithMutator for Suitable<'_> {
             type Output = bool;
             fn call<M: Mutator>(self) -> bool {
-                M::suitable(self.0)
+                M::suitable(self.0, self.1)
             }
         }
-        self.with(Suitable(x))
+        self.with(Suitable(x, opts))
     }
 
     /// [`Mutator::propose`] of this mutation.

@@ -246,6 +246,16 @@ impl Mutation {
     }
 }
 
+/// What decides, beside the mixture, which paths a mutation applies to: passed to every
+/// [`super::mutator::Mutator`]'s `applies` and `suitable`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct MutatorOptions {
+    /// The manifold perturbation may treat a rough conductor or dielectric as specular,
+    /// with a probability from its roughness (`--manifold-glossy`; see
+    /// [`super::manifold`]).
+    pub manifold_glossy: bool,
+}
+
 /// `--mutations`' default ([`MutationMix::default`]).
 pub const DEFAULT_MUTATIONS: &str =
     "bidir=0.4,lens=0.2,caustic=0.2,multichain=0.1,lenssubpath=0.1,manifold=0.05";

@@ -16,8 +16,8 @@
 use super::Outcome;
 use super::local::{MutationContext, Replaced};
 use super::mutator::Mutator;
-use super::params::Mutation;
 use super::params::{LogUniform, MULTI_CHAIN_ANGLES, angle_between, caustic_angles, lens_radii};
+use super::params::{Mutation, MutatorOptions};
 use super::state::{Regen, VeachPath, normalized};
 use crate::bsdf::TransportMode;
 use crate::camera::Camera;
@@ -357,10 +357,10 @@ pub struct MultiChainPerturbation;
 impl Mutator for LensPerturbation {
     const KIND: Mutation = Mutation::Lens;
     /// It needs a D vertex between the lens and the (D|L) end: one bounce.
-    fn applies(_: &Scene, max_depth: u32) -> bool {
+    fn applies(_: &Scene, max_depth: u32, _: MutatorOptions) -> bool {
         max_depth >= 1
     }
-    fn suitable(x: &VeachPath) -> bool {
+    fn suitable(x: &VeachPath, _: MutatorOptions) -> bool {
         lens_form(x).is_some()
     }
     fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
@@ -371,10 +371,10 @@ impl Mutator for LensPerturbation {
 impl Mutator for CausticPerturbation {
     const KIND: Mutation = Mutation::Caustic;
     /// It needs a D vertex between the lens and the (D|L) end: one bounce.
-    fn applies(_: &Scene, max_depth: u32) -> bool {
+    fn applies(_: &Scene, max_depth: u32, _: MutatorOptions) -> bool {
         max_depth >= 1
     }
-    fn suitable(x: &VeachPath) -> bool {
+    fn suitable(x: &VeachPath, _: MutatorOptions) -> bool {
         caustic_form(x).is_some()
     }
     fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
@@ -385,10 +385,10 @@ impl Mutator for CausticPerturbation {
 impl Mutator for MultiChainPerturbation {
     const KIND: Mutation = Mutation::MultiChain;
     /// It needs two specular chains: delta BSDFs in the scene and four bounces.
-    fn applies(scene: &Scene, max_depth: u32) -> bool {
+    fn applies(scene: &Scene, max_depth: u32, _: MutatorOptions) -> bool {
         scene.features.specular && max_depth >= 4
     }
-    fn suitable(x: &VeachPath) -> bool {
+    fn suitable(x: &VeachPath, _: MutatorOptions) -> bool {
         multi_chain_form(x).is_some()
     }
     fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {

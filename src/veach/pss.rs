@@ -35,7 +35,7 @@
 use super::Outcome;
 use super::local::MutationContext;
 use super::mutator::Mutator;
-use super::params::Mutation;
+use super::params::{Mutation, MutatorOptions};
 use super::state::{VeachPath, normalized};
 use super::technique::{generate, invert, strategy_weights};
 use crate::bdpt::BdptScratch;
@@ -242,11 +242,11 @@ impl Mutator for PrimarySampleStep {
     const KIND: Mutation = Mutation::PrimarySample;
 
     /// Any scene: every path some BDPT technique can make has a primary sample.
-    fn applies(_: &Scene, _: u32) -> bool {
+    fn applies(_: &Scene, _: u32, _: MutatorOptions) -> bool {
         true
     }
 
-    fn suitable(x: &VeachPath) -> bool {
+    fn suitable(x: &VeachPath, _: MutatorOptions) -> bool {
         x.len() >= 2
     }
 

@@ -9,7 +9,7 @@
 //!   P(m | y) / P(m | x) = W(x) / W(y), and a proposal whose reverse mutation could not be
 //!   chosen at y has T(y -> x) = 0.
 
-use super::params::{Mutation, MutationMix};
+use super::params::{Mutation, MutationMix, MutatorOptions};
 use super::state::VeachPath;
 
 /// How each iteration picks its mutation.
@@ -24,11 +24,11 @@ pub enum MutationSelect {
 }
 
 /// W(x): the mixture's weight on the mutations suitable for `x`.
-pub fn suitable_weight(mix: &MutationMix, x: &VeachPath) -> f64 {
+pub fn suitable_weight(mix: &MutationMix, opts: MutatorOptions, x: &VeachPath) -> f64 {
     Mutation::ALL
         .iter()
         .zip(mix.p)
-        .filter(|&(&m, p)| p > 0.0 && m.suitable(x))
+        .filter(|&(&m, p)| p > 0.0 && m.suitable(x, opts))
         .map(|(_, p)| p as f64)
         .sum()
 }
@@ -37,11 +37,17 @@ impl MutationSelect {
     /// The mutation to try at `x` with `u` in [0, 1), and W(x) for [`Self::ratio`] (`applicable`
     /// only; 1 for `fixed`); `None` when `applicable` finds none that applies (the chain
     /// stays).
-    pub fn choose(self, mix: &MutationMix, x: &VeachPath, u: f32) -> Option<(Mutation, f64)> {
+    pub fn choose(
+        self,
+        mix: &MutationMix,
+        opts: MutatorOptions,
+        x: &VeachPath,
+        u: f32,
+    ) -> Option<(Mutation, f64)> {
         match self {
             MutationSelect::Fixed => Some((mix.sample(u), 1.0)),
             MutationSelect::Applicable => {
-                let w = suitable_weight(mix, x);
+                let w = suitable_weight(mix, opts, x);
                 if !(w > 0.0) {
                     return None;
                 }
@@ -49,7 +55,7 @@ impl MutationSelect {
                 let mut acc = 0.0;
                 let mut last = Mutation::Bidirectional;
                 for (&m, p) in Mutation::ALL.iter().zip(mix.p) {
-                    if p > 0.0 && m.suitable(x) {
+                    if p > 0.0 && m.suitable(x, opts) {
                         last = m;
                         acc += p as f64;
                         if target < acc {
@@ -64,14 +70,20 @@ impl MutationSelect {
 
     /// P(m | y) / P(m | x) for a proposal y made by mutation `m` from x, whose W(x) `choose`
     /// returned: zero when m could not be chosen at y (the reverse move is impossible).
-    pub fn ratio(self, mix: &MutationMix, m: Mutation, w_x: f64, y: &VeachPath) -> f64 {
-        if !m.suitable(y) {
+    pub fn ratio(
+        self,
+        mix: &MutationMix,
+        opts: MutatorOptions,
+        (m, w_x): (Mutation, f64),
+        y: &VeachPath,
+    ) -> f64 {
+        if !m.suitable(y, opts) {
             return 0.0;
         }
         match self {
             MutationSelect::Fixed => 1.0,
             MutationSelect::Applicable => {
-                let wy = suitable_weight(mix, y);
+                let wy = suitable_weight(mix, opts, y);
                 if wy > 0.0 { w_x / wy } else { 0.0 }
             }
         }

@@ -138,6 +138,10 @@ pub struct ManifoldStats {
     pub walks: crate::path::manifold::WalkTally,
     pub unmatched: u64,
     pub irreversible: u64,
+    /// Proposals whose chain holds a glossy vertex treated as specular
+    /// (`--manifold-glossy on`).
+    #[serde(default)]
+    pub glossy_chains: u64,
 }
 
 impl ManifoldStats {
@@ -146,12 +150,14 @@ impl ManifoldStats {
         self.walks.add(&m.walks);
         self.unmatched += m.unmatched;
         self.irreversible += m.irreversible;
+        self.glossy_chains += m.glossy_chains;
     }
 
     pub fn merge(&mut self, o: &ManifoldStats) {
         self.walks.add(&o.walks);
         self.unmatched += o.unmatched;
         self.irreversible += o.irreversible;
+        self.glossy_chains += o.glossy_chains;
     }
 }
 

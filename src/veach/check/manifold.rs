@@ -26,16 +26,34 @@
 //! triangle of a curved specular surface the derivative has a kink; a finely tessellated
 //! ball in millimetres (the caustic scene) leaves too little room between the two bounds
 //! for 1e-3, so the test judges the perturbation on the torus-cube scene's flat glass.
+//!
+//! A glossy vertex the proposal treated as specular (`--manifold-glossy on`) keeps its half
+//! vector's offset o_i, and contributes its f factor, the cosine towards x_{i+1} and
+//! |d omega_o / d o_i| in place of a lobe coefficient:
+//!
+//! ```text
+//! f / T = f[0..=e] * prod_delta c_imp * prod_glossy f_i |cos_o| |d omega_o / d o_i| * G_gen(x_e <-> x_d | o) * f[d..=n-1] / p_eye
+//! ```
+//!
+//! Here the offsets (on the world axes other than the one the shading normal is closest
+//! to), the bend that keeps them ([`GlossyFrame::bend`], this module's own arithmetic from
+//! the definition, not the walk's) and |d omega_o / d o_i| (central differences of the bend)
+//! are recomputed, and the turned rays of G_gen bend at glossy vertices by the same offsets.
 
 use super::direct::{eye_density, f_range};
 use super::lobe::{dir64, is_delta, lobe};
-use crate::bsdf::TransportMode;
-use crate::path::contribution::path_pdfs;
+use crate::bsdf::{Bsdf, TransportMode};
+use crate::path::contribution::{path_pdfs, vertex_factor};
 use crate::path::{Vertex, VertexKind};
+use crate::scene::Scene;
 use crate::veach::local::MutationContext;
 use crate::veach::perturb::retrace;
 use crate::veach::state::VeachPath;
-use glam::DVec3;
+use glam::{DMat2, DVec2, DVec3};
+
+/// The offsets' difference step for |d omega_o / d o| (f64 arithmetic throughout, so
+/// truncation O(h^2) dominates).
+const OFFSET_STEP: f64 = 1e-5;
 
 /// The finite differences' turn angles, radians, largest first: truncation error falls as
 /// h^2 and roundoff grows as 1 / h, and a large turn may land on another triangle of a
@@ -49,14 +67,23 @@ const STEPS: [f64; 5] = [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4];
 pub(super) fn manifold_f_over_t(
     ctx: &mut MutationContext,
     p: &VeachPath,
-    e: usize,
+    (e, d): (usize, usize),
 ) -> (DVec3, f64) {
     let x = &p.x;
     let n = x.len();
-    let Some(d) = (e + 1..n - 1).find(|&i| !is_delta(&x[i])) else {
-        return (DVec3::NAN, 0.0);
-    };
-    let g = STEPS.map(|h| g_generalized(ctx, p, e, d, h));
+    let scene = ctx.scene;
+    let mut offsets = [DVec2::ZERO; crate::veach::params::MAX_LENGTH];
+    for i in e + 1..d {
+        if !is_delta(&x[i]) {
+            let o = glossy_frame(scene, &x[i])
+                .and_then(|fr| fr.offset(dir64(&x[i], &x[i - 1]), dir64(&x[i], &x[i + 1])));
+            let Some(o) = o else {
+                return (DVec3::NAN, 0.0);
+            };
+            offsets[i] = o;
+        }
+    }
+    let g = STEPS.map(|h| g_generalized(ctx, p, (e, d), h, &offsets));
     let best = g
         .windows(2)
         .filter_map(|w| Some((w[1]?, (w[0]? - w[1]?).abs() / w[1]?)))
@@ -67,7 +94,16 @@ pub(super) fn manifold_f_over_t(
     path_pdfs(ctx.scene, x, ctx.pdfs);
     let mut f = f_range(ctx, x, 0, e, n as isize - 2) * g;
     for i in e + 1..d {
-        f *= lobe(x, i, true).coeff;
+        if is_delta(&x[i]) {
+            f *= lobe(x, i, true).coeff;
+            continue;
+        }
+        let wo = dir64(&x[i], &x[i + 1]);
+        let cos = x[i].ng.as_dvec3().dot(wo).abs();
+        let Some(jac) = solid_angle_per_offset(scene, p, i, offsets[i]) else {
+            return (DVec3::NAN, 0.0);
+        };
+        f *= vertex_factor(scene, x, i, ctx.margin()).to_dvec3() * cos * jac;
     }
     f *= f_range(ctx, x, d, n - 1, d as isize - 1);
     (f / eye_density(ctx, n, n - 2), fd_error)
@@ -79,21 +115,26 @@ pub(super) fn manifold_f_over_t(
 fn g_generalized(
     ctx: &mut MutationContext,
     p: &VeachPath,
-    e: usize,
-    d: usize,
+    (e, d): (usize, usize),
     h: f64,
+    offsets: &[DVec2],
 ) -> Option<f64> {
     let x = &p.x;
     let w0 = dir64(&x[e], &x[e + 1]);
     let (s, t) = w0.any_orthonormal_pair();
     let mut out: Vec<Vertex> = Vec::with_capacity(d - e);
+    let glossy = (e + 1..d).any(|i| !is_delta(&x[i]));
     // At the centre the map from (a, b) to directions w0 + a s + b t, normalised, is the
     // identity onto the unit sphere's tangent plane, so d omega = da db there.
     let mut land = |axis: DVec3, k: f64| {
         let w = (w0 + axis * (k * h)).normalize();
         let ray = x[e].spawn_point().spawn(w.as_vec3());
         out.clear();
-        let traced = retrace(ctx, p, ray, e + 1..d, TransportMode::Importance, &mut out);
+        let traced = if glossy {
+            trace_offsets(ctx, p, (e, d), ray, offsets, &mut out)
+        } else {
+            retrace(ctx, p, ray, e + 1..d, TransportMode::Importance, &mut out)
+        };
         let kept = traced
             && out.len() == d - e
             && out.iter().zip(&x[e + 1..d]).all(|(u, v)| same_facet(u, v));
@@ -136,4 +177,142 @@ fn on_plane(from: &Vertex, hit: &Vertex, end: &Vertex) -> Option<DVec3> {
     let w = hit.p.as_dvec3() - o;
     let t = (end.p.as_dvec3() - o).dot(n) / w.dot(n);
     t.is_finite().then(|| o + w * t)
+}
+
+/// [`retrace`] that bends at glossy vertices keeping `offsets` (indexed by path vertex).
+fn trace_offsets(
+    ctx: &mut MutationContext,
+    p: &VeachPath,
+    (e, d): (usize, usize),
+    mut ray: crate::geometry::Ray,
+    offsets: &[DVec2],
+    out: &mut Vec<Vertex>,
+) -> bool {
+    for (i, &o) in offsets.iter().enumerate().take(d + 1).skip(e + 1) {
+        let Some(v) = ctx.trace(&ray, false) else {
+            return false;
+        };
+        out.push(v);
+        if i == d {
+            return !is_delta(&v);
+        }
+        let wi = -ray.d.as_dvec3();
+        let wo = if is_delta(&v) {
+            v.bsdf
+                .and_then(|b| b.delta_lobe(ray.d * -1.0, p.reflects(i), TransportMode::Importance))
+                .map(|s| s.wi.as_dvec3())
+        } else {
+            glossy_frame(ctx.scene, &v).and_then(|fr| fr.bend(wi, o, p.reflects(i)))
+        };
+        let Some(wo) = wo else {
+            return false;
+        };
+        ray = v.spawn_point().spawn(wo.as_vec3());
+    }
+    false
+}
+
+/// What the check needs of a glossy vertex, recomputed from the scene: its shading normal,
+/// the frame the offsets are measured on (`scene::differential`'s tangent frame projected
+/// onto the plane normal to n), its geometric normal and the rough dielectric's index.
+struct GlossyFrame {
+    n: DVec3,
+    s: DVec3,
+    t: DVec3,
+    ng: DVec3,
+    eta: Option<f64>,
+}
+
+fn glossy_frame(scene: &Scene, v: &Vertex) -> Option<GlossyFrame> {
+    let dif = scene.differential(v.tri, v.p)?;
+    let n = dif.n;
+    // The world axes other than the one n is closest to, in cyclic order.
+    let k = (0..3)
+        .max_by(|&i, &j| n[i].abs().total_cmp(&n[j].abs()).then(j.cmp(&i)))
+        .expect("three axes");
+    let (rs, rt) = (DVec3::AXES[(k + 1) % 3], DVec3::AXES[(k + 2) % 3]);
+    let eta = match v.bsdf?.bsdf {
+        Bsdf::RoughDielectric { eta, .. } => Some(eta as f64),
+        Bsdf::RoughConductor { .. } => None,
+        _ => return None,
+    };
+    Some(GlossyFrame {
+        n,
+        s: rs - n * rs.dot(n),
+        t: rt - n * rt.dot(n),
+        ng: dif.ng,
+        eta,
+    })
+}
+
+impl GlossyFrame {
+    /// The index of `w_o`'s side over `w_i`'s (one for a reflection).
+    fn ratio(&self, wi: DVec3, reflect: bool) -> f64 {
+        match self.eta {
+            Some(eta) if !reflect => {
+                if wi.dot(self.ng) > 0.0 {
+                    eta
+                } else {
+                    1.0 / eta
+                }
+            }
+            _ => 1.0,
+        }
+    }
+
+    /// The offset of the pair (w_i, w_o): their (generalised) half vector on n's side,
+    /// projected on (S, T).
+    fn offset(&self, wi: DVec3, wo: DVec3) -> Option<DVec2> {
+        let reflect = wi.dot(self.ng) * wo.dot(self.ng) > 0.0;
+        let mut h = (wi + wo * self.ratio(wi, reflect)).try_normalize()?;
+        if h.dot(self.n) < 0.0 {
+            h = -h;
+        }
+        Some(DVec2::new(h.dot(self.s), h.dot(self.t)))
+    }
+
+    /// The direction leaving along which the half vector with `wi` has offset `o`.
+    fn bend(&self, wi: DVec3, o: DVec2, reflect: bool) -> Option<DVec3> {
+        let gram = DMat2::from_cols(
+            DVec2::new(self.s.dot(self.s), self.s.dot(self.t)),
+            DVec2::new(self.s.dot(self.t), self.t.dot(self.t)),
+        );
+        if gram.determinant().abs() < 1e-12 {
+            return None;
+        }
+        let ab = gram.inverse() * o;
+        let tangential = self.s * ab.x + self.t * ab.y;
+        let z2 = 1.0 - tangential.length_squared();
+        if !(z2 > 0.0) {
+            return None;
+        }
+        let mut h = tangential + self.n * z2.sqrt();
+        if reflect {
+            return Some(h * (2.0 * wi.dot(h)) - wi);
+        }
+        if wi.dot(h) < 0.0 {
+            h = -h;
+        }
+        let eta = self.ratio(wi, false);
+        let cos_i = wi.dot(h);
+        let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+        (sin2_t < 1.0).then(|| -wi / eta + h * (cos_i / eta - (1.0 - sin2_t).sqrt()))
+    }
+}
+
+/// |d omega_o / d o| at path vertex `i` with the incoming direction fixed: central
+/// differences of [`GlossyFrame::bend`], the area the two columns span on the sphere.
+fn solid_angle_per_offset(scene: &Scene, p: &VeachPath, i: usize, o: DVec2) -> Option<f64> {
+    let x = &p.x;
+    let fr = glossy_frame(scene, &x[i])?;
+    let wi = dir64(&x[i], &x[i - 1]);
+    let reflect = p.reflects(i);
+    let h = OFFSET_STEP;
+    let column = |e: DVec2| -> Option<DVec3> {
+        let a = fr.bend(wi, o + e * h, reflect)?;
+        let b = fr.bend(wi, o - e * h, reflect)?;
+        Some((a - b) / (2.0 * h))
+    };
+    let (cs, ct) = (column(DVec2::X)?, column(DVec2::Y)?);
+    Some(cs.cross(ct).length())
 }

@@ -105,8 +105,8 @@ pub fn verify(
     let (wx, wy, fd_error) = match m {
         Mutation::Manifold => {
             let ((wx, ex), (wy, ey)) = (
-                manifold_f_over_t(ctx, x, r.l as usize),
-                manifold_f_over_t(ctx, y, r.l as usize),
+                manifold_f_over_t(ctx, x, ctx.manifold.form),
+                manifold_f_over_t(ctx, y, ctx.manifold.form),
             );
             (wx, wy, ex + ey)
         }

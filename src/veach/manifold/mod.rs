@@ -19,19 +19,38 @@
 //! and a = Q(y) / Q(x). The walk runs in the plane through b and b' whose normal is the
 //! mean of their geometric normals (Mitsuba's choice, the same for the reverse move), and
 //! the move is reversible only if walking y's chain back to b returns x's: else rejected.
+//!
+//! With `--manifold-glossy on` (the paper's section 5.4) a rough conductor or dielectric on
+//! the light side of b joins the chain with probability P_s(alpha) from its roughness
+//! ([`specular_probability`]), else it ends the chain as x_e. A glossy chain vertex keeps
+//! its half vector's offset o_i (the walk's constraint is c_i = o_i), so the proposal is
+//! symmetric in the coordinates (raster point, offsets), and each such vertex adds to Q
+//! its f factor, the cosine towards x_{i+1} and the solid angle per unit offset
+//! ([`crate::path::manifold::solid_angle_per_offset`]) in place of a delta's lobe:
+//!
+//! ```text
+//! Q = [eye run] f(b) G_gen(x_e <-> b | o) prod_delta dv_imp prod_glossy f_i |cos_o| |d omega_o / d o_i| f(x_e)
+//! ```
+//!
+//! and the ratio gains P(decisions | y) / P(decisions | x) (one, unless a roughness varies).
 
 use super::Outcome;
 use super::local::{MutationContext, Replaced};
 use super::mutator::Mutator;
 use super::params::Mutation;
-use super::perturb::{first_diffuse, perturbed_ray, retrace};
+use super::params::MutatorOptions;
+use super::perturb::{perturbed_ray, retrace};
 use super::state::{VeachPath, normalized};
 use crate::bsdf::TransportMode;
 use crate::color::luminance_f64;
-use crate::path::manifold::{Chain, ChainVertex, EPSILON, Role, WalkTally};
-use crate::path::{Vertex, VertexKind};
+use crate::path::Vertex;
+use crate::path::manifold::{Chain, ChainVertex, EPSILON, Role, WalkTally, solid_angle_per_offset};
 use crate::scene::Scene;
 use glam::DVec3;
+
+mod form;
+use form::{decisions_probability, form_by};
+pub use form::{manifold_form, specular_probability};
 
 /// How far (relative to the coordinates) the light-side retrace may end from the eye
 /// chain's b', and the walk back from x's chain: ten times the walk's own tolerance.
@@ -40,9 +59,15 @@ const MATCH: f64 = 10.0 * EPSILON;
 /// Per-thread buffers and counts of the manifold perturbation.
 #[derive(Default)]
 pub struct ManifoldScratch {
+    /// Glossy vertices may join a chain (`--manifold-glossy`).
+    pub glossy: bool,
+    /// The last proposal's chain: x_e and x_d (for `--check`).
+    pub form: (usize, usize),
     chain: Chain,
     back: Chain,
     light: Vec<Vertex>,
+    /// Proposals whose chain holds a glossy vertex treated as specular.
+    pub glossy_chains: u64,
     /// The walks' figures (forward and back).
     pub walks: WalkTally,
     /// Proposals whose light-side retrace did not end at b' (its material, to the walk's
@@ -51,16 +76,13 @@ pub struct ManifoldScratch {
     pub irreversible: u64,
 }
 
-/// The form E S* D S+ (D|L): (e, d) with x_d the first non-delta vertex from the eye (a
-/// surface), x_{e+1} .. x_{d-1} delta (one at least) and x_e neither delta nor an
-/// environment direction.
-pub fn manifold_form(x: &VeachPath) -> Option<(usize, usize)> {
-    let d = first_diffuse(x)?;
-    if d < 2 || !x.delta[d - 1] {
-        return None;
+impl ManifoldScratch {
+    pub fn new(glossy: bool) -> Self {
+        Self {
+            glossy,
+            ..Default::default()
+        }
     }
-    let e = d - 1 - x.specular_run_down(d - 1);
-    (!x.delta[e] && x.x[e].kind != VertexKind::Environment).then_some((e, d))
 }
 
 /// Fill `chain` with path `p`'s light-side chain x_e (pinned) .. x_d (free, moving in its
@@ -74,10 +96,15 @@ fn load(scene: &Scene, chain: &mut Chain, p: &[Vertex], e: usize, d: usize) -> b
         at(e + 1) - at(e),
     ));
     for (i, v) in p.iter().enumerate().take(d).skip(e + 1) {
-        match ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(i - 1), at(i + 1)) {
-            Some(c) => chain.v.push(c),
-            None => return false,
+        let Some(mut c) = ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(i - 1), at(i + 1))
+        else {
+            return false;
+        };
+        // A glossy vertex keeps its half vector's offset; a delta one solves c = 0.
+        if !is_delta(v) {
+            c.keep_offset(at(i - 1), at(i + 1));
         }
+        chain.v.push(c);
     }
     chain
         .v
@@ -115,37 +142,108 @@ fn q(scene: &Scene, chain: &mut Chain, p: &VeachPath, e: usize, d: usize) -> Opt
     let mut r = DVec3::ONE;
     p.eye_factors(&mut r, d, p.len() - 2, false, &[]);
     r *= p.f[d] * p.f[e] * g;
+    let at = |i: usize| p.x[i].p.as_dvec3();
     for i in e + 1..d {
-        r *= p.dv_imp[i];
+        if p.delta[i] {
+            r *= p.dv_imp[i];
+        } else {
+            let wo = (at(i + 1) - at(i)).normalize();
+            let cos = p.x[i].ng.as_dvec3().dot(wo).abs();
+            r *= p.f[i] * cos * solid_angle_per_offset(at(i - 1), &chain.v[i - e], at(i + 1));
+        }
     }
     Some(r)
 }
 
-/// Retrace path `p`'s light chain from x_e towards `aim` (the walked x_{e+1}) through the
-/// same lobes into `out`: true when it ends on the material of `end`, within `MATCH` of
-/// the coordinates' scale `scale` from it.
+/// Retrace path `p`'s light chain from x_e towards the walked chain `walked` (its x_{e+1})
+/// into `out`: through the same lobes at delta vertices, towards the walked next vertex
+/// at glossy ones (on the same material, with the same interaction); true when it ends on
+/// the material of `end`, within `MATCH` of the coordinates' scale `scale` from it.
 fn retrace_ends_at(
     ctx: &mut MutationContext,
     p: &VeachPath,
     (e, d): (usize, usize),
-    aim: DVec3,
-    end: &Vertex,
-    scale: f64,
+    walked: &Chain,
+    (end, scale): (&Vertex, f64),
     out: &mut Vec<Vertex>,
 ) -> bool {
     out.clear();
     let from = &p.x[e];
-    let Some(w) = (aim - from.p.as_dvec3()).try_normalize() else {
+    let Some(w) = (walked.v[1].p - from.p.as_dvec3()).try_normalize() else {
         return false;
     };
     let ray = from.spawn_point().spawn(w.as_vec3());
-    if !retrace(ctx, p, ray, e + 1..d, TransportMode::Importance, out) || out.len() != d - e {
+    let traced = if (e + 1..d).all(|i| is_delta(&p.x[i])) {
+        retrace(ctx, p, ray, e + 1..d, TransportMode::Importance, out)
+    } else {
+        retrace_glossy(ctx, p, (e, d), (walked, MATCH * scale), ray, out)
+    };
+    if !traced || out.len() != d - e {
         return false;
     }
     let material = |v: &Vertex| ctx.scene.attrs[v.tri as usize].material;
     let last = &out[d - e - 1];
     material(last) == material(end)
         && (last.p.as_dvec3() - end.p.as_dvec3()).length() <= MATCH * scale
+}
+
+/// From the vertex's BSDF (a path's `delta` cache may not be filled yet).
+fn is_delta(v: &Vertex) -> bool {
+    v.bsdf.is_some_and(|b| b.is_delta())
+}
+
+/// [`retrace`] of a chain with glossy vertices: each glossy vertex leaves towards the walked
+/// chain's next vertex, and must be on p's material, keep p's interaction there and lie
+/// within `tol` of the walked vertex (else aiming at the next one would hide a stray).
+fn retrace_glossy(
+    ctx: &mut MutationContext,
+    p: &VeachPath,
+    (e, d): (usize, usize),
+    (walked, tol): (&Chain, f64),
+    mut ray: crate::geometry::Ray,
+    out: &mut Vec<Vertex>,
+) -> bool {
+    let material = |v: &Vertex| ctx.scene.attrs[v.tri as usize].material;
+    for i in e + 1..d {
+        let Some(v) = ctx.trace(&ray, false) else {
+            return false;
+        };
+        let Some(b) = v.bsdf else {
+            return false;
+        };
+        if (v.p.as_dvec3() - walked.v[i - e].p).length() > tol {
+            return false;
+        }
+        let wi = -ray.d;
+        let wo = if is_delta(&p.x[i]) {
+            if !b.is_delta() {
+                return false;
+            }
+            match b.delta_lobe(wi, p.reflects(i), TransportMode::Importance) {
+                Some(s) => s.wi,
+                None => return false,
+            }
+        } else {
+            let Some(w) = (walked.v[i - e + 1].p - v.p.as_dvec3()).try_normalize() else {
+                return false;
+            };
+            let w = w.as_vec3();
+            let reflects = wi.dot(v.ng) * w.dot(v.ng) > 0.0;
+            if b.is_delta() || material(&v) != material(&p.x[i]) || reflects != p.reflects(i) {
+                return false;
+            }
+            w
+        };
+        out.push(v);
+        ray = v.spawn_point().spawn(wo);
+    }
+    match ctx.trace(&ray, false) {
+        Some(v) if v.bsdf.is_some_and(|b| !b.is_delta()) => {
+            out.push(v);
+            true
+        }
+        _ => false,
+    }
 }
 
 /// The light side of a proposal whose eye chain `eye` (from the lens down to b') is
@@ -178,8 +276,7 @@ fn light_side(
         return Outcome::Rejected;
     }
     // The new light vertices, traced from x_e through the same lobes: they must end at b'.
-    let aim = m.chain.v[1].p;
-    if !retrace_ends_at(ctx, x, (e, d), aim, &b_new, scale, &mut m.light) {
+    if !retrace_ends_at(ctx, x, (e, d), &m.chain, (&b_new, scale), &mut m.light) {
         m.unmatched += 1;
         return Outcome::Rejected;
     }
@@ -193,12 +290,19 @@ fn light_side(
     if !load(scene, &mut m.back, &y.x, e, d) {
         return Outcome::Rejected;
     }
+    // y's glossy vertices must measure their offsets on x's axes (the walk kept x's), or the
+    // reverse move would walk another manifold.
+    let same_axes = m.chain.v.iter().zip(&m.back.v);
+    if !same_axes.clone().all(|(a, b)| !a.glossy || a.rs == b.rs) {
+        m.irreversible += 1;
+        return Outcome::Rejected;
+    }
     let back = walk_in(ctx, &mut m.back, plane, x.x[d].p.as_dvec3());
     m.walks.add(&std::mem::take(&mut m.back.tally));
     let near = |i: usize| (m.back.v[i - e].p - x.x[i].p.as_dvec3()).length() <= MATCH * scale;
     let returns = back
         && (e + 1..d).all(near)
-        && retrace_ends_at(ctx, y, (e, d), m.back.v[1].p, &x.x[d], scale, &mut m.light);
+        && retrace_ends_at(ctx, y, (e, d), &m.back, (&x.x[d], scale), &mut m.light);
     if !returns {
         m.irreversible += 1;
         return Outcome::Rejected;
@@ -228,7 +332,9 @@ fn accept(
     y.color = color;
     let ratio = match q(scene, &mut m.chain, x, e, d) {
         Some(qx) if luminance_f64(kept * qx) > 0.0 => {
-            luminance_f64(kept * qy) / luminance_f64(kept * qx)
+            let decided = decisions_probability(y, (e, d), m.glossy)
+                / decisions_probability(x, (e, d), m.glossy);
+            decided * luminance_f64(kept * qy) / luminance_f64(kept * qx)
         }
         _ => 0.0,
     };
@@ -245,9 +351,22 @@ fn accept(
 /// The manifold perturbation of E S* D S+ (D|L) (module comment).
 pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
-    let Some(form) = manifold_form(x) else {
-        return Outcome::NotApplicable;
+    let glossy = ctx.manifold.glossy;
+    let opts = MutatorOptions {
+        manifold_glossy: glossy,
     };
+    if manifold_form(x, opts).is_none() {
+        return Outcome::NotApplicable;
+    }
+    // The chain's end, decided vertex by vertex (random only at glossy vertices).
+    let rng = &mut *ctx.rng;
+    let Some(form) = form_by(x, glossy, |p| rng.uniform_f64() < p) else {
+        return Outcome::Rejected;
+    };
+    ctx.manifold.form = form;
+    if (form.0 + 1..form.1).any(|i| !x.delta[i]) {
+        ctx.manifold.glossy_chains += 1;
+    }
     let Some(ray) = perturbed_ray(ctx, x) else {
         return Outcome::Rejected;
     };
@@ -273,11 +392,12 @@ impl Mutator for ManifoldPerturbation {
     const KIND: Mutation = Mutation::Manifold;
     /// It needs a specular vertex on the light side of a diffuse one: delta BSDFs in the
     /// scene and two bounces.
-    fn applies(scene: &Scene, max_depth: u32) -> bool {
-        scene.features.specular && max_depth >= 2
+    fn applies(scene: &Scene, max_depth: u32, opts: MutatorOptions) -> bool {
+        (scene.features.specular || (opts.manifold_glossy && scene.features.glossy))
+            && max_depth >= 2
     }
-    fn suitable(x: &VeachPath) -> bool {
-        manifold_form(x).is_some()
+    fn suitable(x: &VeachPath, opts: MutatorOptions) -> bool {
+        manifold_form(x, opts).is_some()
     }
     fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         propose(ctx, x, y)

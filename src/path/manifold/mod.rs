@@ -11,7 +11,9 @@
 //! ```
 //!
 //! n the shading normal and (s, t) an orthonormal frame of the triangle's plane, in which
-//! each vertex moves: x = p + a s + b t (`scene::differential`). The constraints define a
+//! each vertex moves: x = p + a s + b t (`scene::differential`). A glossy vertex treated as
+//! specular keeps its half vector's offset instead, c_i = o_i, measured on world reference
+//! axes ([`offset`]); the derivative is the same. The constraints define a
 //! manifold of dimension two (the position of the free end); its tangent space at a chain
 //! comes from the derivative of c, which is block tridiagonal, c_i depending on x_{i-1},
 //! x_i and x_{i+1} only:
@@ -38,6 +40,9 @@ use crate::geometry::SpawnPoint;
 use crate::path::{Counters, Vertex};
 use crate::scene::Scene;
 use glam::{DMat2, DVec2, DVec3, Vec3};
+
+mod offset;
+pub use offset::{half_vector_offset, reference_axes, solid_angle_per_offset};
 
 /// Newton iterations before a walk gives up (Mitsuba's default).
 pub const MAX_ITERATIONS: u32 = 20;
@@ -85,6 +90,14 @@ pub struct ChainVertex {
     /// the walk keeps it on that material.
     pub tri: u32,
     pub material: u32,
+    /// A glossy vertex treated as specular: its constraint keeps the value `offset` (its
+    /// half vector's at the path the walk started from), measured on the reference axes
+    /// `rs`, `rt` (world axes, [`reference_axes`], kept through the walk). A delta vertex
+    /// has offset zero and measures on its triangle's (s, t), whose zero set is the same.
+    pub glossy: bool,
+    pub offset: DVec2,
+    pub rs: DVec3,
+    pub rt: DVec3,
     /// X_i: this vertex's motion per unit motion of the free end (after `tangents`).
     pub x: DMat2,
 }
@@ -179,13 +192,18 @@ impl ChainVertex {
             t,
             tri: u32::MAX,
             material: u32::MAX,
+            glossy: false,
+            offset: DVec2::ZERO,
+            rs: s,
+            rt: t,
             x: DMat2::ZERO,
         }
     }
 
     /// A specular vertex at triangle `tri`, point `p`, of `material` with BSDF `bsdf`,
-    /// reflecting or refracting as its neighbours `prev` and `next` lie; `None` for a
-    /// BSDF that is not a delta (or an index-matched one), a degenerate triangle or a
+    /// reflecting or refracting as its neighbours `prev` and `next` lie, with offset zero;
+    /// `None` for a BSDF that is neither a delta nor a rough conductor or dielectric (the
+    /// ones a walk may treat as specular), an index-matched one, a degenerate triangle or a
     /// vanishing normal.
     pub fn specular(
         scene: &Scene,
@@ -201,11 +219,11 @@ impl ChainVertex {
         let p64 = p.as_dvec3();
         let role = match scene.materials[material as usize].bsdf(glam::Vec2::ZERO, &scene.textures)
         {
-            Bsdf::Conductor { .. } => Role::Reflect,
+            Bsdf::Conductor { .. } | Bsdf::RoughConductor { .. } => Role::Reflect,
             // An index-matched interface bends nothing (its half vector vanishes): not a
             // vertex of any chain.
-            Bsdf::Dielectric { eta: 1.0 } => return None,
-            Bsdf::Dielectric { eta } => {
+            Bsdf::Dielectric { eta: 1.0 } | Bsdf::RoughDielectric { eta: 1.0, .. } => return None,
+            Bsdf::Dielectric { eta } | Bsdf::RoughDielectric { eta, .. } => {
                 if (prev - p64).dot(d.ng) * (next - p64).dot(d.ng) < 0.0 {
                     Role::Refract { eta: eta as f64 }
                 } else {
@@ -227,6 +245,10 @@ impl ChainVertex {
             t: tan.t,
             tri,
             material,
+            glossy: false,
+            offset: DVec2::ZERO,
+            rs: tan.s,
+            rt: tan.t,
             x: DMat2::ZERO,
         })
     }
@@ -241,13 +263,10 @@ impl ChainVertex {
     }
 }
 
-/// c_i of specular vertex `v` between the points `prev` and `next` (module comment).
+/// c_i of specular vertex `v` between the points `prev` and `next` (module comment): the
+/// half vector's value less the vertex's offset.
 pub fn constraint(prev: DVec3, v: &ChainVertex, next: DVec3) -> DVec2 {
-    let wi = (prev - v.p).normalize();
-    let wo = (next - v.p).normalize();
-    let h = (wi + wo * v.eta(wi)).normalize();
-    let (sn, tn) = (v.s - v.n * v.s.dot(v.n), v.t - v.n * v.t.dot(v.n));
-    DVec2::new(h.dot(sn), h.dot(tn))
+    half_vector_offset(prev, v, next) - v.offset
 }
 
 /// (A_i, B_i, C_i): the derivatives of c_i with respect to the local coordinates of
@@ -260,12 +279,16 @@ pub fn blocks(prev: &ChainVertex, v: &ChainVertex, next: &ChainVertex) -> (DMat2
     let hh = wi + wo * eta;
     let lh = hh.length();
     let h = hh / lh;
-    let (sn, tn) = (v.s - v.n * v.s.dot(v.n), v.t - v.n * v.t.dot(v.n));
+    let (sn, tn) = v.projected_frame();
+    // The constraint reads h turned to the normal's side, so its derivative turns with it.
+    let sign = if h.dot(v.n) < 0.0 { -1.0 } else { 1.0 };
+    let h = h * sign;
     // A change dh_raw of the unnormalised half vector, and dn of the normal, move c by:
     let dc = |dh_raw: DVec3, dn: DVec3| {
+        let dh_raw = dh_raw * sign;
         let dh = (dh_raw - h * h.dot(dh_raw)) / lh;
-        let ds = -(dn * v.s.dot(v.n) + v.n * dn.dot(v.s));
-        let dt = -(dn * v.t.dot(v.n) + v.n * dn.dot(v.t));
+        let ds = -(dn * v.rs.dot(v.n) + v.n * dn.dot(v.rs));
+        let dt = -(dn * v.rt.dot(v.n) + v.n * dn.dot(v.rt));
         DVec2::new(dh.dot(sn) + h.dot(ds), dh.dot(tn) + h.dot(dt))
     };
     // d(unit w)/dx for a displacement e of the far point: (e - w (w . e)) / l.
@@ -388,11 +411,17 @@ impl Chain {
             // `eta` and `constraint` read), and the shading normal turned to that side.
             let wi = -d;
             v.role = old.role;
+            if old.glossy {
+                (v.glossy, v.offset, v.rs, v.rt) = (true, old.offset, old.rs, old.rt);
+            }
             let front = wi.dot(v.ng) > 0.0;
+            // The normal the vertex bends about (the shading normal, or at an offset the
+            // microfacet normal that keeps it), turned to the side the ray arrives from.
+            let m = v.micro_normal().ok_or(WalkFailure::ChangedInteraction)?;
             let n_s = if (v.n.dot(v.ng) > 0.0) == front {
-                v.n
+                m
             } else {
-                -v.n
+                -m
             };
             let out = match old.role {
                 Role::Reflect => n_s * (2.0 * wi.dot(n_s)) - wi,
