@@ -502,39 +502,61 @@ alpha = 0.05
 /// of the difference (both estimates' seed spreads).
 fn check_against_bdpt(setup: fn() -> Setup, est: Estimator) {
     let su = setup();
-    let w = su.scene.camera.width as usize;
     let means = |e: Estimator, seeds: u64, base: u64| {
-        let mut v = vec![Vec::new(); su.regions.len()];
-        for k in 0..seeds {
+        let v = region_means(&su, seeds, |k| {
             let mut s = e.settings(su.max_depth, base + 7919 * k);
             if matches!(e, Estimator::Bdpt) {
                 s.spp = BDPT_REFERENCE_SPP;
             }
-            let out = render(&su.scene, &s);
-            assert_eq!(out.counters.nonfinite, 0);
-            let lum = luminance(&out.pixels);
-            for (j, (r, _)) in su.regions.iter().enumerate() {
-                v[j].push(r.mean(&lum, w));
-            }
-        }
+            s
+        });
         v.iter().map(|x| mean_se(x)).collect::<Vec<_>>()
     };
     static REFERENCE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
     let reference = REFERENCE.get_or_init(|| means(Estimator::Bdpt, BDPT_SEEDS, 5000));
     let tested = means(est, SEEDS, 1000);
-    let mut failed = Vec::new();
-    for (((r, _), (mr, ser)), (m, se)) in su.regions.iter().zip(reference).zip(&tested) {
+    let lines = su.regions.iter().zip(reference).zip(&tested);
+    judge(lines.map(|(((r, _), (mr, ser)), (m, se))| {
         let off = (m - mr) / (se * se + ser * ser).sqrt();
-        let bad = off.abs() > 4.0;
         let line = format!(
-            "unbiased | {:<6} {:<6} {:<26} | bdpt {mr:.4} (se {ser:.4}) | ratio {:.4} | se {:.4} | {off:+6.1} se{}",
+            "unbiased | {:<6} {:<6} {:<26} | bdpt {mr:.4} (se {ser:.4}) | ratio {:.4} | se {:.4} | {off:+6.1} se",
             su.name,
             r.name,
             est.name(),
             m / mr,
             se / mr,
-            if bad { " | FAIL" } else { "" }
         );
+        (line, off)
+    }));
+}
+
+/// Each region's mean over `seeds` renders of `su` (render k by `settings(k)`), per
+/// region a value per seed; no render may discard a non-finite sample or, in an MLT mode,
+/// fail to replay.
+fn region_means(su: &Setup, seeds: u64, settings: impl Fn(u64) -> RenderSettings) -> Vec<Vec<f64>> {
+    let w = su.scene.camera.width as usize;
+    let mut v = vec![Vec::new(); su.regions.len()];
+    for k in 0..seeds {
+        let out = render(&su.scene, &settings(k));
+        assert_eq!(out.counters.nonfinite, 0);
+        if let Some(m) = &out.mlt {
+            assert_eq!(m.replay_mismatches, 0);
+        }
+        let lum = luminance(&out.pixels);
+        for (j, (r, _)) in su.regions.iter().enumerate() {
+            v[j].push(r.mean(&lum, w));
+        }
+    }
+    v
+}
+
+/// Print every region's line (with its offset in standard errors, `off`), and fail listing
+/// those more than 4 standard errors off.
+fn judge(lines: impl Iterator<Item = (String, f64)>) {
+    let mut failed = Vec::new();
+    for (line, off) in lines {
+        let bad = off.abs() > 4.0;
+        let line = if bad { format!("{line} | FAIL") } else { line };
         eprintln!("{line}");
         if bad {
             failed.push(line);
@@ -660,41 +682,23 @@ impl Estimator {
 /// error; print a table line per region, fail listing the regions off by more than 4 se.
 fn check(setup: fn() -> Setup, est: Estimator) {
     let su = setup();
-    let w = su.scene.camera.width as usize;
-    let mut ratios = vec![Vec::new(); su.regions.len()];
     let seeds = std::env::var("MLT_UNBIASED_SEEDS")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(SEEDS);
-    for k in 0..seeds {
-        let out = render(&su.scene, &est.settings(su.max_depth, 1000 + 7919 * k));
-        assert_eq!(out.counters.nonfinite, 0);
-        if let Some(m) = &out.mlt {
-            assert_eq!(m.replay_mismatches, 0);
-        }
-        let lum = luminance(&out.pixels);
-        for (j, (r, e)) in su.regions.iter().enumerate() {
-            ratios[j].push(r.mean(&lum, w) / e);
-        }
-    }
-    let mut failed = Vec::new();
-    for ((r, e), v) in su.regions.iter().zip(&ratios) {
-        let (m, se) = mean_se(v);
+    let means = region_means(&su, seeds, |k| est.settings(su.max_depth, 1000 + 7919 * k));
+    judge(su.regions.iter().zip(&means).map(|((r, e), v)| {
+        let ratios: Vec<f64> = v.iter().map(|m| m / e).collect();
+        let (m, se) = mean_se(&ratios);
         let off = (m - 1.0) / se;
-        let bad = off.abs() > 4.0;
         let line = format!(
-            "unbiased | {:<6} {:<6} {:<26} | expected {e:.4} | ratio {m:.4} | se {se:.4} | {off:+6.1} se{}",
+            "unbiased | {:<6} {:<6} {:<26} | expected {e:.4} | ratio {m:.4} | se {se:.4} | {off:+6.1} se",
             su.name,
             r.name,
             est.name(),
-            if bad { " | FAIL" } else { "" }
         );
-        eprintln!("{line}");
-        if bad {
-            failed.push(line);
-        }
-    }
-    assert!(failed.is_empty(), "biased:\n{}", failed.join("\n"));
+        (line, off)
+    }));
 }
 
 macro_rules! cases {

@@ -152,7 +152,7 @@ impl Group {
         let mut pdfs = PathPdfs::default();
         let mut eye = Vec::new();
         let mut pss = super::pss::PssScratch::new(run.primary, run.max_depth);
-        let mut manifold = super::manifold::ManifoldScratch::new(run.opts.manifold_glossy);
+        let mut manifold = super::manifold::ManifoldScratch::new(run.opts);
         let mut bdpt = (run.b_share > 0.0).then(|| Interleaved::new(run.max_depth));
         let mut chains = std::mem::take(&mut self.chains);
         for ch in chains.iter_mut() {

@@ -35,23 +35,37 @@ use std::f32::consts::PI;
 pub(super) fn retrace(
     ctx: &mut MutationContext,
     x: &VeachPath,
-    mut ray: Ray,
+    ray: Ray,
     lobes: impl Iterator<Item = usize>,
     mode: TransportMode,
     out: &mut Vec<Vertex>,
+) -> bool {
+    retrace_with(ctx, ray, lobes, out, |i, v, wi| {
+        let b = v.bsdf.filter(|b| b.is_delta())?;
+        b.delta_lobe(wi, x.reflects(i), mode).map(|s| s.wi)
+    })
+}
+
+/// Follow `ray` through one new vertex per index `i` of `lobes`, each leaving along
+/// `bend(i, vertex, wi)` (wi towards where the ray came from; `None`: the form changes),
+/// then to one more hit, which must be a non-delta surface. The new vertices are pushed
+/// onto `out`; `false` when the form changes or a ray escapes.
+pub(super) fn retrace_with(
+    ctx: &mut MutationContext,
+    mut ray: Ray,
+    lobes: impl Iterator<Item = usize>,
+    out: &mut Vec<Vertex>,
+    mut bend: impl FnMut(usize, &Vertex, Vec3) -> Option<Vec3>,
 ) -> bool {
     for i in lobes {
         let Some(v) = ctx.trace(&ray, false) else {
             return false;
         };
-        let Some(b) = v.bsdf.filter(|b| b.is_delta()) else {
-            return false;
-        };
-        let Some(s) = b.delta_lobe(-ray.d, x.reflects(i), mode) else {
+        let Some(wo) = bend(i, &v, -ray.d) else {
             return false;
         };
         out.push(v);
-        ray = v.spawn_point().spawn(s.wi);
+        ray = v.spawn_point().spawn(wo);
     }
     match ctx.trace(&ray, false) {
         Some(v) if v.bsdf.is_some_and(|b| !b.is_delta()) => {

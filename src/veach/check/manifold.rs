@@ -212,9 +212,10 @@ fn trace_offsets(
     false
 }
 
-/// What the check needs of a glossy vertex, recomputed from the scene: its shading normal,
-/// the frame the offsets are measured on (`scene::differential`'s tangent frame projected
-/// onto the plane normal to n), its geometric normal and the rough dielectric's index.
+/// What the check needs of a glossy vertex, recomputed from the scene: its shading normal
+/// (`scene::differential`), the frame the offsets are measured on (the world axes other
+/// than the one n is closest to, projected onto the plane normal to n), its geometric
+/// normal and the rough dielectric's index.
 struct GlossyFrame {
     n: DVec3,
     s: DVec3,

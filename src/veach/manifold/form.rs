@@ -53,20 +53,21 @@ fn vertex_specular(x: &VeachPath, i: usize, glossy: bool) -> f64 {
     }
 }
 
-/// The form E S* D S+ (D|L) with the chain's end decided by `go_on(P_s)` at each vertex
-/// down from x_{d-1} (a delta always goes on, a diffuse vertex never): (e, d) with x_d the
-/// first non-delta vertex from the eye (a surface), x_{e+1} .. x_{d-1} the chain (one
-/// vertex at least) and x_e neither in it nor an environment direction.
+/// The form E S* D S+ (D|L) with the chain's end decided by `go_on(chain length so far,
+/// P_s)` at each glossy vertex down from x_{d-1} (a delta always goes on, a diffuse vertex
+/// never): (e, d) with x_d the first non-delta vertex from the eye (a surface),
+/// x_{e+1} .. x_{d-1} the chain (one vertex at least) and x_e neither in it nor an
+/// environment direction.
 pub(super) fn form_by(
     x: &VeachPath,
     glossy: bool,
-    mut go_on: impl FnMut(f64) -> bool,
+    mut go_on: impl FnMut(usize, f64) -> bool,
 ) -> Option<(usize, usize)> {
     let d = first_diffuse(x)?;
     let mut i = d.checked_sub(1)?;
     loop {
         let p = vertex_specular(x, i, glossy);
-        if !(p >= 1.0 || (p > 0.0 && go_on(p))) {
+        if !(p >= 1.0 || (p > 0.0 && go_on(d - 1 - i, p))) {
             return (i + 1 < d && x.x[i].kind != VertexKind::Environment).then_some((i, d));
         }
         i -= 1;
@@ -76,20 +77,10 @@ pub(super) fn form_by(
 /// Does `x` have the form for some choice of its glossy vertices (the perturbation's
 /// suitability)? Without `glossy`, the form E S* D S+ (D|L) of delta chains.
 pub fn manifold_form(x: &VeachPath, opts: MutatorOptions) -> Option<(usize, usize)> {
-    // Going on wherever a glossy vertex may, then ending at the first that may end it.
-    let d = first_diffuse(x)?;
-    let glossy = opts.manifold_glossy;
-    let mut i = d.checked_sub(1)?;
-    loop {
-        let p = vertex_specular(x, i, glossy);
-        if p < 1.0 && i + 1 < d && x.x[i].kind != VertexKind::Environment {
-            return Some((i, d));
-        }
-        if p <= 0.0 {
-            return None;
-        }
-        i -= 1;
-    }
+    // Ending the chain at the first glossy vertex that can end it: every vertex before it
+    // is forced (a delta, or x_{d-1}, which cannot end an empty chain), so if this ending
+    // gives no form, none does.
+    form_by(x, opts.manifold_glossy, |len, _| len == 0)
 }
 
 /// The probability of the decisions that made the chain x_{e+1} .. x_{d-1} and ended it

@@ -39,7 +39,7 @@ use super::local::{MutationContext, Replaced};
 use super::mutator::Mutator;
 use super::params::Mutation;
 use super::params::MutatorOptions;
-use super::perturb::{perturbed_ray, retrace};
+use super::perturb::{perturbed_ray, retrace, retrace_with};
 use super::state::{VeachPath, normalized};
 use crate::bsdf::TransportMode;
 use crate::color::luminance_f64;
@@ -59,8 +59,8 @@ const MATCH: f64 = 10.0 * EPSILON;
 /// Per-thread buffers and counts of the manifold perturbation.
 #[derive(Default)]
 pub struct ManifoldScratch {
-    /// Glossy vertices may join a chain (`--manifold-glossy`).
-    pub glossy: bool,
+    /// Whether glossy vertices may join a chain (`--manifold-glossy`).
+    pub opts: MutatorOptions,
     /// The last proposal's chain: x_e and x_d (for `--check`).
     pub form: (usize, usize),
     chain: Chain,
@@ -77,9 +77,9 @@ pub struct ManifoldScratch {
 }
 
 impl ManifoldScratch {
-    pub fn new(glossy: bool) -> Self {
+    pub fn new(opts: MutatorOptions) -> Self {
         Self {
-            glossy,
+            opts,
             ..Default::default()
         }
     }
@@ -192,58 +192,38 @@ fn is_delta(v: &Vertex) -> bool {
     v.bsdf.is_some_and(|b| b.is_delta())
 }
 
-/// [`retrace`] of a chain with glossy vertices: each glossy vertex leaves towards the walked
-/// chain's next vertex, and must be on p's material, keep p's interaction there and lie
-/// within `tol` of the walked vertex (else aiming at the next one would hide a stray).
+/// [`retrace`] of a chain with glossy vertices: each vertex must lie within `tol` of the
+/// walked one (else aiming at the next one would hide a stray); a delta vertex follows its
+/// lobe, a glossy one leaves towards the walked chain's next vertex, on p's material and
+/// with p's interaction there.
 fn retrace_glossy(
     ctx: &mut MutationContext,
     p: &VeachPath,
     (e, d): (usize, usize),
     (walked, tol): (&Chain, f64),
-    mut ray: crate::geometry::Ray,
+    ray: crate::geometry::Ray,
     out: &mut Vec<Vertex>,
 ) -> bool {
-    let material = |v: &Vertex| ctx.scene.attrs[v.tri as usize].material;
-    for i in e + 1..d {
-        let Some(v) = ctx.trace(&ray, false) else {
-            return false;
-        };
-        let Some(b) = v.bsdf else {
-            return false;
-        };
+    let scene = ctx.scene;
+    let material = |v: &Vertex| scene.attrs[v.tri as usize].material;
+    retrace_with(ctx, ray, e + 1..d, out, |i, v, wi| {
+        let b = v.bsdf?;
         if (v.p.as_dvec3() - walked.v[i - e].p).length() > tol {
-            return false;
+            return None;
         }
-        let wi = -ray.d;
-        let wo = if is_delta(&p.x[i]) {
-            if !b.is_delta() {
-                return false;
-            }
-            match b.delta_lobe(wi, p.reflects(i), TransportMode::Importance) {
-                Some(s) => s.wi,
-                None => return false,
-            }
-        } else {
-            let Some(w) = (walked.v[i - e + 1].p - v.p.as_dvec3()).try_normalize() else {
-                return false;
-            };
-            let w = w.as_vec3();
-            let reflects = wi.dot(v.ng) * w.dot(v.ng) > 0.0;
-            if b.is_delta() || material(&v) != material(&p.x[i]) || reflects != p.reflects(i) {
-                return false;
-            }
-            w
-        };
-        out.push(v);
-        ray = v.spawn_point().spawn(wo);
-    }
-    match ctx.trace(&ray, false) {
-        Some(v) if v.bsdf.is_some_and(|b| !b.is_delta()) => {
-            out.push(v);
-            true
+        if is_delta(&p.x[i]) {
+            let lobe = b
+                .is_delta()
+                .then(|| b.delta_lobe(wi, p.reflects(i), TransportMode::Importance));
+            return lobe.flatten().map(|s| s.wi);
         }
-        _ => false,
-    }
+        let w = (walked.v[i - e + 1].p - v.p.as_dvec3())
+            .try_normalize()?
+            .as_vec3();
+        let reflects = wi.dot(v.ng) * w.dot(v.ng) > 0.0;
+        let kept = !b.is_delta() && material(v) == material(&p.x[i]) && reflects == p.reflects(i);
+        kept.then_some(w)
+    })
 }
 
 /// The light side of a proposal whose eye chain `eye` (from the lens down to b') is
@@ -292,8 +272,8 @@ fn light_side(
     }
     // y's glossy vertices must measure their offsets on x's axes (the walk kept x's), or the
     // reverse move would walk another manifold.
-    let same_axes = m.chain.v.iter().zip(&m.back.v);
-    if !same_axes.clone().all(|(a, b)| !a.glossy || a.rs == b.rs) {
+    let mut pairs = m.chain.v.iter().zip(&m.back.v);
+    if !pairs.all(|(a, b)| !a.glossy || a.rs == b.rs) {
         m.irreversible += 1;
         return Outcome::Rejected;
     }
@@ -332,8 +312,9 @@ fn accept(
     y.color = color;
     let ratio = match q(scene, &mut m.chain, x, e, d) {
         Some(qx) if luminance_f64(kept * qx) > 0.0 => {
-            let decided = decisions_probability(y, (e, d), m.glossy)
-                / decisions_probability(x, (e, d), m.glossy);
+            let glossy = m.opts.manifold_glossy;
+            let decided =
+                decisions_probability(y, (e, d), glossy) / decisions_probability(x, (e, d), glossy);
             decided * luminance_f64(kept * qy) / luminance_f64(kept * qx)
         }
         _ => 0.0,
@@ -351,16 +332,13 @@ fn accept(
 /// The manifold perturbation of E S* D S+ (D|L) (module comment).
 pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
-    let glossy = ctx.manifold.glossy;
-    let opts = MutatorOptions {
-        manifold_glossy: glossy,
-    };
+    let opts = ctx.manifold.opts;
     if manifold_form(x, opts).is_none() {
         return Outcome::NotApplicable;
     }
     // The chain's end, decided vertex by vertex (random only at glossy vertices).
     let rng = &mut *ctx.rng;
-    let Some(form) = form_by(x, glossy, |p| rng.uniform_f64() < p) else {
+    let Some(form) = form_by(x, opts.manifold_glossy, |_, p| rng.uniform_f64() < p) else {
         return Outcome::Rejected;
     };
     ctx.manifold.form = form;
