@@ -112,28 +112,31 @@ fn materials(scene: &Scene) -> String {
 /// scene's depth (the others are switched off at the start of a veach or fused render;
 /// fused adds the primary-sample step `pss`, which applies everywhere).
 fn mutations(scene: &Scene) -> String {
+    let defaults = crate::veach::VeachSettings::default().options();
+    let applies = |m: &Mutation, o: MutatorOptions| m.applies(scene, scene.defaults.max_depth, o);
     let (on, off): (Vec<_>, Vec<_>) = Mutation::VEACH
         .iter()
         .chain(&[Mutation::Manifold])
-        .partition(|&&m| m.applies(scene, scene.defaults.max_depth, MutatorOptions::default()));
+        .partition(|&&m| applies(&m, defaults));
     let names = |v: &[&Mutation]| v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ");
-    let glossy = MutatorOptions {
-        manifold_glossy: true,
+    let toggled = MutatorOptions {
+        manifold_glossy: !defaults.manifold_glossy,
     };
-    let with_glossy = off.contains(&&Mutation::Manifold)
-        && Mutation::Manifold.applies(scene, scene.defaults.max_depth, glossy);
+    // Where only the glossy vertices make the manifold perturbation apply, say which flag.
+    let glossy_only =
+        applies(&Mutation::Manifold, defaults) != applies(&Mutation::Manifold, toggled);
+    let note = match (glossy_only, defaults.manifold_glossy) {
+        (false, _) => "",
+        (true, true) => "; manifold through glossy vertices only (--manifold-glossy off: never)",
+        (true, false) => "; manifold applies with --manifold-glossy on",
+    };
     format!(
-        "mutations    veach: {}{}{}",
+        "mutations    veach: {}{}{note}",
         names(&on),
         if off.is_empty() {
             String::new()
         } else {
             format!(" (never apply here: {})", names(&off))
         },
-        if with_glossy {
-            "; manifold applies with --manifold-glossy on"
-        } else {
-            ""
-        }
     )
 }

@@ -382,7 +382,9 @@ fn constraint_derivatives_match_finite_differences() {
 /// the inverse of the offset's own Jacobian by central differences: o as a function of the
 /// outgoing direction, moved on the sphere about w_o, the incoming direction fixed. On the
 /// glossy scene's curved rough conductors and its rough dielectric, reflecting and
-/// refracting from both sides, with world reference axes (`reference_axes`).
+/// refracting from both sides, with world reference axes (`reference_axes`). And
+/// `ChainVertex::bend` (the eye side's retrace) turns either direction of the pair into the
+/// other at the kept offset. (Break: the refraction's eta taken for w_o's side fails.)
 #[test]
 fn offset_jacobian_matches_finite_differences() {
     let scene = load("glossy.toml");
@@ -396,7 +398,7 @@ fn offset_jacobian_matches_finite_differences() {
         })
         .collect();
     let mut unit = || in_cube(&mut rng);
-    let mut checked = [0; 2];
+    let (mut checked, mut bent) = ([0; 2], [0; 2]);
     for k in 0..400 {
         let tri = rough[(k * 7919) % rough.len()];
         let d = scene.differential_at(tri, DVec2::new(0.25, 0.35)).unwrap();
@@ -416,6 +418,29 @@ fn offset_jacobian_matches_finite_differences() {
         };
         v.p = d.p;
         v.keep_offset(prev_p, d.p + wo0 * s);
+        // The bend that keeps the offset gives each direction back from the other (the
+        // light side's retrace from w_i, the eye side's from w_o).
+        // (A random pair across a dielectric is a refraction only where w_i and w_o lie on
+        // opposite sides of their half vector; elsewhere the BSDF is zero and the bend
+        // gives the physical direction.)
+        let wi = (prev_p - d.p).normalize();
+        let physical = match v.role {
+            Role::Refract { eta } => {
+                let eta = if wi.dot(v.ng) > 0.0 { eta } else { 1.0 / eta };
+                let h = wi + wo0 * eta;
+                wi.dot(h) * wo0.dot(h) < 0.0
+            }
+            _ => true,
+        };
+        for (from, to) in [(wi, wo0), (wo0, wi)] {
+            let back = v.bend(from).filter(|_| physical).unwrap_or(to);
+            assert!(
+                (back - to).length() < 1e-9,
+                "bend {back} against {to} ({:?})",
+                v.role
+            );
+        }
+        bent[usize::from(matches!(v.role, Role::Refract { .. }))] += usize::from(physical);
         let (e1, e2) = wo0.any_orthonormal_pair();
         // At the centre, (a, b) -> normalize(w_o + a e1 + b e2) has d omega = da db.
         let o = |a: f64, b: f64| {
@@ -441,8 +466,8 @@ fn offset_jacobian_matches_finite_differences() {
         checked[usize::from(matches!(v.role, Role::Refract { .. }))] += 1;
     }
     assert!(
-        checked[0] > 100 && checked[1] > 20,
-        "reflections and refractions: {checked:?}"
+        checked[0] > 100 && checked[1] > 20 && bent[0] > 100 && bent[1] > 20,
+        "reflections and refractions: {checked:?}, bent both ways: {bent:?}"
     );
 }
 

@@ -479,15 +479,7 @@ fn mirrors() -> Setup {
 /// estimator the closed-form cases hold unbiased), see [`check_against_bdpt`].
 fn rough_mirrors() -> Setup {
     let ceiling = "material = \"chrome\"\ntransform = { scale = 3.0, rotate = [1, 0, 0, 90]";
-    let text = MIRRORS.replace(ceiling, &ceiling.replace("chrome", "rough"))
-        + r#"
-[materials.rough]
-type = "roughconductor"
-metal = "none"
-reflectance = [0.8, 0.8, 0.8]
-distribution = "ggx"
-alpha = 0.05
-"#;
+    let text = MIRRORS.replace(ceiling, &ceiling.replace("chrome", "rough")) + ROUGH;
     assert!(text.contains("material = \"rough\""), "ceiling replaced");
     let regions = [
         region("centre", 14, 14),
@@ -497,8 +489,56 @@ alpha = 0.05
     setup("rough", &text, 3, &regions, &|_, _| 1.0)
 }
 
+/// A rough conductor named `rough` (GGX, alpha 0.05, reflectance 0.8) for the `mirrors`
+/// variants.
+const ROUGH: &str = r#"
+[materials.rough]
+type = "roughconductor"
+metal = "none"
+reflectance = [0.8, 0.8, 0.8]
+distribution = "ggx"
+alpha = 0.05
+"#;
+
+/// `mirrors` with the wall mirror the checked pixels see made rough: they carry E G D S L,
+/// whose glossy vertex sits on the eye side of the diffuse one (the manifold perturbation
+/// retraces it at its offset and walks the ceiling's specular chain). BDPT's expectation.
+fn rough_wall() -> Setup {
+    let wall = "material = \"chrome\"\ntransform = { scale = [1.0, 0.45, 1.0]";
+    let text = MIRRORS.replace(wall, &wall.replace("chrome", "rough")) + ROUGH;
+    assert!(text.contains("material = \"rough\""), "wall replaced");
+    let regions = [
+        region("centre", 14, 14),
+        region("low", 14, 17),
+        region("left", 3, 17),
+    ];
+    setup("wall", &text, 3, &regions, &|_, _| 1.0)
+}
+
+/// [`rough_wall`] with the lamp turned down onto the floor (and so away from the ceiling):
+/// the checked pixels carry E G D L, whose light chain is empty (the perturbation connects
+/// the new diffuse vertex to the lamp).
+fn rough_wall_lit() -> Setup {
+    let lamp = "rotate = [1, 0, 0, -90], translate = [-2.0, 1.0, 0.0]";
+    let wall = "material = \"chrome\"\ntransform = { scale = [1.0, 0.45, 1.0]";
+    let text = MIRRORS
+        .replace(wall, &wall.replace("chrome", "rough"))
+        .replace(lamp, &lamp.replace("-90", "90"))
+        + ROUGH;
+    assert!(
+        text.contains("rotate = [1, 0, 0, 90], translate = [-2.0"),
+        "lamp turned"
+    );
+    let regions = [
+        region("centre", 14, 14),
+        region("low", 14, 17),
+        region("left", 3, 17),
+    ];
+    setup("walllit", &text, 3, &regions, &|_, _| 1.0)
+}
+
 /// [`check`] with the expectation from [`BDPT_SEEDS`] BDPT renders of [`BDPT_REFERENCE_SPP`]
-/// each (computed once per test process, for the one setup that uses it): a region fails when the two estimates' difference is more than 4 standard errors
+/// each (computed once per test process and setup): a region fails when the two estimates' difference is more than 4 standard errors
 /// of the difference (both estimates' seed spreads).
 fn check_against_bdpt(setup: fn() -> Setup, est: Estimator) {
     let su = setup();
@@ -512,8 +552,21 @@ fn check_against_bdpt(setup: fn() -> Setup, est: Estimator) {
         });
         v.iter().map(|x| mean_se(x)).collect::<Vec<_>>()
     };
-    static REFERENCE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
-    let reference = REFERENCE.get_or_init(|| means(Estimator::Bdpt, BDPT_SEEDS, 5000));
+    // One expectation per setup, computed by the first test that needs it.
+    type Cell = std::sync::Arc<std::sync::OnceLock<Vec<(f64, f64)>>>;
+    static REFERENCES: std::sync::Mutex<Vec<(&'static str, Cell)>> =
+        std::sync::Mutex::new(Vec::new());
+    let cell = {
+        let mut all = REFERENCES.lock().expect("no test panicked holding it");
+        match all.iter().find(|(name, _)| *name == su.name) {
+            Some((_, c)) => c.clone(),
+            None => {
+                all.push((su.name, Cell::default()));
+                all.last().expect("pushed").1.clone()
+            }
+        }
+    };
+    let reference = cell.get_or_init(|| means(Estimator::Bdpt, BDPT_SEEDS, 5000));
     let tested = means(est, SEEDS, 1000);
     let lines = su.regions.iter().zip(reference).zip(&tested);
     judge(lines.map(|(((r, _), (mr, ser)), (m, se))| {
@@ -765,6 +818,30 @@ mod rough_mirrors {
     }
 }
 
+// Glossy vertices on the eye side: the wall seen through is rough (E G D S L), and with the
+// lamp on the floor (E G D L, an empty light chain).
+mod rough_wall {
+    use super::*;
+    #[test]
+    fn veach_bidir_manifold_glossy() {
+        check_against_bdpt(
+            super::rough_wall,
+            Estimator::VeachGlossy(Some("bidir=1,manifold=1")),
+        );
+    }
+    #[test]
+    fn veach_default_glossy() {
+        check_against_bdpt(super::rough_wall, Estimator::VeachGlossy(None));
+    }
+    #[test]
+    fn lit_veach_bidir_manifold_glossy() {
+        check_against_bdpt(
+            super::rough_wall_lit,
+            Estimator::VeachGlossy(Some("bidir=1,manifold=1")),
+        );
+    }
+}
+
 /// `--check` on `rough_mirrors` with `--manifold-glossy on`: every manifold proposal's
 /// acceptance recomputed apart, the offsets' Jacobian by differences of the check's own
 /// bend and G_gen by turned rays that keep the offsets (`src/veach/check/manifold.rs`): no
@@ -795,6 +872,33 @@ fn check_covers_the_glossy_manifold_perturbation() {
         "{:?}",
         v.manifold
     );
+}
+
+/// `--check` on the rough-wall scenes: the glossy vertex on the eye side retraced at its
+/// offset, its Jacobian by differences of the check's own bend, the connection of an empty
+/// light chain by its G, and the decisions' probabilities (the wall's and the floor's): no
+/// mismatch, and a quarter of the proposals at least hold the glossy eye vertex (the others
+/// are the pixels that see the floor directly), in the lit scene as connections.
+#[test]
+fn check_covers_glossy_eye_chains() {
+    for (su, connections) in [(rough_wall(), false), (rough_wall_lit(), true)] {
+        let est = Estimator::VeachGlossy(Some("bidir=0.5,manifold=0.5"));
+        let mut s = est.settings(su.max_depth, 1);
+        (s.veach.check, s.spp, s.metropolis.chains) = (true, 64, 1024);
+        let out = render(&su.scene, &s);
+        let v = out.veach.as_ref().expect("veach stats");
+        let c = v.check.expect("check ran");
+        let m = c.of(mlt::veach::params::Mutation::Manifold);
+        eprintln!(
+            "{}: {} checked, {:?}, max relative error {:.1e}",
+            su.name, m.checked, v.manifold, m.max_relative_error
+        );
+        assert_eq!((c.mismatches, c.zero_reverse), (0, 0), "{c:?}");
+        assert!(m.checked > 5_000, "{m:?}");
+        let (glossy, connected) = (v.manifold.glossy_chains, v.manifold.connections);
+        assert!(glossy * 4 > m.checked, "{:?}", v.manifold);
+        assert_eq!(connected * 4 > m.checked, connections, "{:?}", v.manifold);
+    }
 }
 
 all_cases!(floor {});

@@ -672,9 +672,10 @@ fn multi_chain_perturbation_keeps_its_form() {
 }
 
 /// `mlt info` says which mutations can apply: all five and the manifold perturbation with
-/// delta BSDFs, neither multi-chain nor manifold without (the glossy scene's microfacets
-/// are not delta; the manifold perturbation applies there with `--manifold-glossy on`), none
-/// of the perturbations at depth 0; and it lists the features and the BVH build time.
+/// delta BSDFs, no multi-chain without (the glossy scene's microfacets are not delta; the
+/// manifold perturbation applies there through them, which it says, unless
+/// `--manifold-glossy off`), none of the perturbations at depth 0; and it lists the
+/// features and the BVH build time.
 #[test]
 fn info_lists_the_mutations_that_apply() {
     let with = mlt::info::summary(&load("glass-mirror.toml"));
@@ -689,7 +690,7 @@ fn info_lists_the_mutations_that_apply() {
     let glossy = mlt::info::summary(&load("glossy.toml"));
     assert!(
         glossy.contains(
-            "(never apply here: multichain, manifold); manifold applies with --manifold-glossy on"
+            "lenssubpath, manifold (never apply here: multichain); manifold through glossy vertices only (--manifold-glossy off: never)"
         ),
         "{glossy}"
     );

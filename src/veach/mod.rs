@@ -75,7 +75,7 @@ impl Default for VeachSettings {
             mutations: MutationMix::default(),
             mutation_select: MutationSelect::default(),
             lens_points: LensPoints::default(),
-            manifold_glossy: false,
+            manifold_glossy: true,
             primary: pss::PssStep::default(),
             fused_mix: 0.2,
             normaliser: normaliser::Normaliser::Bdpt,

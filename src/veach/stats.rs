@@ -142,6 +142,10 @@ pub struct ManifoldStats {
     /// (`--manifold-glossy on`).
     #[serde(default)]
     pub glossy_chains: u64,
+    /// Proposals whose light chain was empty: a glossy eye chain's new x_d connected to
+    /// x_e.
+    #[serde(default)]
+    pub connections: u64,
 }
 
 impl ManifoldStats {
@@ -151,6 +155,7 @@ impl ManifoldStats {
         self.unmatched += m.unmatched;
         self.irreversible += m.irreversible;
         self.glossy_chains += m.glossy_chains;
+        self.connections += m.connections;
     }
 
     pub fn merge(&mut self, o: &ManifoldStats) {
@@ -158,6 +163,7 @@ impl ManifoldStats {
         self.unmatched += o.unmatched;
         self.irreversible += o.irreversible;
         self.glossy_chains += o.glossy_chains;
+        self.connections += o.connections;
     }
 }
 

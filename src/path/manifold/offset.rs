@@ -39,6 +39,27 @@ impl ChainVertex {
         let z2 = 1.0 - tangential.length_squared();
         (z2 > 0.0).then(|| tangential + self.n * z2.sqrt())
     }
+
+    /// The direction leaving this glossy vertex whose (generalised) half vector with the
+    /// direction `wi` towards where the light arrives from keeps the vertex's offset: `wi`
+    /// reflected about the microfacet normal m of [`Self::micro_normal`], or refracted
+    /// through it (w_o = -w_i / eta + m (cos_i / eta - cos_t), so that w_i + eta w_o is
+    /// parallel to m). `None` where no unit normal has the offset, and at total internal
+    /// reflection. The half vector is the same from either end of the edge pair, so this
+    /// serves a retrace from the eye as well as from the light.
+    pub fn bend(&self, wi: DVec3) -> Option<DVec3> {
+        let mut m = self.micro_normal()?;
+        if !matches!(self.role, super::Role::Refract { .. }) {
+            return Some(m * (2.0 * wi.dot(m)) - wi);
+        }
+        if wi.dot(m) < 0.0 {
+            m = -m;
+        }
+        let eta = self.eta(wi);
+        let cos_i = wi.dot(m);
+        let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+        (sin2_t < 1.0).then(|| -wi / eta + m * (cos_i / eta - (1.0 - sin2_t).sqrt()))
+    }
 }
 
 /// The reference axes of a glossy vertex's offset: the two world axes other than the one

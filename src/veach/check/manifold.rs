@@ -39,11 +39,19 @@
 //! to), the bend that keeps them ([`GlossyFrame::bend`], this module's own arithmetic from
 //! the definition, not the walk's) and |d omega_o / d o_i| (central differences of the bend)
 //! are recomputed, and the turned rays of G_gen bend at glossy vertices by the same offsets.
+//! A glossy vertex of the eye chain (x_{d+1} .. x_{n-2}) puts in the same coefficient for
+//! the vertex below it, light arriving from the lens's side, in place of the G on that edge
+//! (as a delta's lobe coefficient does); an empty light chain (x_d connected to x_e) has G
+//! for G_gen; and f / T carries the probability of the proposal's decisions (P_s at every
+//! glossy vertex of either chain, 1 - P_s at x_d and x_e). f / T reads each path's own
+//! offsets, so it cannot see a proposal that bent about another half vector: the proposal
+//! must also have kept every glossy vertex's offset on the same reference axes, x's and
+//! y's measured apart ([`offsets_kept`], else a mismatch).
 
 use super::direct::{eye_density, f_range};
 use super::lobe::{dir64, is_delta, lobe};
 use crate::bsdf::{Bsdf, TransportMode};
-use crate::path::contribution::{path_pdfs, vertex_factor};
+use crate::path::contribution::{geometry_ng, path_pdfs, vertex_factor};
 use crate::path::{Vertex, VertexKind};
 use crate::scene::Scene;
 use crate::veach::local::MutationContext;
@@ -72,8 +80,10 @@ pub(super) fn manifold_f_over_t(
     let x = &p.x;
     let n = x.len();
     let scene = ctx.scene;
+    // Every glossy vertex of either chain keeps its offset (the light chain's as walked
+    // from x_e, the eye chain's from the lens: the half vector is the same either way).
     let mut offsets = [DVec2::ZERO; crate::veach::params::MAX_LENGTH];
-    for i in e + 1..d {
+    for i in (e + 1..d).chain(d + 1..n - 1) {
         if !is_delta(&x[i]) {
             let o = glossy_frame(scene, &x[i])
                 .and_then(|fr| fr.offset(dir64(&x[i], &x[i - 1]), dir64(&x[i], &x[i + 1])));
@@ -83,13 +93,19 @@ pub(super) fn manifold_f_over_t(
             offsets[i] = o;
         }
     }
-    let g = STEPS.map(|h| g_generalized(ctx, p, (e, d), h, &offsets));
-    let best = g
-        .windows(2)
-        .filter_map(|w| Some((w[1]?, (w[0]? - w[1]?).abs() / w[1]?)))
-        .min_by(|a, b| a.1.total_cmp(&b.1));
-    let Some((g, fd_error)) = best else {
-        return (DVec3::NAN, 0.0);
+    let (g, fd_error) = if e + 1 == d {
+        // An empty light chain: x_d is connected to x_e.
+        (geometry_ng(&x[e], &x[d]) as f64, 0.0)
+    } else {
+        let g = STEPS.map(|h| g_generalized(ctx, p, (e, d), h, &offsets));
+        let best = g
+            .windows(2)
+            .filter_map(|w| Some((w[1]?, (w[0]? - w[1]?).abs() / w[1]?)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some(best) = best else {
+            return (DVec3::NAN, 0.0);
+        };
+        best
     };
     path_pdfs(ctx.scene, x, ctx.pdfs);
     let mut f = f_range(ctx, x, 0, e, n as isize - 2) * g;
@@ -98,15 +114,101 @@ pub(super) fn manifold_f_over_t(
             f *= lobe(x, i, true).coeff;
             continue;
         }
-        let wo = dir64(&x[i], &x[i + 1]);
-        let cos = x[i].ng.as_dvec3().dot(wo).abs();
-        let Some(jac) = solid_angle_per_offset(scene, p, i, offsets[i]) else {
+        let Some(c) = glossy_coefficient(ctx, p, i, i - 1, offsets[i]) else {
             return (DVec3::NAN, 0.0);
         };
-        f *= vertex_factor(scene, x, i, ctx.margin()).to_dvec3() * cos * jac;
+        f *= c;
     }
-    f *= f_range(ctx, x, d, n - 1, d as isize - 1);
-    (f / eye_density(ctx, n, n - 2), fd_error)
+    let Some(eye) = eye_chain_f(ctx, p, d, &offsets) else {
+        return (DVec3::NAN, 0.0);
+    };
+    let decided = decisions(ctx, p, (e, d));
+    (f * eye * decided / eye_density(ctx, n, n - 2), fd_error)
+}
+
+/// f's factors from x_d up to the lens in the measure of the area at x_{n-2} and the eye
+/// chain's offsets: [`f_range`]'s in radiance transport, except that a glossy vertex of the
+/// eye chain puts in [`glossy_coefficient`] in place of the G towards the vertex it
+/// generated (as a delta vertex puts in its lobe coefficient).
+fn eye_chain_f(ctx: &MutationContext, p: &VeachPath, d: usize, offsets: &[DVec2]) -> Option<DVec3> {
+    let x = &p.x;
+    let n = x.len();
+    let mut f = DVec3::ONE;
+    for i in d..n {
+        f *= if is_delta(&x[i]) {
+            lobe(x, i, false).coeff
+        } else if i > d && i < n - 1 {
+            glossy_coefficient(ctx, p, i, i + 1, offsets[i])?
+        } else {
+            vertex_factor(ctx.scene, x, i, ctx.margin()).to_dvec3()
+        };
+        // Every vertex of the eye chain generated the one below it.
+        if i == n - 2 {
+            f *= geometry_ng(&x[i], &x[i + 1]) as f64;
+        }
+    }
+    Some(f)
+}
+
+/// f_i |cos_o| |d omega_o / d o_i| at glossy vertex `i` for light arriving from vertex
+/// `from` (its other neighbour generated by the bend).
+fn glossy_coefficient(
+    ctx: &MutationContext,
+    p: &VeachPath,
+    i: usize,
+    from: usize,
+    o: DVec2,
+) -> Option<DVec3> {
+    let x = &p.x;
+    let to = 2 * i - from;
+    let wo = dir64(&x[i], &x[to]);
+    let cos = x[i].ng.as_dvec3().dot(wo).abs();
+    let jac = solid_angle_per_offset(ctx.scene, p, i, from, o)?;
+    Some(vertex_factor(ctx.scene, x, i, ctx.margin()).to_dvec3() * cos * jac)
+}
+
+/// The probability of the proposal's decisions on p: each glossy vertex of the two chains
+/// treated as specular with P_s, x_d and x_e not (`--manifold-glossy`; one without it).
+fn decisions(ctx: &MutationContext, p: &VeachPath, (e, d): (usize, usize)) -> f64 {
+    if !ctx.manifold.opts.manifold_glossy {
+        return 1.0;
+    }
+    let x = &p.x;
+    let ps = |i: usize| match x[i].bsdf {
+        Some(b) if i > 0 => crate::veach::manifold::specular_probability(&b.bsdf),
+        _ => 0.0,
+    };
+    let chains = (e + 1..d).chain(d + 1..x.len() - 1);
+    chains.fold((1.0 - ps(e)) * (1.0 - ps(d)), |q, i| q * ps(i))
+}
+
+/// How far apart the offsets of x and y may be (components of unit vectors) when the
+/// proposal kept them: what f32 vertex positions leave, with room.
+const OFFSET_MATCH: f64 = 1e-4;
+
+/// Did the proposal from x to y (chains `(e, d)`) keep every glossy vertex's offset on the
+/// same reference axes? Each path's offsets measured apart from its own vertices, so a
+/// retrace or walk that bent about another half vector (which f / T alone cannot see: it
+/// reads each path's own offsets) fails here.
+pub(super) fn offsets_kept(
+    ctx: &MutationContext,
+    x: &VeachPath,
+    y: &VeachPath,
+    (e, d): (usize, usize),
+) -> bool {
+    let n = x.len();
+    let measured = |p: &VeachPath, i: usize| {
+        let fr = glossy_frame(ctx.scene, &p.x[i])?;
+        let o = fr.offset(dir64(&p.x[i], &p.x[i - 1]), dir64(&p.x[i], &p.x[i + 1]))?;
+        Some((fr.closest, o))
+    };
+    let mut glossy = (e + 1..d)
+        .chain(d + 1..n - 1)
+        .filter(|&i| !is_delta(&x.x[i]));
+    glossy.all(|i| match (measured(x, i), measured(y, i)) {
+        (Some((kx, ox)), Some((ky, oy))) => kx == ky && (ox - oy).length() <= OFFSET_MATCH,
+        _ => false,
+    })
 }
 
 /// |cos theta_e| d omega_e / dA(x_d) by differences of step `h` (module comment), central
@@ -217,6 +319,8 @@ fn trace_offsets(
 /// than the one n is closest to, projected onto the plane normal to n), its geometric
 /// normal and the rough dielectric's index.
 struct GlossyFrame {
+    /// The world axis n is closest to (the other two are the reference axes).
+    closest: usize,
     n: DVec3,
     s: DVec3,
     t: DVec3,
@@ -238,6 +342,7 @@ fn glossy_frame(scene: &Scene, v: &Vertex) -> Option<GlossyFrame> {
         _ => return None,
     };
     Some(GlossyFrame {
+        closest: k,
         n,
         s: rs - n * rs.dot(n),
         t: rt - n * rt.dot(n),
@@ -301,12 +406,19 @@ impl GlossyFrame {
     }
 }
 
-/// |d omega_o / d o| at path vertex `i` with the incoming direction fixed: central
-/// differences of [`GlossyFrame::bend`], the area the two columns span on the sphere.
-fn solid_angle_per_offset(scene: &Scene, p: &VeachPath, i: usize, o: DVec2) -> Option<f64> {
+/// |d omega_o / d o| at path vertex `i` with the direction towards vertex `from` fixed:
+/// central differences of [`GlossyFrame::bend`], the area the two columns span on the
+/// sphere.
+fn solid_angle_per_offset(
+    scene: &Scene,
+    p: &VeachPath,
+    i: usize,
+    from: usize,
+    o: DVec2,
+) -> Option<f64> {
     let x = &p.x;
     let fr = glossy_frame(scene, &x[i])?;
-    let wi = dir64(&x[i], &x[i - 1]);
+    let wi = dir64(&x[i], &x[from]);
     let reflect = p.reflects(i);
     let h = OFFSET_STEP;
     let column = |e: DVec2| -> Option<DVec3> {

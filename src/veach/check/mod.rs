@@ -52,7 +52,7 @@ mod manifold;
 
 use direct::*;
 use lobe::*;
-use manifold::manifold_f_over_t;
+use manifold::{manifold_f_over_t, offsets_kept};
 
 use super::local::MutationContext;
 use super::params::Mutation;
@@ -97,7 +97,9 @@ pub fn verify(
     // A primary-sample step that kept the last one's u and F(u) must have them of x.
     let held_ok =
         !(m == Mutation::PrimarySample && ctx.pss.reused_last) || super::pss::held_remakes(ctx, x);
-    if !kept_ok || !held_ok {
+    // The manifold perturbation must also have kept its glossy vertices' offsets.
+    let offsets_ok = m != Mutation::Manifold || offsets_kept(ctx, x, y, ctx.manifold.form);
+    if !kept_ok || !held_ok || !offsets_ok {
         c.record(m, false, f64::INFINITY, 0.0);
         return;
     }

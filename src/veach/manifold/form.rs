@@ -1,12 +1,12 @@
-//! Which vertices the manifold perturbation's light chain holds: every delta vertex down
-//! from b, and with `--manifold-glossy on` each glossy one with probability P_s(alpha) from
-//! its roughness, else it ends the chain (`papers/manifold.md`); the decisions' probability,
-//! and the suitability (some decisions give the form).
+//! Which vertices the manifold perturbation's chains hold: every delta vertex, and with
+//! `--manifold-glossy on` each glossy one with probability P_s(alpha) from its roughness,
+//! else it ends its chain (`papers/manifold.md`): from the lens down to x_d (the eye
+//! chain), and from x_d down to x_e (the light chain); the decisions' probability, and the
+//! suitability (some decisions give the form).
 
 use crate::bsdf::{Bsdf, Distribution};
 use crate::path::VertexKind;
 use crate::veach::params::MutatorOptions;
-use crate::veach::perturb::first_diffuse;
 use crate::veach::state::VeachPath;
 
 /// The share of a glossy lobe's half vectors [`specular_probability`] counts as its
@@ -53,22 +53,51 @@ fn vertex_specular(x: &VeachPath, i: usize, glossy: bool) -> f64 {
     }
 }
 
-/// The form E S* D S+ (D|L) with the chain's end decided by `go_on(chain length so far,
-/// P_s)` at each glossy vertex down from x_{d-1} (a delta always goes on, a diffuse vertex
-/// never): (e, d) with x_d the first non-delta vertex from the eye (a surface),
-/// x_{e+1} .. x_{d-1} the chain (one vertex at least) and x_e neither in it nor an
-/// environment direction.
+/// Which end of the path a decision is made on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Side {
+    /// Between the lens and x_d: `index` counts the glossy vertices decided so far.
+    Eye,
+    /// Between x_d and x_e: `index` is one when ending the chain here would give a form,
+    /// zero when it would not (an empty light chain after an eye chain of deltas only).
+    Light,
+}
+
+/// The form E (S|G)* D (S|G)* (D|L) with every glossy vertex's part decided by
+/// `go_on(side, index, P_s)` (a delta always goes on, a diffuse vertex never): from the
+/// lens down, x_d is the first vertex decided non-specular (a surface); below it, x_e the
+/// first one decided non-specular again (not an environment direction). The eye chain
+/// x_{d+1} .. x_{n-2} and the light chain x_{e+1} .. x_{d-1} may each be empty, but not
+/// both, and an empty light chain needs a glossy vertex in the eye chain (else the path
+/// is the lens perturbation's). `(e, d)`.
 pub(super) fn form_by(
     x: &VeachPath,
     glossy: bool,
-    mut go_on: impl FnMut(usize, f64) -> bool,
+    mut go_on: impl FnMut(Side, usize, f64) -> bool,
 ) -> Option<(usize, usize)> {
-    let d = first_diffuse(x)?;
-    let mut i = d.checked_sub(1)?;
+    let n = x.len();
+    let mut d = n.checked_sub(2)?;
+    let mut eye_glossy = 0;
+    loop {
+        let p = vertex_specular(x, d, glossy);
+        if p >= 1.0 {
+            d -= 1;
+        } else if p > 0.0 && go_on(Side::Eye, eye_glossy, p) {
+            eye_glossy += 1;
+            d -= 1;
+        } else {
+            break;
+        }
+    }
+    if d == 0 || x.x[d].kind != VertexKind::Surface {
+        return None;
+    }
+    let mut i = d - 1;
     loop {
         let p = vertex_specular(x, i, glossy);
-        if !(p >= 1.0 || (p > 0.0 && go_on(d - 1 - i, p))) {
-            return (i + 1 < d && x.x[i].kind != VertexKind::Environment).then_some((i, d));
+        let can_end = i + 1 < d || eye_glossy > 0;
+        if !(p >= 1.0 || (p > 0.0 && go_on(Side::Light, can_end as usize, p))) {
+            return (can_end && x.x[i].kind != VertexKind::Environment).then_some((i, d));
         }
         i -= 1;
     }
@@ -77,15 +106,32 @@ pub(super) fn form_by(
 /// Does `x` have the form for some choice of its glossy vertices (the perturbation's
 /// suitability)? Without `glossy`, the form E S* D S+ (D|L) of delta chains.
 pub fn manifold_form(x: &VeachPath, opts: MutatorOptions) -> Option<(usize, usize)> {
-    // Ending the chain at the first glossy vertex that can end it: every vertex before it
-    // is forced (a delta, or x_{d-1}, which cannot end an empty chain), so if this ending
-    // gives no form, none does.
-    form_by(x, opts.manifold_glossy, |len, _| len == 0)
+    // Each ending of the eye chain in turn (at its k-th glossy vertex from the lens, or at
+    // the first diffuse one), each with the light chain ended at the first vertex that can
+    // end it: every light vertex before that one is forced (a delta, or x_{d-1} where an
+    // empty chain cannot end), so if that ending gives no form, none does.
+    for k in 0..x.len() {
+        let mut asked = false;
+        let form = form_by(x, opts.manifold_glossy, |side, index, _| match side {
+            Side::Eye => {
+                asked |= index == k;
+                index < k
+            }
+            Side::Light => index == 0,
+        });
+        if form.is_some() || !asked {
+            return form;
+        }
+    }
+    None
 }
 
-/// The probability of the decisions that made the chain x_{e+1} .. x_{d-1} and ended it
-/// at x_e.
+/// The probability of the decisions that made the eye chain x_{d+1} .. x_{n-2}, ended it
+/// at x_d, made the light chain x_{e+1} .. x_{d-1} and ended it at x_e.
 pub(super) fn decisions_probability(x: &VeachPath, (e, d): (usize, usize), glossy: bool) -> f64 {
-    let end = 1.0 - vertex_specular(x, e, glossy);
-    (e + 1..d).fold(end, |p, i| p * vertex_specular(x, i, glossy))
+    let p = |i: usize| vertex_specular(x, i, glossy);
+    let ends = (1.0 - p(e)) * (1.0 - p(d));
+    (e + 1..d)
+        .chain(d + 1..x.len() - 1)
+        .fold(ends, |q, i| q * p(i))
 }

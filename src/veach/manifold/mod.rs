@@ -20,20 +20,26 @@
 //! mean of their geometric normals (Mitsuba's choice, the same for the reverse move), and
 //! the move is reversible only if walking y's chain back to b returns x's: else rejected.
 //!
-//! With `--manifold-glossy on` (the paper's section 5.4) a rough conductor or dielectric on
-//! the light side of b joins the chain with probability P_s(alpha) from its roughness
-//! ([`specular_probability`]), else it ends the chain as x_e. A glossy chain vertex keeps
-//! its half vector's offset o_i (the walk's constraint is c_i = o_i), so the proposal is
-//! symmetric in the coordinates (raster point, offsets), and each such vertex adds to Q
-//! its f factor, the cosine towards x_{i+1} and the solid angle per unit offset
+//! With `--manifold-glossy on` (the paper's section 5.4) a rough conductor or dielectric
+//! joins a chain with probability P_s(alpha) from its roughness ([`specular_probability`]),
+//! else it ends it: from the lens down, b = x_d is the first vertex decided non-specular,
+//! and below it x_e the next one. A glossy vertex treated as specular keeps its half
+//! vector's offset o_i: on the light side the walk's constraint is c_i = o_i, on the eye
+//! side the retrace bends about the microfacet normal that keeps it
+//! ([`crate::path::manifold::ChainVertex::bend`]). So the proposal is symmetric in the
+//! coordinates (raster point, offsets), and each such vertex adds to Q, for the vertex it
+//! generates (x_{i+1} on the light side, x_{i-1} on the eye side), its f factor, the
+//! cosine towards that vertex and the solid angle per unit offset
 //! ([`crate::path::manifold::solid_angle_per_offset`]) in place of a delta's lobe:
 //!
 //! ```text
-//! Q = [eye run] f(b) G_gen(x_e <-> b | o) prod_delta dv_imp prod_glossy f_i |cos_o| |d omega_o / d o_i| f(x_e)
+//! Q = [eye run | o] f(b) G_gen(x_e <-> b | o) prod_delta dv_imp prod_glossy f_i |cos_o| |d omega_o / d o_i| f(x_e)
 //! ```
 //!
-//! and the ratio gains P(decisions | y) / P(decisions | x) (one, unless a roughness varies).
-
+//! and the ratio gains P(decisions | y) / P(decisions | x) (one unless b' lands on another
+//! material or a roughness varies). After a glossy eye chain the light chain may be empty
+//! (E G+ D (D|L)): b' is then connected to x_e, and G_gen is G.
+//!
 use super::Outcome;
 use super::local::{MutationContext, Replaced};
 use super::mutator::Mutator;
@@ -44,6 +50,7 @@ use super::state::{VeachPath, normalized};
 use crate::bsdf::TransportMode;
 use crate::color::luminance_f64;
 use crate::path::Vertex;
+use crate::path::connect::unoccluded;
 use crate::path::manifold::{Chain, ChainVertex, EPSILON, Role, WalkTally, solid_angle_per_offset};
 use crate::scene::Scene;
 use glam::DVec3;
@@ -74,6 +81,9 @@ pub struct ManifoldScratch {
     /// tolerance), and whose walk back (or its retrace) did not return x's chain.
     pub unmatched: u64,
     pub irreversible: u64,
+    /// Proposals whose light chain was empty (x_d connected to x_e, after a glossy eye
+    /// chain).
+    pub connections: u64,
 }
 
 impl ManifoldScratch {
@@ -138,18 +148,50 @@ fn q(scene: &Scene, chain: &mut Chain, p: &VeachPath, e: usize, d: usize) -> Opt
     if !load(scene, chain, &p.x, e, d) {
         return None;
     }
-    let g = chain.generalized_g()?;
-    let mut r = DVec3::ONE;
-    p.eye_factors(&mut r, d, p.len() - 2, false, &[]);
+    // An empty light chain is a connection: its G_gen is G.
+    let g = if e + 1 == d {
+        p.g[e]
+    } else {
+        chain.generalized_g()?
+    };
+    let mut r = eye_run(scene, p, d)?;
     r *= p.f[d] * p.f[e] * g;
     let at = |i: usize| p.x[i].p.as_dvec3();
     for i in e + 1..d {
         if p.delta[i] {
             r *= p.dv_imp[i];
         } else {
-            let wo = (at(i + 1) - at(i)).normalize();
-            let cos = p.x[i].ng.as_dvec3().dot(wo).abs();
-            r *= p.f[i] * cos * solid_angle_per_offset(at(i - 1), &chain.v[i - e], at(i + 1));
+            r *= glossy_factor(p, i, &chain.v[i - e], at(i - 1), at(i + 1));
+        }
+    }
+    Some(r)
+}
+
+/// f_i |cos_o| |d omega_o / d o_i|: what a glossy vertex `i` treated as specular (as chain
+/// vertex `c`) puts in Q for the vertex it generates at `next`, light arriving from `prev`.
+fn glossy_factor(p: &VeachPath, i: usize, c: &ChainVertex, prev: DVec3, next: DVec3) -> DVec3 {
+    let wo = (next - c.p).normalize();
+    let cos = p.x[i].ng.as_dvec3().dot(wo).abs();
+    p.f[i] * cos * solid_angle_per_offset(prev, c, next)
+}
+
+/// The eye run's factors from the lens down to x_d, as the lens perturbation's, except that
+/// a glossy vertex of the eye chain (kept at its offset) generates the next one by
+/// [`glossy_factor`], light arriving from the eye's side; `None` where one is no chain
+/// vertex.
+fn eye_run(scene: &Scene, p: &VeachPath, d: usize) -> Option<DVec3> {
+    let n = p.len();
+    let at = |i: usize| p.x[i].p.as_dvec3();
+    let mut r = DVec3::ONE;
+    for j in (d..n - 1).rev() {
+        let k = j + 1;
+        if k < n - 1 && !p.delta[k] {
+            let v = &p.x[k];
+            let mut c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(k + 1), at(j))?;
+            c.keep_offset(at(k + 1), at(j));
+            r *= glossy_factor(p, k, &c, at(k + 1), at(j));
+        } else {
+            p.eye_factors(&mut r, j, j, false, &[]);
         }
     }
     Some(r)
@@ -238,6 +280,17 @@ fn light_side(
 ) -> Outcome {
     let (scene, n) = (ctx.scene, x.len());
     let b_new = *eye.last().expect("a retrace ends on a vertex");
+    if e + 1 == d {
+        // An empty light chain: b' connects to x_e.
+        y.x.clear();
+        y.x.extend_from_slice(&x.x[..=e]);
+        y.x.extend(eye.iter().rev());
+        y.x.push(x.x[n - 1]);
+        if !unoccluded(scene, &y.x[e], &y.x[d], ctx.counters) {
+            return Outcome::Rejected;
+        }
+        return accept(ctx, m, x, y, (e, d));
+    }
     // The chain's own coordinates (not the lens's or a far light's) set what f32 resolves.
     let scale = x.x[e..=d]
         .iter()
@@ -329,29 +382,83 @@ fn accept(
     Outcome::Proposed { ratio }
 }
 
-/// The manifold perturbation of E S* D S+ (D|L) (module comment).
+/// Retrace x's eye chain (x_{n-2} .. x_{d+1}) from `ray` down to a new x_d into `out`:
+/// through the same lobes at delta vertices, and at a glossy one keeping x's offset (on
+/// the same material, with the same interaction, measured on the same reference axes:
+/// else the reverse move would keep other coordinates, counted in `axes`).
+fn retrace_eye(
+    ctx: &mut MutationContext,
+    x: &VeachPath,
+    d: usize,
+    ray: crate::geometry::Ray,
+    out: &mut Vec<Vertex>,
+    axes: &mut u64,
+) -> bool {
+    let n = x.len();
+    let lobes = (d + 1..n - 1).rev();
+    if (d + 1..n - 1).all(|i| x.delta[i]) {
+        return retrace(ctx, x, ray, lobes, TransportMode::Radiance, out);
+    }
+    let scene = ctx.scene;
+    let material = |v: &Vertex| scene.attrs[v.tri as usize].material;
+    let at = |i: usize| x.x[i].p.as_dvec3();
+    retrace_with(ctx, ray, lobes, out, |i, v, wi| {
+        let b = v.bsdf?;
+        if x.delta[i] {
+            let lobe = b
+                .is_delta()
+                .then(|| b.delta_lobe(wi, x.reflects(i), TransportMode::Radiance));
+            return lobe.flatten().map(|s| s.wi);
+        }
+        let reflects = x.reflects(i);
+        if b.is_delta() || material(v) != material(&x.x[i]) {
+            return None;
+        }
+        let u = &x.x[i];
+        let mut kept = ChainVertex::specular(scene, u.tri, u.p, u.p_err, at(i + 1), at(i - 1))?;
+        kept.keep_offset(at(i + 1), at(i - 1));
+        let (p, wi) = (v.p.as_dvec3(), wi.as_dvec3());
+        let side = if reflects { wi } else { -wi };
+        let mut c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, p + wi, p + side)?;
+        c.keep_offset(p + wi, p + side);
+        if (c.rs, c.rt) != (kept.rs, kept.rt) {
+            *axes += 1;
+            return None;
+        }
+        c.offset = kept.offset;
+        let wo = c.bend(wi)?;
+        let ng = v.ng.as_dvec3();
+        ((wi.dot(ng) * wo.dot(ng) > 0.0) == reflects).then(|| wo.as_vec3())
+    })
+}
+
+/// The manifold perturbation of E (S|G)* D (S|G)* (D|L) (module comment).
 pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let n = x.len();
     let opts = ctx.manifold.opts;
     if manifold_form(x, opts).is_none() {
         return Outcome::NotApplicable;
     }
-    // The chain's end, decided vertex by vertex (random only at glossy vertices).
+    // The chains' ends, decided vertex by vertex (random only at glossy vertices).
     let rng = &mut *ctx.rng;
-    let Some(form) = form_by(x, opts.manifold_glossy, |_, p| rng.uniform_f64() < p) else {
+    let Some(form) = form_by(x, opts.manifold_glossy, |_, _, p| rng.uniform_f64() < p) else {
         return Outcome::Rejected;
     };
     ctx.manifold.form = form;
-    if (form.0 + 1..form.1).any(|i| !x.delta[i]) {
+    let (e, d) = form;
+    if (e + 1..n - 1).any(|i| i != d && !x.delta[i]) {
         ctx.manifold.glossy_chains += 1;
+    }
+    if e + 1 == d {
+        ctx.manifold.connections += 1;
     }
     let Some(ray) = perturbed_ray(ctx, x) else {
         return Outcome::Rejected;
     };
     let mut eye = std::mem::take(ctx.eye);
     eye.clear();
-    let lobes = (form.1 + 1..n - 1).rev();
-    let outcome = if retrace(ctx, x, ray, lobes, TransportMode::Radiance, &mut eye) {
+    let mut axes = 0;
+    let outcome = if retrace_eye(ctx, x, d, ray, &mut eye, &mut axes) {
         let mut m = std::mem::take(ctx.manifold);
         let out = light_side(ctx, &mut m, x, y, form, &eye);
         *ctx.manifold = m;
@@ -359,6 +466,7 @@ pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> O
     } else {
         Outcome::Rejected
     };
+    ctx.manifold.irreversible += axes;
     *ctx.eye = eye;
     outcome
 }
