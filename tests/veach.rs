@@ -576,6 +576,29 @@ fn check_covers_the_manifold_perturbation() {
     assert!(m.checked_delta >= 200, "{m:?}");
 }
 
+/// `--check` on the manifold perturbation through glossy vertices (`--manifold-glossy`, the
+/// default) on the glossy scene's tessellated rough spheres, torus and floor, both chains
+/// and the empty light chain's connections: no mismatch, none with a reverse move of density
+/// zero (proposals whose turned rays all leave the path's triangles stay unjudged). Break:
+/// the check's turned rays taking each hit's own reference axes instead of the path's (the
+/// first version) gives 3 mismatches of 11,074 here, by up to 77x, where a sphere's normal
+/// changes its closest world axis within a triangle.
+#[test]
+fn check_covers_glossy_chains_on_curved_surfaces() {
+    let mut scene = load("glossy.toml");
+    scene.set_resolution(64, 36);
+    let mut s = veach_settings(64, 12, 5, 1024, 20_000);
+    s.veach.mutations = MutationMix::parse("bidir=0.5,manifold=0.5").unwrap();
+    let out = render(&scene, &s);
+    let v = out.veach.as_ref().expect("veach stats");
+    let c = v.check.expect("check ran");
+    let m = c.of(Mutation::Manifold);
+    eprintln!("glossy manifold: {m:?}, {:?}", v.manifold);
+    assert_eq!((c.mismatches, c.zero_reverse), (0, 0), "{c:?}");
+    assert!(m.checked > 8_000, "{m:?}");
+    assert!(v.manifold.connections > 4_000, "{:?}", v.manifold);
+}
+
 /// `--direct separate`: direct lighting by light and BSDF sampling, the chain for two or
 /// more bounces; the sum matches BDPT.
 #[test]

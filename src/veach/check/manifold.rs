@@ -182,9 +182,22 @@ fn decisions(ctx: &MutationContext, p: &VeachPath, (e, d): (usize, usize)) -> f6
     chains.fold((1.0 - ps(e)) * (1.0 - ps(d)), |q, i| q * ps(i))
 }
 
-/// How far apart the offsets of x and y may be (components of unit vectors) when the
-/// proposal kept them: what f32 vertex positions leave, with room.
-const OFFSET_MATCH: f64 = 1e-4;
+/// How far apart the offsets of x and y at vertex `i` may be (components of unit vectors)
+/// when the proposal kept them: the walk and the retraces place a vertex to ten times the
+/// walk's tolerance of the coordinates' scale, which turns the edges by that over their
+/// length (and f32 positions by their roundoff), with room.
+fn tolerance(p: &VeachPath, i: usize) -> f64 {
+    let x = &p.x;
+    let at = |j: usize| x[j].p.as_dvec3();
+    let scale = [at(i - 1), at(i), at(i + 1)]
+        .iter()
+        .map(|v| v.abs().max_element())
+        .fold(0.0, f64::max);
+    let edge = (at(i) - at(i - 1))
+        .length()
+        .min((at(i + 1) - at(i)).length());
+    4.0 * (10.0 * crate::path::manifold::EPSILON * scale / edge).max(1e-6)
+}
 
 /// Did the proposal from x to y (chains `(e, d)`) keep every glossy vertex's offset on the
 /// same reference axes? Each path's offsets measured apart from its own vertices, so a
@@ -206,7 +219,7 @@ pub(super) fn offsets_kept(
         .chain(d + 1..n - 1)
         .filter(|&i| !is_delta(&x.x[i]));
     glossy.all(|i| match (measured(x, i), measured(y, i)) {
-        (Some((kx, ox)), Some((ky, oy))) => kx == ky && (ox - oy).length() <= OFFSET_MATCH,
+        (Some((kx, ox)), Some((ky, oy))) => kx == ky && (ox - oy).length() <= tolerance(x, i),
         _ => false,
     })
 }
@@ -304,7 +317,8 @@ fn trace_offsets(
                 .and_then(|b| b.delta_lobe(ray.d * -1.0, p.reflects(i), TransportMode::Importance))
                 .map(|s| s.wi.as_dvec3())
         } else {
-            glossy_frame(ctx.scene, &v).and_then(|fr| fr.bend(wi, o, p.reflects(i)))
+            let closest = glossy_frame(ctx.scene, &p.x[i]).map(|fr| fr.closest);
+            glossy_frame_on(ctx.scene, &v, closest).and_then(|fr| fr.bend(wi, o, p.reflects(i)))
         };
         let Some(wo) = wo else {
             return false;
@@ -329,12 +343,21 @@ struct GlossyFrame {
 }
 
 fn glossy_frame(scene: &Scene, v: &Vertex) -> Option<GlossyFrame> {
+    glossy_frame_on(scene, v, None)
+}
+
+/// [`glossy_frame`] with the reference axes those of world axis `closest` when given (a
+/// turned ray's vertex keeps the path's axes, as the walk keeps x's: where the closest
+/// axis changes within a triangle, its own would mean another offset manifold).
+fn glossy_frame_on(scene: &Scene, v: &Vertex, closest: Option<usize>) -> Option<GlossyFrame> {
     let dif = scene.differential(v.tri, v.p)?;
     let n = dif.n;
     // The world axes other than the one n is closest to, in cyclic order.
-    let k = (0..3)
-        .max_by(|&i, &j| n[i].abs().total_cmp(&n[j].abs()).then(j.cmp(&i)))
-        .expect("three axes");
+    let k = closest.unwrap_or_else(|| {
+        (0..3)
+            .max_by(|&i, &j| n[i].abs().total_cmp(&n[j].abs()).then(j.cmp(&i)))
+            .expect("three axes")
+    });
     let (rs, rt) = (DVec3::AXES[(k + 1) % 3], DVec3::AXES[(k + 2) % 3]);
     let eta = match v.bsdf?.bsdf {
         Bsdf::RoughDielectric { eta, .. } => Some(eta as f64),
