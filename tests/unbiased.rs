@@ -479,14 +479,23 @@ fn mirrors() -> Setup {
 /// estimator the closed-form cases hold unbiased), see [`check_against_bdpt`].
 fn rough_mirrors() -> Setup {
     let ceiling = "material = \"chrome\"\ntransform = { scale = 3.0, rotate = [1, 0, 0, 90]";
-    let text = MIRRORS.replace(ceiling, &ceiling.replace("chrome", "rough")) + ROUGH;
-    assert!(text.contains("material = \"rough\""), "ceiling replaced");
+    rough_variant("rough", &[(ceiling, &ceiling.replace("chrome", "rough"))])
+}
+
+/// `mirrors` with each `(from, to)` of `edits` made (each must be found) and [`ROUGH`]
+/// added, checked in the mirrors' three regions against BDPT's expectation.
+fn rough_variant(name: &'static str, edits: &[(&str, &str)]) -> Setup {
+    let mut text = MIRRORS.to_string();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{name}: {from} in the mirrors scene");
+        text = text.replace(from, to);
+    }
     let regions = [
         region("centre", 14, 14),
         region("low", 14, 17),
         region("left", 3, 17),
     ];
-    setup("rough", &text, 3, &regions, &|_, _| 1.0)
+    setup(name, &(text + ROUGH), 3, &regions, &|_, _| 1.0)
 }
 
 /// A rough conductor named `rough` (GGX, alpha 0.05, reflectance 0.8) for the `mirrors`
@@ -504,37 +513,23 @@ alpha = 0.05
 /// whose glossy vertex sits on the eye side of the diffuse one (the manifold perturbation
 /// retraces it at its offset and walks the ceiling's specular chain). BDPT's expectation.
 fn rough_wall() -> Setup {
-    let wall = "material = \"chrome\"\ntransform = { scale = [1.0, 0.45, 1.0]";
-    let text = MIRRORS.replace(wall, &wall.replace("chrome", "rough")) + ROUGH;
-    assert!(text.contains("material = \"rough\""), "wall replaced");
-    let regions = [
-        region("centre", 14, 14),
-        region("low", 14, 17),
-        region("left", 3, 17),
-    ];
-    setup("wall", &text, 3, &regions, &|_, _| 1.0)
+    rough_variant("wall", &[(WALL, &WALL.replace("chrome", "rough"))])
 }
+
+/// The wall mirror's shape in [`MIRRORS`].
+const WALL: &str = "material = \"chrome\"\ntransform = { scale = [1.0, 0.45, 1.0]";
 
 /// [`rough_wall`] with the lamp turned down onto the floor (and so away from the ceiling):
 /// the checked pixels carry E G D L, whose light chain is empty (the perturbation connects
 /// the new diffuse vertex to the lamp).
 fn rough_wall_lit() -> Setup {
     let lamp = "rotate = [1, 0, 0, -90], translate = [-2.0, 1.0, 0.0]";
-    let wall = "material = \"chrome\"\ntransform = { scale = [1.0, 0.45, 1.0]";
-    let text = MIRRORS
-        .replace(wall, &wall.replace("chrome", "rough"))
-        .replace(lamp, &lamp.replace("-90", "90"))
-        + ROUGH;
-    assert!(
-        text.contains("rotate = [1, 0, 0, 90], translate = [-2.0"),
-        "lamp turned"
-    );
-    let regions = [
-        region("centre", 14, 14),
-        region("low", 14, 17),
-        region("left", 3, 17),
+    let edits = [
+        (WALL, WALL.replace("chrome", "rough")),
+        (lamp, lamp.replace("-90", "90")),
     ];
-    setup("walllit", &text, 3, &regions, &|_, _| 1.0)
+    let edits: Vec<(&str, &str)> = edits.iter().map(|(a, b)| (*a, b.as_str())).collect();
+    rough_variant("walllit", &edits)
 }
 
 /// [`check`] with the expectation from [`BDPT_SEEDS`] BDPT renders of [`BDPT_REFERENCE_SPP`]

@@ -41,9 +41,22 @@ pub(super) fn retrace(
     out: &mut Vec<Vertex>,
 ) -> bool {
     retrace_with(ctx, ray, lobes, out, |i, v, wi| {
-        let b = v.bsdf.filter(|b| b.is_delta())?;
-        b.delta_lobe(wi, x.reflects(i), mode).map(|s| s.wi)
+        follow_lobe(x, i, v, wi, mode)
     })
+}
+
+/// Where new vertex `v`, standing for x's delta vertex `i`, sends light arriving along
+/// `wi`: through the lobe x takes there (reflection or transmission); `None` when `v` is
+/// not a delta surface or the lobe does not exist there (total internal reflection).
+pub(super) fn follow_lobe(
+    x: &VeachPath,
+    i: usize,
+    v: &Vertex,
+    wi: Vec3,
+    mode: TransportMode,
+) -> Option<Vec3> {
+    let b = v.bsdf.filter(|b| b.is_delta())?;
+    b.delta_lobe(wi, x.reflects(i), mode).map(|s| s.wi)
 }
 
 /// Follow `ray` through one new vertex per index `i` of `lobes`, each leaving along

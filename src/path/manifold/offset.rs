@@ -10,9 +10,16 @@ impl ChainVertex {
     /// Make this vertex glossy, keeping its half vector's present offset between `prev`
     /// and `next` on the reference axes of its shading normal.
     pub fn keep_offset(&mut self, prev: DVec3, next: DVec3) {
+        self.hold_offset(DVec2::ZERO);
+        self.offset = half_vector_offset(prev, self, next);
+    }
+
+    /// Make this vertex glossy with offset `o` on the reference axes of its shading normal
+    /// (a retraced vertex that keeps another's offset).
+    pub fn hold_offset(&mut self, o: DVec2) {
         (self.rs, self.rt) = reference_axes(self.n);
         self.glossy = true;
-        self.offset = half_vector_offset(prev, self, next);
+        self.offset = o;
     }
 
     /// S_i and T_i: the reference axes projected on the shading normal's plane.

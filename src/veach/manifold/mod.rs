@@ -45,7 +45,7 @@ use super::local::{MutationContext, Replaced};
 use super::mutator::Mutator;
 use super::params::Mutation;
 use super::params::MutatorOptions;
-use super::perturb::{perturbed_ray, retrace, retrace_with};
+use super::perturb::{follow_lobe, perturbed_ray, retrace, retrace_with};
 use super::state::{VeachPath, normalized};
 use crate::bsdf::TransportMode;
 use crate::color::luminance_f64;
@@ -175,6 +175,14 @@ fn glossy_factor(p: &VeachPath, i: usize, c: &ChainVertex, prev: DVec3, next: DV
     p.f[i] * cos * solid_angle_per_offset(prev, c, next)
 }
 
+/// Path vertex `v` between the points `prev` and `next` as a glossy chain vertex keeping
+/// its present offset; `None` where it is no chain vertex.
+fn glossy_vertex(scene: &Scene, v: &Vertex, prev: DVec3, next: DVec3) -> Option<ChainVertex> {
+    let mut c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, prev, next)?;
+    c.keep_offset(prev, next);
+    Some(c)
+}
+
 /// The eye run's factors from the lens down to x_d, as the lens perturbation's, except that
 /// a glossy vertex of the eye chain (kept at its offset) generates the next one by
 /// [`glossy_factor`], light arriving from the eye's side; `None` where one is no chain
@@ -186,9 +194,7 @@ fn eye_run(scene: &Scene, p: &VeachPath, d: usize) -> Option<DVec3> {
     for j in (d..n - 1).rev() {
         let k = j + 1;
         if k < n - 1 && !p.delta[k] {
-            let v = &p.x[k];
-            let mut c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(k + 1), at(j))?;
-            c.keep_offset(at(k + 1), at(j));
+            let c = glossy_vertex(scene, &p.x[k], at(k + 1), at(j))?;
             r *= glossy_factor(p, k, &c, at(k + 1), at(j));
         } else {
             p.eye_factors(&mut r, j, j, false, &[]);
@@ -254,10 +260,7 @@ fn retrace_glossy(
             return None;
         }
         if is_delta(&p.x[i]) {
-            let lobe = b
-                .is_delta()
-                .then(|| b.delta_lobe(wi, p.reflects(i), TransportMode::Importance));
-            return lobe.flatten().map(|s| s.wi);
+            return follow_lobe(p, i, v, wi, TransportMode::Importance);
         }
         let w = (walked.v[i - e + 1].p - v.p.as_dvec3())
             .try_normalize()?
@@ -403,29 +406,23 @@ fn retrace_eye(
     let material = |v: &Vertex| scene.attrs[v.tri as usize].material;
     let at = |i: usize| x.x[i].p.as_dvec3();
     retrace_with(ctx, ray, lobes, out, |i, v, wi| {
-        let b = v.bsdf?;
         if x.delta[i] {
-            let lobe = b
-                .is_delta()
-                .then(|| b.delta_lobe(wi, x.reflects(i), TransportMode::Radiance));
-            return lobe.flatten().map(|s| s.wi);
+            return follow_lobe(x, i, v, wi, TransportMode::Radiance);
         }
         let reflects = x.reflects(i);
-        if b.is_delta() || material(v) != material(&x.x[i]) {
+        if v.bsdf?.is_delta() || material(v) != material(&x.x[i]) {
             return None;
         }
-        let u = &x.x[i];
-        let mut kept = ChainVertex::specular(scene, u.tri, u.p, u.p_err, at(i + 1), at(i - 1))?;
-        kept.keep_offset(at(i + 1), at(i - 1));
+        let kept = glossy_vertex(scene, &x.x[i], at(i + 1), at(i - 1))?;
         let (p, wi) = (v.p.as_dvec3(), wi.as_dvec3());
+        // prev and next on the sides x's interaction puts them (specular() reads the role).
         let side = if reflects { wi } else { -wi };
         let mut c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, p + wi, p + side)?;
-        c.keep_offset(p + wi, p + side);
+        c.hold_offset(kept.offset);
         if (c.rs, c.rt) != (kept.rs, kept.rt) {
             *axes += 1;
             return None;
         }
-        c.offset = kept.offset;
         let wo = c.bend(wi)?;
         let ng = v.ng.as_dvec3();
         ((wi.dot(ng) * wo.dot(ng) > 0.0) == reflects).then(|| wo.as_vec3())
