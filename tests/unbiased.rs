@@ -844,29 +844,14 @@ mod rough_wall {
 /// 5,690 of 15,225 mismatch.)
 #[test]
 fn check_covers_the_glossy_manifold_perturbation() {
-    let su = rough_mirrors();
-    let est = Estimator::VeachGlossy(Some("bidir=0.5,manifold=0.5"));
-    let mut s = est.settings(su.max_depth, 1);
-    (s.veach.check, s.spp, s.metropolis.chains) = (true, 64, 1024);
-    let out = render(&su.scene, &s);
-    let v = out.veach.as_ref().expect("veach stats");
-    let c = v.check.expect("check ran");
-    let m = c.of(mlt::veach::params::Mutation::Manifold);
-    eprintln!(
-        "glossy manifold: {} checked, {} glossy chains, max relative error {:.1e}",
-        m.checked, v.manifold.glossy_chains, m.max_relative_error
-    );
+    let (c, m, manifold) = manifold_checked(&rough_mirrors());
     assert_eq!(
         (c.mismatches, c.unchecked, c.zero_reverse),
         (0, 0, 0),
         "{c:?}"
     );
     assert!(m.checked > 10_000, "{m:?}");
-    assert!(
-        v.manifold.glossy_chains * 10 > m.checked * 8,
-        "{:?}",
-        v.manifold
-    );
+    assert!(manifold.glossy_chains * 10 > m.checked * 8, "{manifold:?}");
 }
 
 /// `--check` on the rough-wall scenes: the glossy vertex on the eye side retraced at its
@@ -877,23 +862,37 @@ fn check_covers_the_glossy_manifold_perturbation() {
 #[test]
 fn check_covers_glossy_eye_chains() {
     for (su, connections) in [(rough_wall(), false), (rough_wall_lit(), true)] {
-        let est = Estimator::VeachGlossy(Some("bidir=0.5,manifold=0.5"));
-        let mut s = est.settings(su.max_depth, 1);
-        (s.veach.check, s.spp, s.metropolis.chains) = (true, 64, 1024);
-        let out = render(&su.scene, &s);
-        let v = out.veach.as_ref().expect("veach stats");
-        let c = v.check.expect("check ran");
-        let m = c.of(mlt::veach::params::Mutation::Manifold);
-        eprintln!(
-            "{}: {} checked, {:?}, max relative error {:.1e}",
-            su.name, m.checked, v.manifold, m.max_relative_error
-        );
+        let (c, m, manifold) = manifold_checked(&su);
         assert_eq!((c.mismatches, c.zero_reverse), (0, 0), "{c:?}");
         assert!(m.checked > 5_000, "{m:?}");
-        let (glossy, connected) = (v.manifold.glossy_chains, v.manifold.connections);
-        assert!(glossy * 4 > m.checked, "{:?}", v.manifold);
-        assert_eq!(connected * 4 > m.checked, connections, "{:?}", v.manifold);
+        let (glossy, connected) = (manifold.glossy_chains, manifold.connections);
+        assert!(glossy * 4 > m.checked, "{manifold:?}");
+        assert_eq!(connected * 4 > m.checked, connections, "{manifold:?}");
     }
+}
+
+/// A `--check` render of `su` by bidir=0.5, manifold=0.5 with `--manifold-glossy on` (64
+/// mutations per pixel, 1,024 chains, seed 1): the check's figures, the manifold
+/// perturbation's share of them, and its own stats.
+fn manifold_checked(
+    su: &Setup,
+) -> (
+    mlt::veach::stats::CheckStats,
+    mlt::veach::stats::MutationCheck,
+    mlt::veach::stats::ManifoldStats,
+) {
+    let est = Estimator::VeachGlossy(Some("bidir=0.5,manifold=0.5"));
+    let mut s = est.settings(su.max_depth, 1);
+    (s.veach.check, s.spp, s.metropolis.chains) = (true, 64, 1024);
+    let out = render(&su.scene, &s);
+    let v = out.veach.as_ref().expect("veach stats");
+    let c = v.check.expect("check ran");
+    let m = c.of(mlt::veach::params::Mutation::Manifold);
+    eprintln!(
+        "{}: {} manifold proposals checked, {:?}, max relative error {:.1e}",
+        su.name, m.checked, v.manifold, m.max_relative_error
+    );
+    (c, m, v.manifold)
 }
 
 all_cases!(floor {});
