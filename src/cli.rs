@@ -65,6 +65,12 @@ struct CompareArgs {
     /// Exit with status 1 when relMSE exceeds this.
     #[arg(long)]
     max_relmse: Option<f64>,
+    /// REFERENCE is a bench reference's first half (`STEM.a.exr`, as committed in
+    /// `benches/references/`): read its second half and provenance beside it, scale and
+    /// combine them as `mlt bench` does, and also print relMSE with the reference's noise
+    /// taken out (the bench's `relmse`; `--max-relmse` then gates that figure).
+    #[arg(long)]
+    halves: bool,
 }
 
 /// Failure classes, mapped to exit statuses by [`main`].
@@ -94,13 +100,16 @@ fn bench(a: crate::bench::cli::BenchArgs) -> Result<i32, Failure> {
 
 fn info(a: InfoArgs) -> Result<i32, Failure> {
     let scene = load_with(a.scene.as_deref(), &a.define)?;
-    print!("{}", crate::info::summary(&scene));
+    crate::app::emit(&crate::info::summary(&scene));
     Ok(0)
 }
 
 fn compare(a: CompareArgs) -> Result<i32, Failure> {
-    let img = image_io::read_exr(&a.image).map_err(|e| input(format!("{e:#}")))?;
-    let reference = image_io::read_exr(&a.reference).map_err(|e| input(format!("{e:#}")))?;
+    let img = image_io::read_image(&a.image).map_err(|e| input(format!("{e:#}")))?;
+    if a.halves {
+        return compare_halves(&a, &img);
+    }
+    let reference = image_io::read_image(&a.reference).map_err(|e| input(format!("{e:#}")))?;
     // A reference rendered at an integer multiple of our size is box-filtered down to it.
     let size = reference.width;
     let reference = image_io::fit_reference(img.width, img.height, reference)
@@ -114,31 +123,59 @@ fn compare(a: CompareArgs) -> Result<i32, Failure> {
     }
     let c = image_io::compare(&img, &reference)
         .map_err(|e| input(format!("{}: {e}", a.image.display())))?;
-    println!(
-        "mean       {:.6} {:.6} {:.6}",
-        c.mean[0], c.mean[1], c.mean[2]
-    );
-    println!(
-        "ref mean   {:.6} {:.6} {:.6}",
-        c.reference_mean[0], c.reference_mean[1], c.reference_mean[2]
-    );
-    println!(
-        "rmse       {:.6} {:.6} {:.6}",
-        c.rmse[0], c.rmse[1], c.rmse[2]
-    );
-    println!("relmse     {:.6e}", c.relmse);
-    println!("max |diff| {:.6}", c.max_abs_diff);
+    print_comparison(&c);
     if let Some(p) = &a.heatmap {
         image_io::write_png(p, &image_io::heatmap(&img, &reference))
             .map_err(|e| Failure::Render(format!("{e:#}")))?;
     }
-    if let Some(m) = a.max_relmse
-        && c.relmse > m
-    {
-        eprintln!("relMSE {:.6e} exceeds {m:e}", c.relmse);
-        return Ok(1);
+    Ok(gate(a.max_relmse, c.relmse))
+}
+
+/// `mlt compare --halves`: against a bench reference, its noise taken out.
+fn compare_halves(a: &CompareArgs, img: &image_io::Image) -> Result<i32, Failure> {
+    use crate::bench::BenchError;
+    let r = crate::bench::reference::committed(&a.reference, img.width, img.height).map_err(
+        |e| match e {
+            BenchError::Input(m) | BenchError::Failed(m) => input(m),
+        },
+    )?;
+    let c = image_io::compare(img, &r.image)
+        .map_err(|e| input(format!("{}: {e}", a.image.display())))?;
+    print_comparison(&c);
+    let (relmse, limited) = r.corrected(c.relmse);
+    crate::app::emit(&format!(
+        "noise      {:.6e}\nrelmse - noise {relmse:.6e}{}\n",
+        r.noise.unwrap_or(0.0),
+        if limited { " (reference-limited)" } else { "" }
+    ));
+    if let Some(p) = &a.heatmap {
+        image_io::write_png(p, &image_io::heatmap(img, &r.image))
+            .map_err(|e| Failure::Render(format!("{e:#}")))?;
     }
-    Ok(0)
+    Ok(gate(a.max_relmse, relmse))
+}
+
+/// Exit status 1 when `relmse` exceeds the gate.
+fn gate(max: Option<f64>, relmse: f64) -> i32 {
+    match max {
+        Some(m) if relmse > m => {
+            eprintln!("relMSE {relmse:.6e} exceeds {m:e}");
+            1
+        }
+        _ => 0,
+    }
+}
+
+fn print_comparison(c: &image_io::Comparison) {
+    let [m, r, e] = [c.mean, c.reference_mean, c.rmse];
+    crate::app::emit(&format!(
+        "mean       {:.6} {:.6} {:.6}\n\
+         ref mean   {:.6} {:.6} {:.6}\n\
+         rmse       {:.6} {:.6} {:.6}\n\
+         relmse     {:.6e}\n\
+         max |diff| {:.6}\n",
+        m[0], m[1], m[2], r[0], r[1], r[2], e[0], e[1], e[2], c.relmse, c.max_abs_diff
+    ));
 }
 
 /// Parse the command line, run, and return the process exit status.

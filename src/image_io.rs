@@ -1,5 +1,5 @@
-//! Image files: EXR (linear, f32) and PNG previews written atomically, EXR read, and the
-//! error metrics of `mlt compare`.
+//! Image files: EXR (linear, f32), PFM and PNG previews written atomically, EXR and PFM
+//! read, and the error metrics of `mlt compare`.
 
 use crate::color::{Rgb, linear_to_srgb};
 use anyhow::{Context, Result, bail};
@@ -205,6 +205,80 @@ pub fn write_pfm(path: &Path, img: &Image) -> Result<()> {
     })
 }
 
+/// Read an image in the format its extension names: EXR ([`read_exr`]) or PFM
+/// ([`read_pfm`]), the formats other renderers write linear radiance in.
+pub fn read_image(path: &Path) -> Result<Image> {
+    match Format::of(path) {
+        Ok(Format::Pfm) => read_pfm(path),
+        _ => read_exr(path),
+    }
+}
+
+/// Read a portable float map: `PF` (RGB) or `Pf` (grey, into all three channels), the
+/// scale's sign giving the byte order (negative: little-endian), rows bottom to top.
+pub fn read_pfm(path: &Path) -> Result<Image> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    parse_pfm(&bytes).map_err(|e| anyhow::anyhow!("{}: not a PFM image: {e}", path.display()))
+}
+
+fn parse_pfm(bytes: &[u8]) -> std::result::Result<Image, String> {
+    // Four whitespace-separated header tokens, then exactly one whitespace byte.
+    let mut tokens = Vec::with_capacity(4);
+    let mut i = 0;
+    while tokens.len() < 4 {
+        while i < bytes.len() && bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        let start = i;
+        while i < bytes.len() && !bytes[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if start == i {
+            return Err("header ends early".into());
+        }
+        tokens.push(String::from_utf8_lossy(&bytes[start..i]).into_owned());
+    }
+    let channels = match tokens[0].as_str() {
+        "PF" => 3,
+        "Pf" => 1,
+        m => return Err(format!("magic {m:?}, not PF or Pf")),
+    };
+    let dim = |t: &str| t.parse::<usize>().map_err(|_| format!("bad size {t:?}"));
+    let (w, h) = (dim(&tokens[1])?, dim(&tokens[2])?);
+    let scale: f32 = tokens[3]
+        .parse()
+        .map_err(|_| format!("bad scale {:?}", tokens[3]))?;
+    let data = bytes.get(i + 1..).unwrap_or(&[]);
+    let need = w.checked_mul(h).and_then(|n| n.checked_mul(4 * channels));
+    if need != Some(data.len()) {
+        return Err(format!(
+            "{w}x{h}x{channels} floats expected, {} bytes found",
+            data.len()
+        ));
+    }
+    let value = |k: usize| {
+        let b: [u8; 4] = data[4 * k..4 * k + 4].try_into().expect("four bytes");
+        if scale < 0.0 {
+            f32::from_le_bytes(b)
+        } else {
+            f32::from_be_bytes(b)
+        }
+    };
+    let mut px = vec![Rgb::ZERO; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let k = ((h - 1 - y) * w + x) * channels;
+            let c = if channels == 3 {
+                [value(k), value(k + 1), value(k + 2)]
+            } else {
+                [value(k); 3]
+            };
+            px[y * w + x] = Rgb::new(c[0], c[1], c[2]);
+        }
+    }
+    Ok(Image::new(w, h, px))
+}
+
 /// Read the first RGB(A) layer of an EXR file as linear RGB.
 pub fn read_exr(path: &Path) -> Result<Image> {
     let img = exr::prelude::read_first_rgba_layer_from_file(
@@ -353,6 +427,48 @@ mod tests {
             let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
             assert_eq!(mode(&path), mode(&plain), "the umask's mode, not 0600");
         }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// What `write_pfm` writes reads back exactly, top row first; a big-endian grey map
+    /// (positive scale, `Pf`) reads with its rows flipped and its value in every channel;
+    /// truncated or mislabelled data is an error, not a partial image.
+    #[test]
+    fn pfm_round_trips_and_reads_both_byte_orders() {
+        let dir = std::env::temp_dir().join(format!("mlt-pfm-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let px: Vec<Rgb> = (0..6)
+            .map(|i| Rgb::new(i as f32, 0.5 + i as f32, -1.0 / (1.0 + i as f32)))
+            .collect();
+        let img = Image::new(3, 2, px.clone());
+        let path = dir.join("a.pfm");
+        write_pfm(&path, &img).unwrap();
+        let back = read_image(&path).unwrap();
+        assert_eq!((back.width, back.height), (3, 2));
+        assert_eq!(back.pixels, px);
+
+        let mut grey = b"Pf\n2 2\n1.0\n".to_vec();
+        for v in [1.0f32, 2.0, 3.0, 4.0] {
+            grey.extend_from_slice(&v.to_be_bytes());
+        }
+        let g = parse_pfm(&grey).unwrap();
+        // Stored bottom row first: 1 2 is the bottom row.
+        assert_eq!(g.at(0, 0), Rgb::new(3.0, 3.0, 3.0));
+        assert_eq!(g.at(1, 1), Rgb::new(2.0, 2.0, 2.0));
+
+        assert!(
+            parse_pfm(&grey[..grey.len() - 1])
+                .unwrap_err()
+                .contains("expected")
+        );
+        assert!(
+            parse_pfm(b"P6\n1 1\n255\nabc")
+                .unwrap_err()
+                .contains("magic")
+        );
+        assert!(parse_pfm(b"PF\n1").unwrap_err().contains("early"));
+        let err = read_pfm(&dir.join("missing.pfm")).unwrap_err().to_string();
+        assert!(err.contains("missing.pfm"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -568,6 +568,103 @@ fn compare_fits_the_reference() {
     assert_eq!(e.trim().lines().count(), 1, "{e}");
 }
 
+/// A reader that has gone (`mlt info | head -1`) ends the output quietly: exit status 0
+/// and no panic, as any Unix filter. The pipe's read end is closed before the scene has
+/// loaded, so the first write meets it closed.
+#[test]
+fn a_closed_stdout_is_no_panic() {
+    let d = temp_dir("closed-stdout");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mlt"))
+        .arg("info")
+        .current_dir(&d)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+/// `mlt compare --halves` measures any image (a PFM from another renderer here) as the
+/// bench does: the halves scaled to the provenance's `scale_to`, combined, and their noise
+/// taken out. Constant images give the figures in closed form: halves 1 and 3 make r = 2
+/// and noise 1 / 4.01; with scale_to 2 both halves become 2 and the noise 0.
+#[test]
+fn compare_halves_measures_as_the_bench_does() {
+    use mlt::color::Rgb;
+    use mlt::image_io::{Image, write_exr, write_pfm};
+    let d = temp_dir("compare-halves");
+    let flat = |v: f32| Image::new(4, 2, vec![Rgb::new(v, v, v); 8]);
+    write_exr(&d.join("s-4x2.a.exr"), &flat(1.0), &[]).unwrap();
+    write_exr(&d.join("s-4x2.b.exr"), &flat(3.0), &[]).unwrap();
+    write_pfm(&d.join("x.pfm"), &flat(2.5)).unwrap();
+    let figures = |o: &std::process::Output| -> (f64, f64, f64) {
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        let get = |key: &str| -> f64 {
+            let line = out.lines().find(|l| l.starts_with(key)).expect(key);
+            line[key.len()..]
+                .split_whitespace()
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
+        (get("relmse "), get("noise "), get("relmse - noise "))
+    };
+    let o = mlt(&["compare", "x.pfm", "s-4x2.a.exr", "--halves"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (raw, noise, corrected) = figures(&o);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1e-12);
+    assert!(
+        close(raw, 0.25 / 4.01) && close(noise, 1.0 / 4.01),
+        "{raw} {noise}"
+    );
+    // Noise above the figure: the bench's floor of a twentieth, marked.
+    assert!(close(corrected, raw / 20.0), "{corrected}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("reference-limited"));
+
+    write(
+        &d,
+        "s-4x2.json",
+        r#"{"mode": "veach", "seeds": [], "seconds": [], "spp": [],
+        "width": 4, "height": 2, "max_depth": 5, "noise": null, "check": null,
+        "scale_to": 2.0, "command": "", "version": ""}"#,
+    );
+    let o = mlt(
+        &[
+            "compare",
+            "x.pfm",
+            "s-4x2.a.exr",
+            "--halves",
+            "--max-relmse",
+            "0.06",
+        ],
+        &d,
+    );
+    let (raw, noise, corrected) = figures(&o);
+    assert!(
+        close(raw, 0.25 / 4.01) && noise == 0.0 && close(corrected, raw),
+        "{raw} {noise}"
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "the gate reads the corrected figure"
+    );
+
+    std::fs::remove_file(d.join("s-4x2.b.exr")).unwrap();
+    let o = mlt(&["compare", "x.pfm", "s-4x2.a.exr", "--halves"], &d);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("s-4x2.a.exr") && e.contains("second half"),
+        "{e}"
+    );
+}
+
 /// Without `--mode` a scene's requested integrator chooses the mode (Mitsuba's `bdpt` here,
 /// a native scene's `integrator` key); `--mode` overrides it; a scene without one gets pt.
 #[test]

@@ -269,7 +269,7 @@ pub fn run(cfg: &BenchConfig) -> Result<(), BenchError> {
         .map_err(|e| BenchError::Failed(format!("cannot start threads: {e}")))?;
     match cfg.cells {
         Cells::Count => {
-            println!("{}", cells::count(&cfg, scenes.len()));
+            crate::app::emit(&format!("{}\n", cells::count(&cfg, scenes.len())));
             return Ok(());
         }
         Cells::One(i) => return run_cell(&cfg, &scenes, i, &pool),

@@ -281,6 +281,41 @@ fn from_dir(
     Ok(Some((read(&pa, w, h)?, read(&pb, w, h)?, p)))
 }
 
+/// A committed reference from the path of its first half, `DIR/STEM.a.exr` (with
+/// `STEM.b.exr` and `STEM.json` beside it): the halves fitted to `w` x `h`, scaled as the
+/// bench scales them ([`scale_target`]) and combined, with their noise, so that an image
+/// from anywhere (another renderer's, say) is measured as the bench measures its runs.
+pub fn committed(first_half: &Path, w: usize, h: usize) -> Result<Reference, BenchError> {
+    let name = first_half
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned());
+    let stem = name
+        .as_deref()
+        .and_then(|n| n.strip_suffix(".a.exr"))
+        .ok_or_else(|| {
+            BenchError::Input(format!(
+                "{}: not a reference's first half (STEM.a.exr)",
+                first_half.display()
+            ))
+        })?;
+    let dir = first_half.parent().unwrap_or(Path::new("."));
+    let Some((a, b, p)) = from_dir(dir, stem, w, h)? else {
+        return Err(BenchError::Input(format!(
+            "{}: no second half {stem}.b.exr beside it",
+            first_half.display()
+        )));
+    };
+    let scale_to = scale_target(&p, &a, &b);
+    let [sa, sb] = scaled([&a, &b], scale_to);
+    let (image, noise) = combine(&sa, &sb).map_err(BenchError::Input)?;
+    Ok(Reference {
+        image,
+        noise: Some(noise),
+        note: describe(&p),
+        provenance: p,
+    })
+}
+
 /// The two halves of `spec` rendered for `seconds` in all, from `seed` and `seed + 1`.
 fn render_halves(
     scene: &Scene,
