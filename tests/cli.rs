@@ -568,6 +568,31 @@ fn compare_fits_the_reference() {
     assert_eq!(e.trim().lines().count(), 1, "{e}");
 }
 
+/// One of `--width` and `--height` alone keeps the scene's aspect ratio (door-ajar is
+/// 320x240), as in `mlt bench`; a derived side over the limit is bad input naming it.
+#[test]
+fn one_side_keeps_the_aspect_ratio() {
+    let d = temp_dir("one-side");
+    let scene = scenes_dir().join("door-ajar.toml");
+    let scene = scene.to_str().unwrap();
+    for (flag, v, size) in [("--height", "30", (40, 30)), ("--width", "20", (20, 15))] {
+        let o = mlt(
+            &[
+                "render", scene, "--quiet", "--mode", "pt", "--spp", "1", flag, v, "-o", "a.exr",
+            ],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let img = read_exr(&d.join("a.exr")).unwrap();
+        assert_eq!((img.width, img.height), size, "{flag} {v}");
+    }
+    let o = mlt(&["render", scene, "--height", "16000", "-o", "a.exr"], &d);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("21333x16000") && e.contains("--width"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+}
+
 /// A reader that has gone (`mlt info | head -1`) ends the output quietly: exit status 0
 /// and no panic, as any Unix filter. The pipe's read end is closed before the scene has
 /// loaded, so the first write meets it closed.

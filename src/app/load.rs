@@ -59,3 +59,31 @@ pub fn load_with(path: Option<&Path>, defines: &[(String, String)]) -> Result<Sc
         }
     }
 }
+
+/// Override `scene`'s resolution: both sides as given, or one side with the other keeping
+/// the scene's aspect ratio (rounded, at least 1), as `mlt render` and `mlt bench` both do;
+/// the vertical field of view is kept either way. The side so derived must be at most
+/// `max` (the given ones are checked before the scene loads): the message says why not.
+pub fn fit_size(
+    scene: &mut Scene,
+    width: Option<u32>,
+    height: Option<u32>,
+    max: u32,
+) -> Result<(), String> {
+    let (sw, sh) = (scene.camera.width as f64, scene.camera.height as f64);
+    let derive = |given: u32, ratio: f64| ((given as f64 * ratio).round() as u64).max(1);
+    let (w, h) = match (width, height) {
+        (Some(w), Some(h)) => (w as u64, h as u64),
+        (Some(w), None) => (w as u64, derive(w, sh / sw)),
+        (None, Some(h)) => (derive(h, sw / sh), h as u64),
+        (None, None) => return Ok(()),
+    };
+    if w > max as u64 || h > max as u64 {
+        return Err(format!(
+            "{w}x{h} (the scene's aspect ratio kept) is over {max} on a side: give both \
+             --width and --height"
+        ));
+    }
+    scene.set_resolution(w as u32, h as u32);
+    Ok(())
+}

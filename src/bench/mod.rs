@@ -149,17 +149,13 @@ pub fn scene_label(path: &Path) -> String {
 
 fn load(path: &Path, cfg: &BenchConfig) -> Result<Scene, BenchError> {
     let mut scene = crate::app::load::load(Some(path))?;
-    // One side given: the other keeps the scene's aspect ratio.
-    let (sw, sh) = (scene.camera.width as f64, scene.camera.height as f64);
-    let size = match (cfg.width, cfg.height) {
-        (Some(w), Some(h)) => Some((w, h)),
-        (Some(w), None) => Some((w, ((w as f64 * sh / sw).round() as u32).max(1))),
-        (None, Some(h)) => Some((((h as f64 * sw / sh).round() as u32).max(1), h)),
-        (None, None) => None,
-    };
-    if let Some((w, h)) = size {
-        scene.set_resolution(w, h);
-    }
+    crate::app::load::fit_size(
+        &mut scene,
+        cfg.width,
+        cfg.height,
+        crate::scene::toml::MAX_RESOLUTION,
+    )
+    .map_err(|e| BenchError::Input(format!("{}: {e}", path.display())))?;
     Ok(scene)
 }
 

@@ -29,10 +29,11 @@ pub(super) struct RenderArgs {
     /// (MLT) boundary after each as OUT.snapN.exr (sets --time to the largest if absent).
     #[arg(long, value_delimiter = ',')]
     snapshots: Vec<f64>,
-    /// Image width in pixels (the vertical field of view is kept).
+    /// Image width in pixels (alone: the height keeps the scene's aspect ratio; the
+    /// vertical field of view is kept).
     #[arg(long)]
     width: Option<u32>,
-    /// Image height in pixels.
+    /// Image height in pixels (alone: the width keeps the scene's aspect ratio).
     #[arg(long)]
     height: Option<u32>,
     /// Output image, its format by extension: .exr (linear f32 RGB with the settings in the
@@ -173,11 +174,7 @@ fn check_outputs(a: &RenderArgs) -> Result<(), Failure> {
 /// The scene at its (possibly overridden) resolution, and the validated settings.
 fn prepare(a: &RenderArgs) -> Result<(Scene, RenderSettings), Failure> {
     let mut scene = load_with(a.scene.as_deref(), &a.define)?;
-    if a.width.is_some() || a.height.is_some() {
-        let w = a.width.unwrap_or(scene.camera.width);
-        let h = a.height.unwrap_or(scene.camera.height);
-        scene.set_resolution(w, h);
-    }
+    crate::app::load::fit_size(&mut scene, a.width, a.height, MAX_RESOLUTION).map_err(input)?;
     let mut flags = a.flags.clone();
     flags.time = snapshot_time(&a.snapshots, flags.time)?;
     let mut settings = flags.to_settings(&scene.defaults, scene.integrator);
