@@ -8,7 +8,7 @@ use crate::driver::INTERRUPTED;
 use crate::error::InputError;
 use crate::image_io;
 use clap::{Args, Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 
 mod merge;
@@ -106,14 +106,42 @@ fn info(a: InfoArgs) -> Result<i32, Failure> {
 
 fn compare(a: CompareArgs) -> Result<i32, Failure> {
     let img = image_io::read_image(&a.image).map_err(|e| input(format!("{e:#}")))?;
-    if a.halves {
-        return compare_halves(&a, &img);
+    let (reference, committed) = if a.halves {
+        let r = committed_reference(&a.reference, &img)?;
+        (r.image.clone(), Some(r))
+    } else {
+        (fitted_reference(&a.reference, &img)?, None)
+    };
+    let c = image_io::compare(&img, &reference)
+        .map_err(|e| input(format!("{}: {e}", a.image.display())))?;
+    print_comparison(&c);
+    // With a bench reference the gate reads the bench's figure, its noise taken out.
+    let gated = match &committed {
+        None => c.relmse,
+        Some(r) => {
+            let (relmse, limited) = r.corrected(c.relmse);
+            crate::app::emit(&format!(
+                "noise      {:.6e}\nrelmse - noise {relmse:.6e}{}\n",
+                r.noise.unwrap_or(0.0),
+                if limited { " (reference-limited)" } else { "" }
+            ));
+            relmse
+        }
+    };
+    if let Some(p) = &a.heatmap {
+        image_io::write_png(p, &image_io::heatmap(&img, &reference))
+            .map_err(|e| Failure::Render(format!("{e:#}")))?;
     }
-    let reference = image_io::read_image(&a.reference).map_err(|e| input(format!("{e:#}")))?;
-    // A reference rendered at an integer multiple of our size is box-filtered down to it.
+    Ok(gate(a.max_relmse, gated))
+}
+
+/// The reference file fitted to `img`'s size: a reference rendered at an integer multiple
+/// of it is box-filtered down (and says so).
+fn fitted_reference(path: &Path, img: &image_io::Image) -> Result<image_io::Image, Failure> {
+    let reference = image_io::read_image(path).map_err(|e| input(format!("{e:#}")))?;
     let size = reference.width;
     let reference = image_io::fit_reference(img.width, img.height, reference)
-        .map_err(|e| input(format!("{}: {e}", a.reference.display())))?;
+        .map_err(|e| input(format!("{}: {e}", path.display())))?;
     if reference.width != size {
         let f = size / reference.width;
         eprintln!(
@@ -121,38 +149,18 @@ fn compare(a: CompareArgs) -> Result<i32, Failure> {
             img.width, img.height
         );
     }
-    let c = image_io::compare(&img, &reference)
-        .map_err(|e| input(format!("{}: {e}", a.image.display())))?;
-    print_comparison(&c);
-    if let Some(p) = &a.heatmap {
-        image_io::write_png(p, &image_io::heatmap(&img, &reference))
-            .map_err(|e| Failure::Render(format!("{e:#}")))?;
-    }
-    Ok(gate(a.max_relmse, c.relmse))
+    Ok(reference)
 }
 
-/// `mlt compare --halves`: against a bench reference, its noise taken out.
-fn compare_halves(a: &CompareArgs, img: &image_io::Image) -> Result<i32, Failure> {
+/// `--halves`: the bench reference whose first half is `path`, as the bench uses it.
+fn committed_reference(
+    path: &Path,
+    img: &image_io::Image,
+) -> Result<crate::bench::reference::Reference, Failure> {
     use crate::bench::BenchError;
-    let r = crate::bench::reference::committed(&a.reference, img.width, img.height).map_err(
-        |e| match e {
-            BenchError::Input(m) | BenchError::Failed(m) => input(m),
-        },
-    )?;
-    let c = image_io::compare(img, &r.image)
-        .map_err(|e| input(format!("{}: {e}", a.image.display())))?;
-    print_comparison(&c);
-    let (relmse, limited) = r.corrected(c.relmse);
-    crate::app::emit(&format!(
-        "noise      {:.6e}\nrelmse - noise {relmse:.6e}{}\n",
-        r.noise.unwrap_or(0.0),
-        if limited { " (reference-limited)" } else { "" }
-    ));
-    if let Some(p) = &a.heatmap {
-        image_io::write_png(p, &image_io::heatmap(img, &r.image))
-            .map_err(|e| Failure::Render(format!("{e:#}")))?;
-    }
-    Ok(gate(a.max_relmse, relmse))
+    crate::bench::reference::committed(path, img.width, img.height).map_err(|e| match e {
+        BenchError::Input(m) | BenchError::Failed(m) => input(m),
+    })
 }
 
 /// Exit status 1 when `relmse` exceeds the gate.

@@ -479,12 +479,12 @@ fn mirrors() -> Setup {
 /// estimator the closed-form cases hold unbiased), see [`check_against_bdpt`].
 fn rough_mirrors() -> Setup {
     let ceiling = "material = \"chrome\"\ntransform = { scale = 3.0, rotate = [1, 0, 0, 90]";
-    rough_variant("rough", &[(ceiling, &ceiling.replace("chrome", "rough"))])
+    rough_variant("rough", &[(ceiling, ceiling.replace("chrome", "rough"))])
 }
 
 /// `mirrors` with each `(from, to)` of `edits` made (each must be found) and [`ROUGH`]
 /// added, checked in the mirrors' three regions against BDPT's expectation.
-fn rough_variant(name: &'static str, edits: &[(&str, &str)]) -> Setup {
+fn rough_variant(name: &'static str, edits: &[(&str, String)]) -> Setup {
     let mut text = MIRRORS.to_string();
     for (from, to) in edits {
         assert!(text.contains(from), "{name}: {from} in the mirrors scene");
@@ -513,7 +513,7 @@ alpha = 0.05
 /// whose glossy vertex sits on the eye side of the diffuse one (the manifold perturbation
 /// retraces it at its offset and walks the ceiling's specular chain). BDPT's expectation.
 fn rough_wall() -> Setup {
-    rough_variant("wall", &[(WALL, &WALL.replace("chrome", "rough"))])
+    rough_variant("wall", &[(WALL, WALL.replace("chrome", "rough"))])
 }
 
 /// The wall mirror's shape in [`MIRRORS`].
@@ -528,7 +528,6 @@ fn rough_wall_lit() -> Setup {
         (WALL, WALL.replace("chrome", "rough")),
         (lamp, lamp.replace("-90", "90")),
     ];
-    let edits: Vec<(&str, &str)> = edits.iter().map(|(a, b)| (*a, b.as_str())).collect();
     rough_variant("walllit", &edits)
 }
 
