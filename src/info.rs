@@ -121,6 +121,7 @@ fn mutations(scene: &Scene) -> String {
     let names = |v: &[&Mutation]| v.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ");
     let toggled = MutatorOptions {
         manifold_glossy: !defaults.manifold_glossy,
+        ..defaults
     };
     // Where only the glossy vertices make the manifold perturbation apply, say which flag.
     let glossy_only =

@@ -838,58 +838,96 @@ fn corrugated_mirror(dir: &std::path::Path) -> Scene {
     scene_from_text("manifold-corrugated.toml", &text)
 }
 
-/// y's light chain (x_e pinned, x_d free in the plane of the proposal's walk: normal the
-/// mean of x_d's and y_d's geometric normals, made orthogonal to y_d - x_d) walked back to
-/// x_d by this test: the reflection points it ends at, or `None` where it does not converge.
+/// y's chain from `pinned` to `free` (the eye start's light chain x_e .. x_d, the light
+/// start's eye chain x_k .. x_d; the free end in the plane of the proposal's walk: normal
+/// the mean of x_d's and y_d's geometric normals, made orthogonal to y_d - x_d) walked back
+/// to x_d by this test: the specular points it ends at in chain order, or `None` where it
+/// does not converge.
 fn walked_back(
     scene: &Scene,
     x: &[Vertex],
     y: &[Vertex],
-    (e, d): (usize, usize),
+    (pinned, free): (usize, usize),
 ) -> Option<Vec<DVec3>> {
     let at = |i: usize| y[i].p.as_dvec3();
+    let step = |i: usize, j: usize| if pinned < free { i + j } else { i - j };
+    let back = |i: usize| if pinned < free { i - 1 } else { i + 1 };
     let mut chain = Chain::default();
     chain.v.push(ChainVertex::endpoint(
-        &y[e],
+        &y[pinned],
         Role::Pinned,
-        at(e + 1) - at(e),
+        at(step(pinned, 1)) - at(pinned),
     ));
-    for (i, v) in y.iter().enumerate().take(d).skip(e + 1) {
-        let c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(i - 1), at(i + 1))?;
+    for j in 1..pinned.abs_diff(free) {
+        let i = step(pinned, j);
+        let v = &y[i];
+        let c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(back(i)), at(step(i, 1)))?;
         chain.v.push(c);
     }
-    chain
-        .v
-        .push(ChainVertex::endpoint(&y[d], Role::Free, at(d) - at(d - 1)));
-    let (mut n1, n2) = (x[d].ng.as_dvec3(), y[d].ng.as_dvec3());
+    chain.v.push(ChainVertex::endpoint(
+        &y[free],
+        Role::Free,
+        at(free) - at(back(free)),
+    ));
+    let (mut n1, n2) = (x[free].ng.as_dvec3(), y[free].ng.as_dvec3());
     if n1.dot(n2) < 0.0 {
         n1 = -n1;
     }
-    let rel = (at(d) - x[d].p.as_dvec3()).try_normalize()?;
+    let rel = (at(free) - x[free].p.as_dvec3()).try_normalize()?;
     let plane = ((n1 + n2) - rel * rel.dot(n1 + n2)).try_normalize()?;
     let end = chain.v.len() - 1;
     let v = &mut chain.v[end];
     (v.ng, v.n) = (plane, plane);
     (v.s, v.t) = plane.any_orthonormal_pair();
     let mut c = Counters::default();
-    chain.walk(scene, x[d].p.as_dvec3(), EPSILON, &mut c).ok()?;
+    chain
+        .walk(scene, x[free].p.as_dvec3(), EPSILON, &mut c)
+        .ok()?;
     Some(chain.v[1..chain.v.len() - 1].iter().map(|v| v.p).collect())
 }
 
 /// The manifold perturbation's reversibility check (issue 29): on the corrugated mirror,
-/// proposals from E D S L paths whose walk back from y would not return x are rejected and
-/// counted (a quarter of them here), and every proposal the mutation does make walks back to x's
-/// reflection point by this test's own walk. (Break: the check removed, the proposals it
-/// rejects are made and fail the walk back here.)
+/// proposals whose walk back from y would not return x are rejected and counted (from the
+/// eye a tenth of them at least, from the light a twenty-fifth), and every proposal the mutation does make walks back to x's reflection
+/// points by this test's own walk. From the eye (E D S L: the light chain walked to the
+/// floor point the raster offset found) and from the light (L D S E: the eye chain walked
+/// from the lens to the floor point the turned lamp direction found). (Break: the check
+/// removed, the proposals it rejects are made and fail the walk back here.)
 #[test]
 fn manifold_proposals_walk_back_to_where_they_came_from() {
+    use mlt::veach::params::ManifoldStart;
+    // Measured: from the eye 908 proposed and 347 irreversible (with the check removed,
+    // 1,255 proposed and 908 walked back); from the light 1,448 and 81 (with the check
+    // removed, 1,526 and 1,448): the share of irreversible ones each must reach.
+    for (start, share) in [(ManifoldStart::Eye, 10), (ManifoldStart::Light, 25)] {
+        let (starts, proposed, returned, irreversible) = walk_back_figures(start);
+        let figures = format!(
+            "{start:?}: {starts} starts, {proposed} proposed, {returned} walked back, {irreversible} irreversible"
+        );
+        eprintln!("{figures}");
+        assert_eq!(starts, 250, "{figures}");
+        assert!(
+            irreversible * share >= proposed as u64 && proposed >= 500,
+            "the folds are crossed: {figures}"
+        );
+        assert_eq!(
+            returned, proposed,
+            "every proposal is reversible: {figures}"
+        );
+    }
+}
+
+/// 8 manifold proposals from `start` from each of 250 start paths of the corrugated mirror
+/// that allow it: (starts, proposals, proposals this test walks back to x, irreversible).
+fn walk_back_figures(start: mlt::veach::params::ManifoldStart) -> (u32, u32, u32, u64) {
     use common::veach_chain;
-    use mlt::veach::manifold::{manifold_form, propose};
-    use mlt::veach::params::MutatorOptions;
+    use mlt::veach::manifold::{light_form, manifold_form, propose};
+    use mlt::veach::params::{ManifoldStart, MutatorOptions};
     use mlt::veach::seed::{BootstrapSpec, PathBootstrap};
     use mlt::veach::{Outcome, state::VeachPath};
-    let dir = common::temp_dir("manifold-corrugated");
+    let dir = common::temp_dir(&format!("manifold-corrugated-{start:?}"));
     let mut ch = veach_chain::Chain::new(corrugated_mirror(&dir), 3);
+    ch.manifold.opts.manifold_start = start;
     let spec = BootstrapSpec {
         seed: 3,
         window: ch.window,
@@ -915,20 +953,27 @@ fn manifold_proposals_walk_back_to_where_they_came_from() {
             &mut ch.pdfs,
             &mut x,
         );
-        let Some(form) = found
-            .then(|| manifold_form(&x, MutatorOptions::default()))
-            .flatten()
-        else {
+        // (pinned, free): the chain each start walks.
+        let chain = match start {
+            ManifoldStart::Light => light_form(&x).map(|(d, k)| (k, d)),
+            _ => manifold_form(&x, MutatorOptions::default()),
+        };
+        let Some(chain) = chain.filter(|_| found) else {
             continue;
         };
         starts += 1;
+        let lo = chain.0.min(chain.1);
         for _ in 0..8 {
             if let Outcome::Proposed { .. } = propose(&mut ch.ctx(), &x, &mut y) {
                 proposed += 1;
-                let back = walked_back(&ch.scene, &x.x, &y.x, form);
+                let back = walked_back(&ch.scene, &x.x, &y.x, chain);
                 let home = back.is_some_and(|b| {
+                    let mut inner: Vec<_> = x.x[lo + 1..chain.0.max(chain.1)].iter().collect();
+                    if chain.0 > chain.1 {
+                        inner.reverse();
+                    }
                     b.iter()
-                        .zip(&x.x[form.0 + 1..form.1])
+                        .zip(inner)
                         .all(|(p, v)| (*p - v.p.as_dvec3()).length() < 1e-4 * scale)
                 });
                 returned += home as u32;
@@ -938,21 +983,6 @@ fn manifold_proposals_walk_back_to_where_they_came_from() {
             break;
         }
     }
-    let m = &ch.manifold;
-    let figures = format!(
-        "{starts} starts, {proposed} proposed, {returned} walked back, {} irreversible",
-        m.irreversible
-    );
-    assert_eq!(starts, 250, "{figures}");
-    // Measured: 908 proposed and 347 irreversible (with the check removed, 1,255 proposed
-    // and 908 walked back).
-    assert!(
-        m.irreversible * 10 >= proposed as u64 && proposed >= 500,
-        "the folds are crossed: {figures}"
-    );
-    assert_eq!(
-        returned, proposed,
-        "every proposal is reversible: {figures}"
-    );
     let _ = std::fs::remove_dir_all(&dir);
+    (starts, proposed, returned, ch.manifold.irreversible)
 }

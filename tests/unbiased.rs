@@ -63,7 +63,7 @@ use mlt::image_io::{Image, read_exr, write_exr};
 use mlt::pssmlt::MmltBootstrap;
 use mlt::render::{Mode, RenderSettings};
 use mlt::scene::Scene;
-use mlt::veach::params::MutationMix;
+use mlt::veach::params::{ManifoldStart, MutationMix};
 use mlt::veach::select::MutationSelect;
 
 /// Independent renders per case.
@@ -388,6 +388,8 @@ struct Setup {
     scene: Scene,
     max_depth: u32,
     regions: Vec<(Region, f64)>,
+    /// Samples per pixel of each of [`check_against_bdpt`]'s BDPT renders.
+    reference_spp: u32,
 }
 
 fn setup(
@@ -407,6 +409,7 @@ fn setup(
         scene,
         max_depth,
         regions,
+        reference_spp: BDPT_REFERENCE_SPP,
     }
 }
 
@@ -485,17 +488,23 @@ fn rough_mirrors() -> Setup {
 /// `mirrors` with each `(from, to)` of `edits` made (each must be found) and [`ROUGH`]
 /// added, checked in the mirrors' three regions against BDPT's expectation.
 fn rough_variant(name: &'static str, edits: &[(&str, String)]) -> Setup {
-    let mut text = MIRRORS.to_string();
-    for (from, to) in edits {
-        assert!(text.contains(from), "{name}: {from} in the mirrors scene");
-        text = text.replace(from, to);
-    }
+    let text = mirrors_with(name, edits);
     let regions = [
         region("centre", 14, 14),
         region("low", 14, 17),
         region("left", 3, 17),
     ];
     setup(name, &(text + ROUGH), 3, &regions, &|_, _| 1.0)
+}
+
+/// [`MIRRORS`] with each `(from, to)` of `edits` made (each must be found).
+fn mirrors_with(name: &str, edits: &[(&str, String)]) -> String {
+    let mut text = MIRRORS.to_string();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{name}: {from} in the mirrors scene");
+        text = text.replace(from, to);
+    }
+    text
 }
 
 /// A rough conductor named `rough` (GGX, alpha 0.05, reflectance 0.8) for the `mirrors`
@@ -531,6 +540,56 @@ fn rough_wall_lit() -> Setup {
     rough_variant("walllit", &edits)
 }
 
+/// A lamp facing down at height 0.3 lights the floor; a grey panel facing up (height 0.5,
+/// x in [1, 2.5], z in [-0.5, 0.5], beside the lamp) sees the floor only in the mirror
+/// ceiling at height 1.5, and the camera looks down at the panel. The panel cannot see the
+/// floor (below its plane), the lamp (which emits downwards) or the lamp's image (which
+/// emits upwards), so at three bounces every path the checked pixels carry is L D S D E:
+/// from the light, the light start's form with an empty light chain (b the floor point,
+/// x_k the panel point), and the eye start's. The regions run from the panel's end nearest
+/// the lamp to its far end, where G(b <-> x_k) through the ceiling differs most. BDPT's
+/// expectation.
+fn periscope() -> Setup {
+    let regions = [
+        region("near", 14, 26),
+        region("centre", 14, 14),
+        region("far", 14, 2),
+    ];
+    let camera = "eye = [0.0, 0.5, 0.0]\nlook_at = [1.5, 0.2, 0.0]\nup = [0.0, 1.0, 0.0]\nfov = 30";
+    let lamp = "scale = 0.5, rotate = [1, 0, 0, -90], translate = [-2.0, 1.0, 0.0]";
+    let wall = format!("{WALL}, rotate = [0, 1, 0, -90], translate = [1.5, 0.5, 0.0] }}");
+    let edits = [
+        (
+            camera,
+            "eye = [1.75, 1.3, 0.0]\nlook_at = [1.75, 0.5, 0.0]\n\
+             up = [1.0, 0.0, 0.0]\nfov = 70"
+                .into(),
+        ),
+        (
+            lamp,
+            "scale = 0.25, rotate = [1, 0, 0, 90], translate = [0.0, 0.3, 0.0]".into(),
+        ),
+        (
+            &wall,
+            "material = \"floor\"\ntransform = { scale = [0.75, 0.5, 1.0], \
+             rotate = [1, 0, 0, -90], translate = [1.75, 0.5, 0.0] }"
+                .into(),
+        ),
+    ];
+    // A quarter of the usual BDPT work: its standard error (2%) is still under half the
+    // chains' (4-5%).
+    Setup {
+        reference_spp: BDPT_REFERENCE_SPP / 4,
+        ..setup(
+            "periscope",
+            &mirrors_with("periscope", &edits),
+            3,
+            &regions,
+            &|_, _| 1.0,
+        )
+    }
+}
+
 /// [`check`] with the expectation from [`BDPT_SEEDS`] BDPT renders of [`BDPT_REFERENCE_SPP`]
 /// each (computed once per test process and setup): a region fails when the two estimates' difference is more than 4 standard errors
 /// of the difference (both estimates' seed spreads).
@@ -540,7 +599,7 @@ fn check_against_bdpt(setup: fn() -> Setup, est: Estimator) {
         let v = region_means(&su, seeds, |k| {
             let mut s = e.settings(su.max_depth, base + 7919 * k);
             if matches!(e, Estimator::Bdpt) {
-                s.spp = BDPT_REFERENCE_SPP;
+                s.spp = su.reference_spp;
             }
             s
         });
@@ -637,6 +696,9 @@ enum Estimator {
     VeachGlossy(Option<&'static str>),
     /// The default mixture with `--mutation-select applicable`.
     VeachApplicable,
+    /// A Veach mixture (`None`: the default) with the manifold perturbation's starts
+    /// (`--manifold-start`).
+    VeachStart(Option<&'static str>, ManifoldStart),
     /// The fused chain: `--fused-mix` primary-sample steps with the given Veach mixture
     /// (`None`: the defaults; `Some("pss=1")`: primary-sample steps alone, which keep each
     /// chain at its start depth).
@@ -656,6 +718,9 @@ impl Estimator {
             Estimator::VeachApplicable => "veach applicable".into(),
             Estimator::VeachGlossy(None) => "veach default glossy".into(),
             Estimator::VeachGlossy(Some(m)) => format!("veach {m} glossy"),
+            Estimator::VeachStart(m, start) => {
+                format!("veach {} start {start:?}", m.unwrap_or("default"))
+            }
             Estimator::Fused(None) => "fused default".into(),
             Estimator::Fused(Some(m)) => format!("fused {m}"),
         }
@@ -719,6 +784,11 @@ impl Estimator {
             Estimator::Fused(mix) => {
                 let mut s = Estimator::Veach(mix).settings(max_depth, seed);
                 s.mode = Mode::Fused;
+                s
+            }
+            Estimator::VeachStart(mix, start) => {
+                let mut s = Estimator::Veach(mix).settings(max_depth, seed);
+                s.veach.manifold_start = start;
                 s
             }
         }
@@ -793,6 +863,10 @@ cases!(mirrors {
     veach_bidir => Estimator::Veach(Some("bidir=1")),
     veach_bidir_manifold => Estimator::Veach(Some("bidir=1,manifold=1")),
     veach_default => Estimator::Veach(None),
+    // From the light end (`--manifold-start`): the ceiling's chain retraced from the turned
+    // lamp direction, the wall mirror's walked to the lens (the image point moves).
+    veach_bidir_manifold_light => Estimator::VeachStart(Some("bidir=1,manifold=1"), ManifoldStart::Light),
+    veach_default_both => Estimator::VeachStart(None, ManifoldStart::Both),
 });
 
 // The manifold perturbation through a glossy vertex (`--manifold-glossy on`, E S D G L),
@@ -832,6 +906,22 @@ mod rough_wall {
         check_against_bdpt(
             super::rough_wall_lit,
             Estimator::VeachGlossy(Some("bidir=1,manifold=1")),
+        );
+    }
+}
+
+// The manifold perturbation from the light end (`--manifold-start`) with a diffuse x_k
+// (L D S D E): both starts in the default mixture. (Alone with the bidirectional mutation
+// the light start cannot move the image point here, so the seeds' spread is the
+// bidirectional mutation's, 11-13%: the `mirrors` case above is the one with power, and
+// `--check` covers this form, `tests/veach.rs`.)
+mod periscope {
+    use super::*;
+    #[test]
+    fn veach_default_both() {
+        check_against_bdpt(
+            super::periscope,
+            Estimator::VeachStart(None, ManifoldStart::Both),
         );
     }
 }

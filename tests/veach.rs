@@ -576,6 +576,28 @@ fn check_covers_the_manifold_perturbation() {
     assert!(m.checked_delta >= 200, "{m:?}");
 }
 
+/// `--check` on the manifold perturbation from the light end (`--manifold-start light`) on
+/// torus-cube: the lamp's direction turned, the light chain retraced, the eye chain walked
+/// to the next diffuse vertex or to the lens, and the acceptance recomputed with
+/// G_gen(x_k <-> x_d) measured by turned rays from x_k: no mismatch, none unjudged.
+/// (Breaks: G_gen dropped from Q, 489 of 720 mismatch; the turned direction's |cos| and
+/// area conversion dropped, 481 of 769.)
+#[test]
+fn check_covers_the_light_start() {
+    let mut scene = load("torus-cube.toml");
+    scene.set_resolution(32, 24);
+    let mut s = veach_settings(64, 12, 17, 256, 50_000);
+    s.veach.mutations = MutationMix::parse("bidir=0.5,manifold=0.5").unwrap();
+    s.veach.manifold_start = mlt::veach::params::ManifoldStart::Light;
+    let out = render(&scene, &s);
+    assert_checked(&out, "torus-cube manifold from the light");
+    let v = out.veach.as_ref().unwrap();
+    let m = v.check.unwrap().of(Mutation::Manifold);
+    eprintln!("light start: {m:?}, {:?}", v.manifold);
+    assert!(m.checked_delta >= 200, "{m:?}");
+    assert!(v.manifold.light_starts > 1000, "{:?}", v.manifold);
+}
+
 /// `--check` on the manifold perturbation through glossy vertices (`--manifold-glossy`, the
 /// default) on the glossy scene's tessellated rough spheres, torus and floor, both chains
 /// and the empty light chain's connections: no mismatch, none with a reverse move of density

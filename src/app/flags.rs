@@ -16,7 +16,7 @@ use crate::render::{Mode, RenderSettings, UNBOUNDED_SPP};
 use crate::scene::{RenderDefaults, SceneIntegrator};
 use crate::veach::lens_subpath::LensPoints;
 use crate::veach::normaliser::Normaliser;
-use crate::veach::params::MutationMix;
+use crate::veach::params::{ManifoldStart, MutationMix};
 use crate::veach::pss::{PssStep, Refresh};
 use crate::veach::select::MutationSelect;
 use crate::veach::{DirectKind, VeachSettings};
@@ -127,6 +127,12 @@ pub struct RenderFlags {
     /// from its roughness (Jakob and Marschner 2012, section 5.4)
     #[arg(long, value_enum, default_value_t = OnOff::from(VeachSettings::default().manifold_glossy), help_heading = VEACH)]
     pub manifold_glossy: OnOff,
+    /// veach, fused: where the manifold perturbation moves a path from: `eye` (the raster
+    /// point; the light-side chain walked), `light` (the direction leaving the light; the
+    /// eye-side chain walked to a fixed diffuse vertex) or `both` (each the path allows,
+    /// equally likely)
+    #[arg(long, value_enum, default_value_t = VeachSettings::default().manifold_start, help_heading = VEACH)]
+    pub manifold_start: ManifoldStart,
     /// veach: `separate` renders direct illumination (paths of up to one bounce) with light
     /// and BSDF sampling and MIS and leaves the chain the rest; `mlt` (default) the chain
     /// renders everything.
@@ -219,6 +225,7 @@ impl RenderFlags {
                 mutation_select: self.mutation_select,
                 lens_points: self.lens_subpath_points,
                 manifold_glossy: self.manifold_glossy == OnOff::On,
+                manifold_start: self.manifold_start,
                 direct: self.direct,
                 direct_spp: self.direct_spp,
                 check: self.check || cfg!(debug_assertions),

@@ -47,6 +47,8 @@ pub struct VeachSettings {
     /// The manifold perturbation treats glossy vertices as specular by their roughness
     /// (`--manifold-glossy`).
     pub manifold_glossy: bool,
+    /// Which ends the manifold perturbation starts from (`--manifold-start`).
+    pub manifold_start: params::ManifoldStart,
     /// The primary-sample step's parameters (`--mode fused`).
     pub primary: pss::PssStep,
     /// `--mode fused`: the probability of a primary-sample step (`--fused-mix`); the
@@ -76,6 +78,7 @@ impl Default for VeachSettings {
             mutation_select: MutationSelect::default(),
             lens_points: LensPoints::default(),
             manifold_glossy: true,
+            manifold_start: params::ManifoldStart::default(),
             primary: pss::PssStep::default(),
             fused_mix: 0.2,
             normaliser: normaliser::Normaliser::Bdpt,
@@ -93,6 +96,7 @@ impl VeachSettings {
     pub fn options(&self) -> params::MutatorOptions {
         params::MutatorOptions {
             manifold_glossy: self.manifold_glossy,
+            manifold_start: self.manifold_start,
         }
     }
 }

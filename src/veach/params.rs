@@ -254,6 +254,32 @@ pub struct MutatorOptions {
     /// with a probability from its roughness (`--manifold-glossy`; see
     /// [`super::manifold`]).
     pub manifold_glossy: bool,
+    /// Which ends the manifold perturbation starts from (`--manifold-start`).
+    pub manifold_start: ManifoldStart,
+}
+
+/// Where the manifold perturbation moves a path from (Mitsuba 0.6 perturbs at either end).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ManifoldStart {
+    /// The raster point: E S* D S+ (D|L), the light-side chain walked.
+    #[default]
+    Eye,
+    /// The direction leaving the light: L S* D S+ D, the eye-side chain walked to a fixed
+    /// diffuse vertex.
+    Light,
+    /// Either, each of those the path has equally likely.
+    Both,
+}
+
+impl ManifoldStart {
+    /// Does it start from the eye (from the light)?
+    pub fn eye(self) -> bool {
+        self != ManifoldStart::Light
+    }
+    pub fn light(self) -> bool {
+        self != ManifoldStart::Eye
+    }
 }
 
 /// `--mutations`' default ([`MutationMix::default`]).

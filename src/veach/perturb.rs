@@ -91,7 +91,7 @@ pub(super) fn retrace_with(
 
 /// `w` turned by an angle drawn from `range` (log-uniform) about itself, in a uniformly
 /// random direction.
-fn turn(ctx: &mut MutationContext, w: Vec3, range: LogUniform) -> Vec3 {
+pub(super) fn turn(ctx: &mut MutationContext, w: Vec3, range: LogUniform) -> Vec3 {
     let theta = range.sample(ctx.rng.uniform());
     let phi = 2.0 * PI * ctx.rng.uniform();
     let (s, c) = theta.sin_cos();
@@ -101,7 +101,7 @@ fn turn(ctx: &mut MutationContext, w: Vec3, range: LogUniform) -> Vec3 {
 }
 
 /// Unit direction from `a` to `b` in f64, from positions.
-fn dir64(a: &Vertex, b: &Vertex) -> DVec3 {
+pub(super) fn dir64(a: &Vertex, b: &Vertex) -> DVec3 {
     (b.p.as_dvec3() - a.p.as_dvec3()).normalize()
 }
 
@@ -109,7 +109,7 @@ fn dir64(a: &Vertex, b: &Vertex) -> DVec3 {
 /// (not from the offset ray origin the turn was drawn at), inside `range`? The turn's
 /// density is then the same function of that angle both ways, so T(y->x) / T(x->y) leaves
 /// only the area conversions; outside it, T(y->x) = 0 and the proposal is rejected.
-fn angle_in(range: LogUniform, old: DVec3, new: DVec3) -> bool {
+pub(super) fn angle_in(range: LogUniform, old: DVec3, new: DVec3) -> bool {
     let t = angle_between(old, new);
     t >= range.lo as f64 && t <= range.hi as f64
 }

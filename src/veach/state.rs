@@ -214,7 +214,7 @@ impl VeachPath {
     /// Density factor of vertex j generated from its neighbour `from` (j - 1 on the light
     /// walk, j + 1 on the eye walk) by a perturbed direction: the solid angle to area
     /// conversion |cos_j| / r^2 alone.
-    fn conversion(&self, from: usize, j: usize) -> f64 {
+    pub(super) fn conversion(&self, from: usize, j: usize) -> f64 {
         self.x[from].convert_density(1.0, &self.x[j]) as f64
     }
 

@@ -146,6 +146,9 @@ pub struct ManifoldStats {
     /// x_e.
     #[serde(default)]
     pub connections: u64,
+    /// Proposals started from the light end (`--manifold-start light` or `both`).
+    #[serde(default)]
+    pub light_starts: u64,
 }
 
 impl ManifoldStats {
@@ -156,6 +159,7 @@ impl ManifoldStats {
         self.irreversible += m.irreversible;
         self.glossy_chains += m.glossy_chains;
         self.connections += m.connections;
+        self.light_starts += m.light_starts;
     }
 
     pub fn merge(&mut self, o: &ManifoldStats) {
@@ -164,6 +168,7 @@ impl ManifoldStats {
         self.irreversible += o.irreversible;
         self.glossy_chains += o.glossy_chains;
         self.connections += o.connections;
+        self.light_starts += o.light_starts;
     }
 }
 

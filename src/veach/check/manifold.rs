@@ -55,6 +55,7 @@ use crate::path::contribution::{geometry_ng, path_pdfs, vertex_factor};
 use crate::path::{Vertex, VertexKind};
 use crate::scene::Scene;
 use crate::veach::local::MutationContext;
+use crate::veach::manifold::starts;
 use crate::veach::perturb::retrace;
 use crate::veach::state::VeachPath;
 use glam::{DMat2, DVec2, DVec3};
@@ -224,36 +225,45 @@ pub(super) fn offsets_kept(
     })
 }
 
-/// |cos theta_e| d omega_e / dA(x_d) by differences of step `h` (module comment), central
-/// where both turned rays stay on p's triangles and one-sided of second order where only
-/// one side does; `None` when neither.
+/// |cos theta_a| d omega_a / dA(x_b) by differences of step `h` (module comment), with
+/// `(a, b)` the pinned end and the end landed on: `(e, d)` for the eye start's light
+/// chain (traced in importance transport), `(k, d)` for the light start's eye chain
+/// (radiance). Central where both turned rays stay on p's triangles and one-sided of second
+/// order where only one side does; `None` when neither.
 fn g_generalized(
     ctx: &mut MutationContext,
     p: &VeachPath,
-    (e, d): (usize, usize),
+    (a, b): (usize, usize),
     h: f64,
     offsets: &[DVec2],
 ) -> Option<f64> {
     let x = &p.x;
-    let w0 = dir64(&x[e], &x[e + 1]);
+    let up = a < b;
+    let len = a.abs_diff(b);
+    let inner = move |j: usize| if up { a + j } else { a - j };
+    let w0 = dir64(&x[a], &x[inner(1)]);
     let (s, t) = w0.any_orthonormal_pair();
-    let mut out: Vec<Vertex> = Vec::with_capacity(d - e);
-    let glossy = (e + 1..d).any(|i| !is_delta(&x[i]));
+    let mut out: Vec<Vertex> = Vec::with_capacity(len);
+    let glossy = (1..len).any(|j| !is_delta(&x[inner(j)]));
+    let mode = if up {
+        TransportMode::Importance
+    } else {
+        TransportMode::Radiance
+    };
     // At the centre the map from (a, b) to directions w0 + a s + b t, normalised, is the
     // identity onto the unit sphere's tangent plane, so d omega = da db there.
     let mut land = |axis: DVec3, k: f64| {
         let w = (w0 + axis * (k * h)).normalize();
-        let ray = x[e].spawn_point().spawn(w.as_vec3());
+        let ray = x[a].spawn_point().spawn(w.as_vec3());
         out.clear();
         let traced = if glossy {
-            trace_offsets(ctx, p, (e, d), ray, offsets, &mut out)
+            up && trace_offsets(ctx, p, (a, b), ray, offsets, &mut out)
         } else {
-            retrace(ctx, p, ray, e + 1..d, TransportMode::Importance, &mut out)
+            retrace(ctx, p, ray, (1..len).map(inner), mode, &mut out)
         };
-        let kept = traced
-            && out.len() == d - e
-            && out.iter().zip(&x[e + 1..d]).all(|(u, v)| same_facet(u, v));
-        kept.then(|| on_plane(&out[d - e - 2], &out[d - e - 1], &x[d]))?
+        let kept =
+            traced && out.len() == len && (1..len).all(|j| same_facet(&out[j - 1], &x[inner(j)]));
+        kept.then(|| on_plane(&out[len - 2], &out[len - 1], &x[b]))?
     };
     let mut derivative = |axis: DVec3| -> Option<DVec3> {
         if let (Some(a), Some(b)) = (land(axis, 1.0), land(axis, -1.0)) {
@@ -270,12 +280,71 @@ fn g_generalized(
     let du = derivative(s)?;
     let dv = derivative(t)?;
     let area = du.cross(dv).length();
-    let cos_e = if x[e].kind == VertexKind::PointLight {
+    (area > 0.0).then(|| cos_leaving(&x[a], w0) / area)
+}
+
+/// |cos| of direction `w` leaving vertex `v` at its geometric normal (a point light counts
+/// one, as [`geometry_ng`] counts it).
+fn cos_leaving(v: &Vertex, w: DVec3) -> f64 {
+    if v.kind == VertexKind::PointLight {
         1.0
     } else {
-        x[e].ng.as_dvec3().dot(w0).abs()
+        v.ng.as_dvec3().dot(w).abs()
+    }
+}
+
+/// The start's choice in f / T (`--manifold-start both`: one of the c(p) starts a path
+/// allows, each equally likely): T(x -> y) holds 1 / c(x) and T(y -> x) 1 / c(y), and a
+/// start that y does not allow makes T(y -> x) zero. The factors of f(x) / T(y -> x) and
+/// f(y) / T(x -> y).
+pub(super) fn start_factors(ctx: &MutationContext, x: &VeachPath, y: &VeachPath) -> (f64, f64) {
+    let opts = ctx.manifold.opts;
+    let count = |(eye, light): (bool, bool)| (eye as u32 + light as u32) as f64;
+    let (at_x, at_y) = (starts(x, opts), starts(y, opts));
+    let taken = if ctx.manifold.light_end.is_some() {
+        at_y.1
+    } else {
+        at_y.0
     };
-    (area > 0.0).then(|| cos_e / area)
+    (count(at_y), if taken { count(at_x) } else { 0.0 })
+}
+
+/// (f(p) / T, the relative error of its G_gen) for the manifold perturbation from the light
+/// end with chains `(d, k)`: the direction leaving x_0 turned (a symmetric density), the
+/// light chain retraced to x_d, the eye chain x_{d+1} .. x_{k-1} solved between x_d and the
+/// kept x_k. In the measure of the kept vertices' areas and the solid angle at x_0, the
+/// light chain's deltas integrated out leave |cos theta_0| and their lobe coefficients, and
+/// the eye chain's G_gen(x_k <-> x_d) = |cos theta_k| d omega_k / dA(x_d), measured by turned
+/// rays from x_k:
+///
+/// ```text
+/// f / T = f(x_0) |cos theta_0| prod_{0<i<d} c_imp(x_i) f(x_d) G_gen(x_k <-> x_d) prod_{d<i<k} c_rad(x_i) f[k..=n-1]
+/// ```
+pub(super) fn light_f_over_t(
+    ctx: &mut MutationContext,
+    p: &VeachPath,
+    (d, k): (usize, usize),
+) -> (DVec3, f64) {
+    let x = &p.x;
+    let n = x.len();
+    let g = STEPS.map(|h| g_generalized(ctx, p, (k, d), h, &[]));
+    let best = g
+        .windows(2)
+        .filter_map(|w| Some((w[1]?, (w[0]? - w[1]?).abs() / w[1]?)))
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    let Some((g, fd_error)) = best else {
+        return (DVec3::NAN, 0.0);
+    };
+    let factor = |i: usize| vertex_factor(ctx.scene, x, i, ctx.margin()).to_dvec3();
+    let mut f = factor(0) * cos_leaving(&x[0], dir64(&x[0], &x[1])) * factor(d) * g;
+    for i in 1..d {
+        f *= lobe(x, i, true).coeff;
+    }
+    for i in d + 1..k {
+        f *= lobe(x, i, false).coeff;
+    }
+    path_pdfs(ctx.scene, x, ctx.pdfs);
+    (f * f_range(ctx, x, k, n - 1, k as isize - 1), fd_error)
 }
 
 /// Are `u` and `v` on one smooth piece of a surface: one triangle, or two flat-shaded

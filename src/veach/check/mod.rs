@@ -34,10 +34,11 @@
 //! Each split's T / f is a scalar function on the path space whatever measure it was
 //! written in; T(x -> y) / f(y) is their sum with the splits' probabilities.
 //!
-//! The manifold perturbation has no split: its light chain is solved between two fixed
-//! vertices, and [`manifold`] measures its generalised geometric term by finite
-//! differences of retraced rays (the disagreement those differences' own error estimate
-//! explains is counted as `ill_conditioned`).
+//! The manifold perturbation has no split: its light chain (from the eye start; from the
+//! light start its eye chain) is solved between two fixed vertices, and [`manifold`]
+//! measures its generalised geometric term by finite differences of retraced rays (the
+//! disagreement those differences' own error estimate explains is counted as
+//! `ill_conditioned`), with the start's choice multiplied in.
 //!
 //! Not recomputed here: the non-delta vertex factors, G and the BSDF / emitter / lens
 //! densities come from the path core ([`vertex_factor`](crate::path::contribution::vertex_factor), [`geometry_ng`], [`path_pdfs`]),
@@ -52,7 +53,7 @@ mod manifold;
 
 use direct::*;
 use lobe::*;
-use manifold::{manifold_f_over_t, offsets_kept};
+use manifold::{light_f_over_t, manifold_f_over_t, offsets_kept, start_factors};
 
 use super::local::MutationContext;
 use super::params::Mutation;
@@ -98,7 +99,11 @@ pub fn verify(
     let held_ok =
         !(m == Mutation::PrimarySample && ctx.pss.reused_last) || super::pss::held_remakes(ctx, x);
     // The manifold perturbation must also have kept its glossy vertices' offsets.
-    let offsets_ok = m != Mutation::Manifold || offsets_kept(ctx, x, y, ctx.manifold.form);
+    // (A light start's chains hold delta vertices only.)
+    let light_end = ctx.manifold.light_end;
+    let offsets_ok = m != Mutation::Manifold
+        || light_end.is_some()
+        || offsets_kept(ctx, x, y, ctx.manifold.form);
     if !kept_ok || !held_ok || !offsets_ok {
         c.record(m, false, f64::INFINITY, 0.0);
         return;
@@ -106,11 +111,19 @@ pub fn verify(
     let (n, ny) = (x.len(), y.len());
     let (wx, wy, fd_error) = match m {
         Mutation::Manifold => {
-            let ((wx, ex), (wy, ey)) = (
-                manifold_f_over_t(ctx, x, ctx.manifold.form),
-                manifold_f_over_t(ctx, y, ctx.manifold.form),
-            );
-            (wx, wy, ex + ey)
+            let (e, d) = ctx.manifold.form;
+            let ((wx, ex), (wy, ey)) = match light_end {
+                Some(k) => (
+                    light_f_over_t(ctx, x, (d, k)),
+                    light_f_over_t(ctx, y, (d, k)),
+                ),
+                None => (
+                    manifold_f_over_t(ctx, x, (e, d)),
+                    manifold_f_over_t(ctx, y, (e, d)),
+                ),
+            };
+            let (sx, sy) = start_factors(ctx, x, y);
+            (wx * sx, wy * sy, ex + ey)
         }
         _ => {
             let (wx, wy) = f_over_t(ctx, m, x, y);

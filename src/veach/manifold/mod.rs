@@ -1,5 +1,6 @@
 //! The manifold perturbation (Jakob and Marschner 2012, section 5; Mitsuba 0.6's
-//! `mut_manifold.cpp`), eye first: for a path E S* D S+ (D|L), move the raster point as the
+//! `mut_manifold.cpp`) from either end (`--manifold-start`; the light start is
+//! [`light`]'s). From the eye: for a path E S* D S+ (D|L), move the raster point as the
 //! lens perturbation does, retrace the eye chain to the new diffuse vertex b', and solve
 //! the light-side specular chain between its fixed end x_e and b' by a manifold walk
 //! ([`crate::path::manifold`]). Veach's perturbations cannot keep such a path: the edge
@@ -41,38 +42,41 @@
 //! (E G+ D (D|L)): b' is then connected to x_e, and G_gen is G.
 //!
 use super::Outcome;
-use super::local::{MutationContext, Replaced};
+use super::local::MutationContext;
 use super::mutator::Mutator;
 use super::params::Mutation;
 use super::params::MutatorOptions;
-use super::perturb::{follow_lobe, perturbed_ray, retrace, retrace_with};
-use super::state::{VeachPath, normalized};
-use crate::bsdf::TransportMode;
-use crate::color::luminance_f64;
+use super::state::VeachPath;
 use crate::path::Vertex;
-use crate::path::connect::unoccluded;
-use crate::path::manifold::{Chain, ChainVertex, EPSILON, Role, WalkTally, solid_angle_per_offset};
+use crate::path::manifold::{Chain, ChainVertex, EPSILON, Role, WalkTally};
 use crate::scene::Scene;
 use glam::DVec3;
 
+mod eye;
 mod form;
-use form::{decisions_probability, form_by};
+mod light;
 pub use form::{manifold_form, specular_probability};
+pub use light::light_form;
 
 /// How far (relative to the coordinates) the light-side retrace may end from the eye
 /// chain's b', and the walk back from x's chain: ten times the walk's own tolerance.
-const MATCH: f64 = 10.0 * EPSILON;
+pub(super) const MATCH: f64 = 10.0 * EPSILON;
 
 /// Per-thread buffers and counts of the manifold perturbation.
 #[derive(Default)]
 pub struct ManifoldScratch {
     /// Whether glossy vertices may join a chain (`--manifold-glossy`).
     pub opts: MutatorOptions,
-    /// The last proposal's chain: x_e and x_d (for `--check`).
+    /// The last proposal's chains (for `--check`): x_e and x_d (from the light: 0 and x_d).
     pub form: (usize, usize),
-    chain: Chain,
-    back: Chain,
-    light: Vec<Vertex>,
+    /// The last proposal's x_k when it started from the light (its chain x_k .. x_d), else
+    /// `None`.
+    pub light_end: Option<usize>,
+    pub(super) chain: Chain,
+    pub(super) back: Chain,
+    pub(super) light: Vec<Vertex>,
+    /// Proposals started from the light end.
+    pub light_starts: u64,
     /// Proposals whose chain holds a glossy vertex treated as specular.
     pub glossy_chains: u64,
     /// The walks' figures (forward and back).
@@ -95,36 +99,52 @@ impl ManifoldScratch {
     }
 }
 
-/// Fill `chain` with path `p`'s light-side chain x_e (pinned) .. x_d (free, moving in its
-/// geometric plane); false when a vertex is no chain vertex.
-fn load(scene: &Scene, chain: &mut Chain, p: &[Vertex], e: usize, d: usize) -> bool {
+/// Fill `chain` with path `p`'s chain from x_pinned (pinned) to x_free (free, moving in its
+/// geometric plane), the specular vertices between them in that order (the eye start's
+/// light-side chain x_e .. x_d, the light start's eye-side chain x_k .. x_d); false when a
+/// vertex is no chain vertex.
+pub(super) fn load(
+    scene: &Scene,
+    chain: &mut Chain,
+    p: &[Vertex],
+    pinned: usize,
+    free: usize,
+) -> bool {
     let at = |i: usize| p[i].p.as_dvec3();
+    let up = pinned < free;
+    let (before, after) = (
+        |i: usize| if up { i - 1 } else { i + 1 },
+        |i: usize| if up { i + 1 } else { i - 1 },
+    );
     chain.v.clear();
     chain.v.push(ChainVertex::endpoint(
-        &p[e],
+        &p[pinned],
         Role::Pinned,
-        at(e + 1) - at(e),
+        at(after(pinned)) - at(pinned),
     ));
-    for (i, v) in p.iter().enumerate().take(d).skip(e + 1) {
-        let Some(mut c) = ChainVertex::specular(scene, v.tri, v.p, v.p_err, at(i - 1), at(i + 1))
-        else {
+    for j in 1..pinned.abs_diff(free) {
+        let i = if up { pinned + j } else { pinned - j };
+        let (v, prev, next) = (&p[i], at(before(i)), at(after(i)));
+        let Some(mut c) = ChainVertex::specular(scene, v.tri, v.p, v.p_err, prev, next) else {
             return false;
         };
         // A glossy vertex keeps its half vector's offset; a delta one solves c = 0.
         if !is_delta(v) {
-            c.keep_offset(at(i - 1), at(i + 1));
+            c.keep_offset(prev, next);
         }
         chain.v.push(c);
     }
-    chain
-        .v
-        .push(ChainVertex::endpoint(&p[d], Role::Free, at(d) - at(d - 1)));
+    chain.v.push(ChainVertex::endpoint(
+        &p[free],
+        Role::Free,
+        at(free) - at(before(free)),
+    ));
     true
 }
 
 /// The walk's plane through b and b': normal the mean of their geometric normals made
 /// orthogonal to b' - b (symmetric in the two, so the reverse move walks in it too).
-fn walk_plane(b: &Vertex, b_new: &Vertex) -> Option<DVec3> {
+pub(super) fn walk_plane(b: &Vertex, b_new: &Vertex) -> Option<DVec3> {
     let (mut n1, n2) = (b.ng.as_dvec3(), b_new.ng.as_dvec3());
     if n1.dot(n2) < 0.0 {
         n1 = -n1;
@@ -135,337 +155,71 @@ fn walk_plane(b: &Vertex, b_new: &Vertex) -> Option<DVec3> {
 }
 
 /// Walk `chain`'s free end to `target` in the plane of normal `plane`.
-fn walk_in(ctx: &mut MutationContext, chain: &mut Chain, plane: DVec3, target: DVec3) -> bool {
+pub(super) fn walk_in(
+    ctx: &mut MutationContext,
+    chain: &mut Chain,
+    plane: DVec3,
+    target: DVec3,
+) -> bool {
+    walk_to(ctx, chain, plane, target, EPSILON)
+}
+
+/// [`walk_in`] to within `eps` of the chain's largest coordinate.
+pub(super) fn walk_to(
+    ctx: &mut MutationContext,
+    chain: &mut Chain,
+    plane: DVec3,
+    target: DVec3,
+    eps: f64,
+) -> bool {
     let end = chain.v.len() - 1;
     let v = &mut chain.v[end];
     (v.ng, v.n) = (plane, plane);
     (v.s, v.t) = plane.any_orthonormal_pair();
-    chain.walk(ctx.scene, target, EPSILON, ctx.counters).is_ok()
-}
-
-/// Q of path `p` (module comment); `None` when its chain is singular.
-fn q(scene: &Scene, chain: &mut Chain, p: &VeachPath, e: usize, d: usize) -> Option<DVec3> {
-    if !load(scene, chain, &p.x, e, d) {
-        return None;
-    }
-    // An empty light chain is a connection: its G_gen is G.
-    let g = if e + 1 == d {
-        p.g[e]
-    } else {
-        chain.generalized_g()?
-    };
-    let mut r = eye_run(scene, p, d)?;
-    r *= p.f[d] * p.f[e] * g;
-    let at = |i: usize| p.x[i].p.as_dvec3();
-    for i in e + 1..d {
-        if p.delta[i] {
-            r *= p.dv_imp[i];
-        } else {
-            r *= glossy_factor(p, i, &chain.v[i - e], at(i - 1), at(i + 1));
-        }
-    }
-    Some(r)
-}
-
-/// f_i |cos_o| |d omega_o / d o_i|: what a glossy vertex `i` treated as specular (as chain
-/// vertex `c`) puts in Q for the vertex it generates at `next`, light arriving from `prev`.
-fn glossy_factor(p: &VeachPath, i: usize, c: &ChainVertex, prev: DVec3, next: DVec3) -> DVec3 {
-    let wo = (next - c.p).normalize();
-    let cos = p.x[i].ng.as_dvec3().dot(wo).abs();
-    p.f[i] * cos * solid_angle_per_offset(prev, c, next)
-}
-
-/// Path vertex `v` between the points `prev` and `next` as a glossy chain vertex keeping
-/// its present offset; `None` where it is no chain vertex.
-fn glossy_vertex(scene: &Scene, v: &Vertex, prev: DVec3, next: DVec3) -> Option<ChainVertex> {
-    let mut c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, prev, next)?;
-    c.keep_offset(prev, next);
-    Some(c)
-}
-
-/// The eye run's factors from the lens down to x_d, as the lens perturbation's, except that
-/// a glossy vertex of the eye chain (kept at its offset) generates the next one by
-/// [`glossy_factor`], light arriving from the eye's side; `None` where one is no chain
-/// vertex.
-fn eye_run(scene: &Scene, p: &VeachPath, d: usize) -> Option<DVec3> {
-    let n = p.len();
-    let at = |i: usize| p.x[i].p.as_dvec3();
-    let mut r = DVec3::ONE;
-    for j in (d..n - 1).rev() {
-        let k = j + 1;
-        if k < n - 1 && !p.delta[k] {
-            let c = glossy_vertex(scene, &p.x[k], at(k + 1), at(j))?;
-            r *= glossy_factor(p, k, &c, at(k + 1), at(j));
-        } else {
-            p.eye_factors(&mut r, j, j, false, &[]);
-        }
-    }
-    Some(r)
-}
-
-/// Retrace path `p`'s light chain from x_e towards the walked chain `walked` (its x_{e+1})
-/// into `out`: through the same lobes at delta vertices, towards the walked next vertex
-/// at glossy ones (on the same material, with the same interaction); true when it ends on
-/// the material of `end`, within `MATCH` of the coordinates' scale `scale` from it.
-fn retrace_ends_at(
-    ctx: &mut MutationContext,
-    p: &VeachPath,
-    (e, d): (usize, usize),
-    walked: &Chain,
-    (end, scale): (&Vertex, f64),
-    out: &mut Vec<Vertex>,
-) -> bool {
-    out.clear();
-    let from = &p.x[e];
-    let Some(w) = (walked.v[1].p - from.p.as_dvec3()).try_normalize() else {
-        return false;
-    };
-    let ray = from.spawn_point().spawn(w.as_vec3());
-    let traced = if (e + 1..d).all(|i| is_delta(&p.x[i])) {
-        retrace(ctx, p, ray, e + 1..d, TransportMode::Importance, out)
-    } else {
-        retrace_glossy(ctx, p, (e, d), (walked, MATCH * scale), ray, out)
-    };
-    if !traced || out.len() != d - e {
-        return false;
-    }
-    let material = |v: &Vertex| ctx.scene.attrs[v.tri as usize].material;
-    let last = &out[d - e - 1];
-    material(last) == material(end)
-        && (last.p.as_dvec3() - end.p.as_dvec3()).length() <= MATCH * scale
+    chain.walk(ctx.scene, target, eps, ctx.counters).is_ok()
 }
 
 /// From the vertex's BSDF (a path's `delta` cache may not be filled yet).
-fn is_delta(v: &Vertex) -> bool {
+pub(super) fn is_delta(v: &Vertex) -> bool {
     v.bsdf.is_some_and(|b| b.is_delta())
 }
 
-/// [`retrace`] of a chain with glossy vertices: each vertex must lie within `tol` of the
-/// walked one (else aiming at the next one would hide a stray); a delta vertex follows its
-/// lobe, a glossy one leaves towards the walked chain's next vertex, on p's material and
-/// with p's interaction there.
-fn retrace_glossy(
-    ctx: &mut MutationContext,
-    p: &VeachPath,
-    (e, d): (usize, usize),
-    (walked, tol): (&Chain, f64),
-    ray: crate::geometry::Ray,
-    out: &mut Vec<Vertex>,
-) -> bool {
-    let scene = ctx.scene;
-    let material = |v: &Vertex| scene.attrs[v.tri as usize].material;
-    retrace_with(ctx, ray, e + 1..d, out, |i, v, wi| {
-        let b = v.bsdf?;
-        if (v.p.as_dvec3() - walked.v[i - e].p).length() > tol {
-            return None;
-        }
-        if is_delta(&p.x[i]) {
-            return follow_lobe(p, i, v, wi, TransportMode::Importance);
-        }
-        let w = (walked.v[i - e + 1].p - v.p.as_dvec3())
-            .try_normalize()?
-            .as_vec3();
-        let reflects = wi.dot(v.ng) * w.dot(v.ng) > 0.0;
-        let kept = !b.is_delta() && material(v) == material(&p.x[i]) && reflects == p.reflects(i);
-        kept.then_some(w)
-    })
+/// Which starts path `x` allows under `opts` (`--manifold-start`): (eye, light).
+pub fn starts(x: &VeachPath, opts: MutatorOptions) -> (bool, bool) {
+    let s = opts.manifold_start;
+    (
+        s.eye() && manifold_form(x, opts).is_some(),
+        s.light() && light_form(x).is_some(),
+    )
 }
 
-/// The light side of a proposal whose eye chain `eye` (from the lens down to b') is
-/// retraced: walk, retrace from x_e, check reversibility, and the acceptance ratio.
-fn light_side(
-    ctx: &mut MutationContext,
-    m: &mut ManifoldScratch,
-    x: &VeachPath,
-    y: &mut VeachPath,
-    (e, d): (usize, usize),
-    eye: &[Vertex],
-) -> Outcome {
-    let (scene, n) = (ctx.scene, x.len());
-    let b_new = *eye.last().expect("a retrace ends on a vertex");
-    if e + 1 == d {
-        // An empty light chain: b' connects to x_e.
-        y.x.clear();
-        y.x.extend_from_slice(&x.x[..=e]);
-        y.x.extend(eye.iter().rev());
-        y.x.push(x.x[n - 1]);
-        if !unoccluded(scene, &y.x[e], &y.x[d], ctx.counters) {
-            return Outcome::Rejected;
-        }
-        return accept(ctx, m, x, y, (e, d));
-    }
-    // The chain's own coordinates (not the lens's or a far light's) set what f32 resolves.
-    let scale = x.x[e..=d]
-        .iter()
-        .chain([&b_new])
-        .map(|v| v.p.abs().max_element())
-        .fold(0.0, f32::max) as f64;
-    let Some(plane) = walk_plane(&x.x[d], &b_new) else {
-        return Outcome::Rejected;
+/// The manifold perturbation from one of the ends `x` allows, each equally likely: the
+/// choice is part of T, so the ratio gains c(x) / c(y) (c the number of starts a path
+/// allows), zero when y does not allow the start taken.
+pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
+    let opts = ctx.manifold.opts;
+    let (eye, light) = starts(x, opts);
+    let from_light = match (eye, light) {
+        (false, false) => return Outcome::NotApplicable,
+        (true, true) => ctx.rng.uniform() < 0.5,
+        (_, light) => light,
     };
-    if !load(scene, &mut m.chain, &x.x, e, d) {
-        return Outcome::Rejected;
-    }
-    let walked = walk_in(ctx, &mut m.chain, plane, b_new.p.as_dvec3());
-    m.walks.add(&std::mem::take(&mut m.chain.tally));
-    if !walked {
-        return Outcome::Rejected;
-    }
-    // The new light vertices, traced from x_e through the same lobes: they must end at b'.
-    if !retrace_ends_at(ctx, x, (e, d), &m.chain, (&b_new, scale), &mut m.light) {
-        m.unmatched += 1;
-        return Outcome::Rejected;
-    }
-    y.x.clear();
-    y.x.extend_from_slice(&x.x[..=e]);
-    y.x.extend_from_slice(&m.light[..d - e - 1]);
-    y.x.extend(eye.iter().rev());
-    y.x.push(x.x[n - 1]);
-    // Reversibility: y's chain walked back to b must give x's, and the reverse move's own
-    // retrace test must pass on x (a chain f32 cannot retrace could be left, never entered).
-    if !load(scene, &mut m.back, &y.x, e, d) {
-        return Outcome::Rejected;
-    }
-    // y's glossy vertices must measure their offsets on x's axes (the walk kept x's), or the
-    // reverse move would walk another manifold.
-    let mut pairs = m.chain.v.iter().zip(&m.back.v);
-    if !pairs.all(|(a, b)| !a.glossy || a.rs == b.rs) {
-        m.irreversible += 1;
-        return Outcome::Rejected;
-    }
-    let back = walk_in(ctx, &mut m.back, plane, x.x[d].p.as_dvec3());
-    m.walks.add(&std::mem::take(&mut m.back.tally));
-    let near = |i: usize| (m.back.v[i - e].p - x.x[i].p.as_dvec3()).length() <= MATCH * scale;
-    let returns = back
-        && (e + 1..d).all(near)
-        && retrace_ends_at(ctx, y, (e, d), &m.back, (&x.x[d], scale), &mut m.light);
-    if !returns {
-        m.irreversible += 1;
-        return Outcome::Rejected;
-    }
-    accept(ctx, m, x, y, (e, d))
-}
-
-/// The acceptance ratio Q(y) / Q(x), with y's caches and colour.
-fn accept(
-    ctx: &mut MutationContext,
-    m: &mut ManifoldScratch,
-    x: &VeachPath,
-    y: &mut VeachPath,
-    (e, d): (usize, usize),
-) -> Outcome {
-    let (scene, n) = (ctx.scene, x.len());
-    if !y.update(scene, ctx.margin(), ctx.pdfs) || y.len() != n {
-        return Outcome::Rejected;
-    }
-    let kept = x.kept_chroma([0..e, n..n]);
-    let Some(qy) = q(scene, &mut m.chain, y, e, d) else {
-        return Outcome::Rejected;
+    let outcome = if from_light {
+        light::propose(ctx, x, y)
+    } else {
+        eye::propose_eye(ctx, x, y)
     };
-    let Some(color) = normalized(kept * qy) else {
-        return Outcome::Rejected;
+    let Outcome::Proposed { ratio } = outcome else {
+        return outcome;
     };
-    y.color = color;
-    let ratio = match q(scene, &mut m.chain, x, e, d) {
-        Some(qx) if luminance_f64(kept * qx) > 0.0 => {
-            let glossy = m.opts.manifold_glossy;
-            let decided =
-                decisions_probability(y, (e, d), glossy) / decisions_probability(x, (e, d), glossy);
-            decided * luminance_f64(kept * qy) / luminance_f64(kept * qx)
-        }
-        _ => 0.0,
-    };
-    ctx.replaced = Replaced {
-        l: e as isize,
-        m: n - 1,
-        m_y: n - 1,
-        kd: 0,
-        ka: 0,
+    let (eye_y, light_y) = starts(y, opts);
+    let count = |a: bool, b: bool| (a as u32 + b as u32) as f64;
+    let ratio = if (from_light && light_y) || (!from_light && eye_y) {
+        ratio * count(eye, light) / count(eye_y, light_y)
+    } else {
+        0.0
     };
     Outcome::Proposed { ratio }
-}
-
-/// Retrace x's eye chain (x_{n-2} .. x_{d+1}) from `ray` down to a new x_d into `out`:
-/// through the same lobes at delta vertices, and at a glossy one keeping x's offset (on
-/// the same material, with the same interaction, measured on the same reference axes:
-/// else the reverse move would keep other coordinates, counted in `axes`).
-fn retrace_eye(
-    ctx: &mut MutationContext,
-    x: &VeachPath,
-    d: usize,
-    ray: crate::geometry::Ray,
-    out: &mut Vec<Vertex>,
-    axes: &mut u64,
-) -> bool {
-    let n = x.len();
-    let lobes = (d + 1..n - 1).rev();
-    if (d + 1..n - 1).all(|i| x.delta[i]) {
-        return retrace(ctx, x, ray, lobes, TransportMode::Radiance, out);
-    }
-    let scene = ctx.scene;
-    let material = |v: &Vertex| scene.attrs[v.tri as usize].material;
-    let at = |i: usize| x.x[i].p.as_dvec3();
-    retrace_with(ctx, ray, lobes, out, |i, v, wi| {
-        if x.delta[i] {
-            return follow_lobe(x, i, v, wi, TransportMode::Radiance);
-        }
-        let reflects = x.reflects(i);
-        if v.bsdf?.is_delta() || material(v) != material(&x.x[i]) {
-            return None;
-        }
-        let kept = glossy_vertex(scene, &x.x[i], at(i + 1), at(i - 1))?;
-        let (p, wi) = (v.p.as_dvec3(), wi.as_dvec3());
-        // prev and next on the sides x's interaction puts them (specular() reads the role).
-        let side = if reflects { wi } else { -wi };
-        let mut c = ChainVertex::specular(scene, v.tri, v.p, v.p_err, p + wi, p + side)?;
-        c.hold_offset(kept.offset);
-        if (c.rs, c.rt) != (kept.rs, kept.rt) {
-            *axes += 1;
-            return None;
-        }
-        let wo = c.bend(wi)?;
-        let ng = v.ng.as_dvec3();
-        ((wi.dot(ng) * wo.dot(ng) > 0.0) == reflects).then(|| wo.as_vec3())
-    })
-}
-
-/// The manifold perturbation of E (S|G)* D (S|G)* (D|L) (module comment).
-pub fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
-    let n = x.len();
-    let opts = ctx.manifold.opts;
-    if manifold_form(x, opts).is_none() {
-        return Outcome::NotApplicable;
-    }
-    // The chains' ends, decided vertex by vertex (random only at glossy vertices).
-    let rng = &mut *ctx.rng;
-    let Some(form) = form_by(x, opts.manifold_glossy, |_, _, p| rng.uniform_f64() < p) else {
-        return Outcome::Rejected;
-    };
-    ctx.manifold.form = form;
-    let (e, d) = form;
-    if (e + 1..n - 1).any(|i| i != d && !x.delta[i]) {
-        ctx.manifold.glossy_chains += 1;
-    }
-    if e + 1 == d {
-        ctx.manifold.connections += 1;
-    }
-    let Some(ray) = perturbed_ray(ctx, x) else {
-        return Outcome::Rejected;
-    };
-    let mut eye = std::mem::take(ctx.eye);
-    eye.clear();
-    let mut axes = 0;
-    let outcome = if retrace_eye(ctx, x, d, ray, &mut eye, &mut axes) {
-        let mut m = std::mem::take(ctx.manifold);
-        let out = light_side(ctx, &mut m, x, y, form, &eye);
-        *ctx.manifold = m;
-        out
-    } else {
-        Outcome::Rejected
-    };
-    ctx.manifold.irreversible += axes;
-    *ctx.eye = eye;
-    outcome
 }
 
 /// The manifold perturbation as a [`Mutator`].
@@ -480,7 +234,8 @@ impl Mutator for ManifoldPerturbation {
             && max_depth >= 2
     }
     fn suitable(x: &VeachPath, opts: MutatorOptions) -> bool {
-        manifold_form(x, opts).is_some()
+        let (eye, light) = starts(x, opts);
+        eye || light
     }
     fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
         propose(ctx, x, y)
