@@ -263,12 +263,13 @@ pub struct MutatorOptions {
 #[serde(rename_all = "lowercase")]
 pub enum ManifoldStart {
     /// The raster point: E S* D S+ (D|L), the light-side chain walked.
-    #[default]
     Eye,
-    /// The direction leaving the light: L S* D S+ D, the eye-side chain walked to a fixed
-    /// diffuse vertex.
+    /// The direction leaving the light: L S* D S+ (D|E), the eye-side chain walked to a
+    /// fixed diffuse vertex or to the lens.
     Light,
-    /// Either, each of those the path has equally likely.
+    /// Either, each of those the path has equally likely: the default, measured best
+    /// (papers/manifold.md, "The light end first").
+    #[default]
     Both,
 }
 

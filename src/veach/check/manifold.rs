@@ -55,7 +55,8 @@ use crate::path::contribution::{geometry_ng, path_pdfs, vertex_factor};
 use crate::path::{Vertex, VertexKind};
 use crate::scene::Scene;
 use crate::veach::local::MutationContext;
-use crate::veach::manifold::starts;
+use crate::veach::manifold::manifold_form;
+use crate::veach::params::caustic_angles;
 use crate::veach::perturb::retrace;
 use crate::veach::state::VeachPath;
 use glam::{DMat2, DVec2, DVec3};
@@ -296,17 +297,83 @@ fn cos_leaving(v: &Vertex, w: DVec3) -> f64 {
 /// The start's choice in f / T (`--manifold-start both`: one of the c(p) starts a path
 /// allows, each equally likely): T(x -> y) holds 1 / c(x) and T(y -> x) 1 / c(y), and a
 /// start that y does not allow makes T(y -> x) zero. The factors of f(x) / T(y -> x) and
-/// f(y) / T(x -> y).
+/// f(y) / T(x -> y). Whether a path allows the light start is [`light_chains`]'s answer,
+/// not the proposal's; the eye start's is `manifold_form`'s (its decisions are the
+/// proposal's own bookkeeping, which [`decisions`] recomputes).
 pub(super) fn start_factors(ctx: &MutationContext, x: &VeachPath, y: &VeachPath) -> (f64, f64) {
     let opts = ctx.manifold.opts;
+    let s = opts.manifold_start;
+    let allows = |p: &VeachPath| {
+        (
+            s.eye() && manifold_form(p, opts).is_some(),
+            s.light() && light_chains(p).is_some(),
+        )
+    };
     let count = |(eye, light): (bool, bool)| (eye as u32 + light as u32) as f64;
-    let (at_x, at_y) = (starts(x, opts), starts(y, opts));
+    let (at_x, at_y) = (allows(x), allows(y));
     let taken = if ctx.manifold.light_end.is_some() {
         at_y.1
     } else {
         at_y.0
     };
     (count(at_y), if taken { count(at_x) } else { 0.0 })
+}
+
+/// The light start's chains `(d, k)` of path `p`, worked out from the vertices' BSDFs and
+/// kinds (not from the proposal's `light_form` or the path's `delta` cache): x_0 a light at
+/// a point (not an environment direction), x_d the first vertex above it whose BSDF is not
+/// delta (a surface), one delta vertex at least above it, and x_k the next non-delta vertex:
+/// a surface, or the lens.
+pub(super) fn light_chains(p: &VeachPath) -> Option<(usize, usize)> {
+    let (x, n) = (&p.x, p.x.len());
+    let at_point = matches!(
+        x.first()?.kind,
+        VertexKind::AreaLight | VertexKind::PointLight
+    );
+    if n < 4 || !at_point {
+        return None;
+    }
+    let d = (1..n - 1).find(|&i| !is_delta(&x[i]))?;
+    let k = (d + 1..n).find(|&i| i == n - 1 || !is_delta(&x[i]))?;
+    let ends = k == n - 1 || x[k].kind == VertexKind::Surface;
+    (x[d].kind == VertexKind::Surface && k >= d + 2 && ends).then_some((d, k))
+}
+
+/// The light start's turn in f / T: the angle between x's and y's directions leaving x_0,
+/// from positions, has the same log-uniform density both ways where it lies in both paths'
+/// ranges (their hi / lo is the lens perturbation's, whatever the path), and none in a
+/// range it leaves: T(y -> x) = 0 makes f(x) / T(y -> x) infinite (the ranges here from the
+/// path's lengths, as [`caustic_angles`] defines them). The factors of f(x) / T(y -> x) and
+/// f(y) / T(x -> y).
+pub(super) fn turn_factors(
+    ctx: &MutationContext,
+    x: &VeachPath,
+    y: &VeachPath,
+    d: usize,
+) -> (f64, f64) {
+    let theta = {
+        let (u, v) = (dir64(&x.x[0], &x.x[1]), dir64(&y.x[0], &y.x[1]));
+        u.cross(v).length().atan2(u.dot(v))
+    };
+    let inside = |p: &VeachPath| {
+        let len = |i: usize| (p.x[i + 1].p.as_dvec3() - p.x[i].p.as_dvec3()).length();
+        let cam = &ctx.scene.camera;
+        let (d_light, d_eye) = ((0..d).map(len).sum(), (d..p.len() - 1).map(len).sum());
+        let r = caustic_angles(
+            cam.width,
+            cam.height,
+            cam.radians_per_pixel(),
+            d_eye,
+            d_light,
+        );
+        let (lo, hi) = (r.lo as f64, r.hi as f64);
+        if lo <= theta && theta <= hi {
+            1.0
+        } else {
+            f64::INFINITY
+        }
+    };
+    (inside(y), inside(x))
 }
 
 /// (f(p) / T, the relative error of its G_gen) for the manifold perturbation from the light

@@ -53,7 +53,9 @@ mod manifold;
 
 use direct::*;
 use lobe::*;
-use manifold::{light_f_over_t, manifold_f_over_t, offsets_kept, start_factors};
+use manifold::{
+    light_chains, light_f_over_t, manifold_f_over_t, offsets_kept, start_factors, turn_factors,
+};
 
 use super::local::MutationContext;
 use super::params::Mutation;
@@ -104,7 +106,13 @@ pub fn verify(
     let offsets_ok = m != Mutation::Manifold
         || light_end.is_some()
         || offsets_kept(ctx, x, y, ctx.manifold.form);
-    if !kept_ok || !held_ok || !offsets_ok {
+    // A light start must have split both paths where the check splits them.
+    let chains_ok = m != Mutation::Manifold
+        || light_end.is_none_or(|k| {
+            let want = Some((ctx.manifold.form.1, k));
+            light_chains(x) == want && light_chains(y) == want
+        });
+    if !kept_ok || !held_ok || !offsets_ok || !chains_ok {
         c.record(m, false, f64::INFINITY, 0.0);
         return;
     }
@@ -113,10 +121,22 @@ pub fn verify(
         Mutation::Manifold => {
             let (e, d) = ctx.manifold.form;
             let ((wx, ex), (wy, ey)) = match light_end {
-                Some(k) => (
-                    light_f_over_t(ctx, x, (d, k)),
-                    light_f_over_t(ctx, y, (d, k)),
-                ),
+                Some(k) => {
+                    let ((wx, ex), (wy, ey)) = (
+                        light_f_over_t(ctx, x, (d, k)),
+                        light_f_over_t(ctx, y, (d, k)),
+                    );
+                    // A zero channel times an infinite factor must read infinite, not NaN.
+                    let by = |w: DVec3, t: f64| {
+                        if t.is_finite() {
+                            w * t
+                        } else {
+                            DVec3::INFINITY
+                        }
+                    };
+                    let (tx, ty) = turn_factors(ctx, x, y, d);
+                    ((by(wx, tx), ex), (by(wy, ty), ey))
+                }
                 None => (
                     manifold_f_over_t(ctx, x, (e, d)),
                     manifold_f_over_t(ctx, y, (e, d)),

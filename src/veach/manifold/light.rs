@@ -1,5 +1,5 @@
 //! The manifold perturbation from the light end (Mitsuba 0.6's emitter-side start), for
-//! L S* D S+ D: turn the direction leaving the light x_0 as the caustic perturbation does,
+//! L S* D S+ (D|E): turn the direction leaving the light x_0 as the caustic perturbation does,
 //! retrace the light chain x_1 .. x_{d-1} through the same lobes to a new b' = x_d, and
 //! solve the eye-side chain x_{d+1} .. x_{k-1} between b' and the fixed vertex x_k by a
 //! manifold walk; x_k and everything above it to the lens are kept. x_k is the next
@@ -223,7 +223,7 @@ fn accept(
     Outcome::Proposed { ratio }
 }
 
-/// The manifold perturbation of L S* D S+ D from the light end (module comment).
+/// The manifold perturbation of L S* D S+ (D|E) from the light end (module comment).
 pub(super) fn propose(ctx: &mut MutationContext, x: &VeachPath, y: &mut VeachPath) -> Outcome {
     let Some((d, k)) = light_form(x) else {
         return Outcome::NotApplicable;
