@@ -3,6 +3,7 @@
 //! The modules, bottom to top (each imports only modules below it; `tests/module_graph.rs`
 //! fails on an import cycle between top-level modules):
 //! - foundations: [`color`], [`geometry`], [`sampling`], [`distribution`], [`error`],
+//!   [`autodiff`] (scalars with their gradient and Hessian, for issue 30's steps),
 //!   [`texture`], [`bsdf`], [`material`], [`light`], [`camera`], [`filter`], [`film`] (the
 //!   one estimator convention of camera samples and splats), [`sampler`] (random numbers,
 //!   separate camera, light and connection streams);
@@ -26,6 +27,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod app;
+pub mod autodiff;
 pub mod bdpt;
 pub mod bench;
 pub mod bsdf;

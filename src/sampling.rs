@@ -8,6 +8,7 @@
 //! density functions here are the Jacobians too; `tests/inverse.rs` checks both against
 //! finite differences.
 
+use crate::autodiff::{Real, V3};
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
@@ -62,18 +63,31 @@ fn unit(u: Vec2) -> Vec2 {
 }
 
 /// Concentric map of the unit square to the unit disc (Shirley & Chiu 1997); density 1/pi
-/// with respect to disc area.
+/// with respect to disc area. The renderer's f32 map is [`concentric_disk_r`] at f32.
 pub fn concentric_disk(u: Vec2) -> Vec2 {
-    let o = 2.0 * u - Vec2::ONE;
-    if o.x == 0.0 && o.y == 0.0 {
-        return Vec2::ZERO;
+    let [x, y] = concentric_disk_r([u.x, u.y]);
+    Vec2::new(x, y)
+}
+
+/// [`concentric_disk`] over any [`Real`] (the one definition: the f32 renderer and the
+/// differentiated replay of issue 30 both call it). Its Jacobian determinant is pi.
+pub fn concentric_disk_r<T: Real>(u: [T; 2]) -> [T; 2] {
+    let one = T::c(1.0);
+    let o = [T::c(2.0) * u[0] - one, T::c(2.0) * u[1] - one];
+    let zero = T::c(0.0);
+    if o[0] == zero && o[1] == zero {
+        return [zero, zero];
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, FRAC_PI_4 * (o.y / o.x))
+    let quarter = T::c(std::f64::consts::FRAC_PI_4);
+    let (r, theta) = if o[0].abs() > o[1].abs() {
+        (o[0], quarter * (o[1] / o[0]))
     } else {
-        (o.y, FRAC_PI_2 - FRAC_PI_4 * (o.x / o.y))
+        (
+            o[1],
+            T::c(std::f64::consts::FRAC_PI_2) - quarter * (o[0] / o[1]),
+        )
     };
-    r * Vec2::new(theta.cos(), theta.sin())
+    [r * theta.cos(), r * theta.sin()]
 }
 
 /// The inverse of [`concentric_disk`]: the point of the unit square that maps to `p` (in the
@@ -101,11 +115,18 @@ pub fn concentric_disk_inverse(p: Vec2) -> Vec2 {
 }
 
 /// Cosine-weighted direction in the +z hemisphere (Malley's method); density cos(theta)/pi
-/// with respect to solid angle ([`cosine_hemisphere_pdf`]).
+/// with respect to solid angle ([`cosine_hemisphere_pdf`]). The renderer's f32 map is
+/// [`cosine_hemisphere_r`] at f32.
 pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
-    let d = concentric_disk(u);
-    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
-    Vec3::new(d.x, d.y, z)
+    let w = cosine_hemisphere_r([u.x, u.y]);
+    Vec3::new(w.x, w.y, w.z)
+}
+
+/// [`cosine_hemisphere`] over any [`Real`] (the one definition).
+pub fn cosine_hemisphere_r<T: Real>(u: [T; 2]) -> V3<T> {
+    let [x, y] = concentric_disk_r(u);
+    let z = (T::c(1.0) - (x * x + y * y)).max(T::c(0.0)).sqrt();
+    V3::new(x, y, z)
 }
 
 /// The inverse of [`cosine_hemisphere`] for a unit direction on either side (the samplers

@@ -1,0 +1,81 @@
+//! A three-vector over any [`Real`].
+
+use super::Real;
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// (x, y, z) over a [`Real`]: the differentiable code's points, directions and normals.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct V3<T> {
+    pub x: T,
+    pub y: T,
+    pub z: T,
+}
+
+impl<T: Real> V3<T> {
+    pub fn new(x: T, y: T, z: T) -> Self {
+        Self { x, y, z }
+    }
+
+    /// A constant vector from the renderer's f32 one.
+    pub fn from_vec3(v: glam::Vec3) -> Self {
+        Self::new(T::c(v.x as f64), T::c(v.y as f64), T::c(v.z as f64))
+    }
+
+    /// The value, derivatives dropped, in f64.
+    pub fn value(self) -> glam::DVec3 {
+        glam::DVec3::new(self.x.value(), self.y.value(), self.z.value())
+    }
+
+    pub fn dot(self, o: Self) -> T {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    pub fn cross(self, o: Self) -> Self {
+        Self::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+
+    pub fn length_squared(self) -> T {
+        self.dot(self)
+    }
+
+    pub fn length(self) -> T {
+        self.dot(self).sqrt()
+    }
+
+    /// self / |self|.
+    pub fn normalize(self) -> Self {
+        self * self.length().recip()
+    }
+}
+
+impl<T: Real> Add for V3<T> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl<T: Real> Sub for V3<T> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+impl<T: Real> Neg for V3<T> {
+    type Output = Self;
+    fn neg(self) -> Self {
+        Self::new(-self.x, -self.y, -self.z)
+    }
+}
+
+impl<T: Real> Mul<T> for V3<T> {
+    type Output = Self;
+    fn mul(self, s: T) -> Self {
+        Self::new(self.x * s, self.y * s, self.z * s)
+    }
+}
