@@ -857,16 +857,17 @@ macro_rules! all_cases {
 
 // The manifold perturbation's closed form (E S D S L; issue 29): the bidirectional mutation
 // alone (ergodic: its eye subpath can hit the lamp's image), with the manifold
-// perturbation, and the default mixture (manifold 0.05 in it).
+// perturbation from each end, and the default mixture (manifold 0.05 in it, from either
+// end since the light start; also with the eye start alone, the default before it).
 cases!(mirrors {
     bdpt => Estimator::Bdpt,
     veach_bidir => Estimator::Veach(Some("bidir=1")),
-    veach_bidir_manifold => Estimator::Veach(Some("bidir=1,manifold=1")),
+    veach_bidir_manifold => Estimator::VeachStart(Some("bidir=1,manifold=1"), ManifoldStart::Eye),
     veach_default => Estimator::Veach(None),
     // From the light end (`--manifold-start`): the ceiling's chain retraced from the turned
     // lamp direction, the wall mirror's walked to the lens (the image point moves).
     veach_bidir_manifold_light => Estimator::VeachStart(Some("bidir=1,manifold=1"), ManifoldStart::Light),
-    veach_default_both => Estimator::VeachStart(None, ManifoldStart::Both),
+    veach_default_eye => Estimator::VeachStart(None, ManifoldStart::Eye),
 });
 
 // The manifold perturbation through a glossy vertex (`--manifold-glossy on`, E S D G L),
