@@ -17,7 +17,12 @@
 //!   its 10% of iterations are rejections that cannot apply. One element is one proposal of
 //!   a mutation that can apply, so the ratio of the two throughputs is the saving.
 //!
-//! One element is one sample, mutation, proposal or splat.
+//! - `derivatives/{value,gradient,hessian}_depthK`: at a fixed light-carrying mmlt state
+//!   of depth K (an Explicit primary sample), the f64 replay of its target
+//!   (`pssmlt::replay::replay`), its gradient (`Dual1`, the Langevin step's) and its
+//!   gradient and Hessian (`Dual2`, H2MC's), as `pssmlt::replay::derivatives` makes them.
+//!
+//! One element is one sample, mutation, proposal, splat or derivative evaluation.
 
 use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec2;
@@ -261,9 +266,68 @@ fn skip_inapplicable(c: &mut Criterion) {
     g.finish();
 }
 
+fn derivatives_per_depth(c: &mut Criterion) {
+    use mlt::pssmlt::replay::{Context, Derivatives, Fixed, derivatives, replay};
+    use mlt::sampler::Explicit;
+    let scene = cornell();
+    let window = RasterWindow::new(&scene, Filter::new(FilterKind::Tent).radius);
+    let mut g = c.benchmark_group("derivatives");
+    configure(&mut g);
+    for depth in [1u32, 3, 5] {
+        let mut scratch = BdptScratch::new(depth);
+        let mut counters = Counters::default();
+        let mut out = Contributions::default();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        // A state whose strategy has t >= 2 camera and s >= 2 light vertices where the
+        // depth allows (the most variables), carrying light.
+        let u = (0..)
+            .find_map(|_| {
+                let mut u = Explicit::new();
+                u.reseed(rand::Rng::next_u64(&mut rng));
+                evaluate(
+                    &scene,
+                    Target::Mmlt { depth },
+                    &window,
+                    &mut u,
+                    &mut scratch,
+                    &mut counters,
+                    &mut out,
+                );
+                (out.f > 0.0 && out.strategy >= 1 && out.strategy as u32 <= depth).then_some(u)
+            })
+            .expect("a light-carrying state");
+        let (light, cam) = (scratch.light.clone(), scratch.cam.clone());
+        let s = out.strategy as usize;
+        let x = Fixed {
+            light: &light,
+            cam: &cam,
+            s,
+            t: depth as usize + 2 - s,
+            sampled: out.sampled,
+        };
+        let ctx = Context {
+            scene: &scene,
+            window: &window,
+            depth,
+        };
+        let mut d = Derivatives::default();
+        let mut slots = Vec::new();
+        g.bench_function(format!("value_depth{depth}"), |b| {
+            b.iter(|| black_box(replay::<f64>(&ctx, &u, &x, &mut slots)))
+        });
+        for (name, hessian) in [("gradient", false), ("hessian", true)] {
+            g.bench_function(format!("{name}_depth{depth}"), |b| {
+                b.iter(|| black_box(derivatives(&ctx, &u, &x, None, hessian, &mut d)))
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().without_plots();
-    targets = bdpt_sample, primary_sample, veach_mutations, film_splat, skip_inapplicable
+    targets = bdpt_sample, primary_sample, veach_mutations, film_splat, skip_inapplicable,
+        derivatives_per_depth
 }
 criterion_main!(benches);

@@ -9,6 +9,7 @@
 //! (`film.rs`) turns that into per-pixel values. For the pinhole A_lens = 1 and the lens
 //! position is a delta.
 
+use crate::autodiff::{Real, V3};
 use crate::geometry::{Frame, Ray};
 use crate::sampling::concentric_disk;
 use glam::{Vec2, Vec3};
@@ -230,6 +231,72 @@ impl Camera {
             && r.y >= -margin
             && r.x <= self.width as f32 + margin
             && r.y <= self.height as f32 + margin
+    }
+
+    /// [`Camera::plane_point`] over any [`Real`].
+    fn plane_point_r<T: Real>(&self, r: [T; 2]) -> V3<T> {
+        let (w, h) = (self.width as f64, self.height as f64);
+        let (a, t) = (self.aspect as f64, self.tan_half_y as f64);
+        let x = (r[0] * T::c(2.0 / w) - T::c(1.0)) * T::c(a * t);
+        let y = (T::c(1.0) - r[1] * T::c(2.0 / h)) * T::c(t);
+        V3::new(x, y, T::c(1.0))
+    }
+
+    /// The world lens point of lens sample `u` ([`Camera::sample_lens`]) over any [`Real`].
+    pub fn sample_lens_r<T: Real>(&self, u: [T; 2]) -> V3<T> {
+        let lens = self.lens_point_r(u);
+        V3::from_vec3(self.pos) + self.frame.to_world_r(lens)
+    }
+
+    fn lens_point_r<T: Real>(&self, u: [T; 2]) -> V3<T> {
+        if self.is_pinhole() {
+            return V3::splat(T::c(0.0));
+        }
+        let [x, y] = crate::sampling::concentric_disk_r(u);
+        let r = T::c(self.lens_radius as f64);
+        V3::new(x * r, y * r, T::c(0.0))
+    }
+
+    /// [`Camera::generate_ray`] over any [`Real`]: (origin, unit direction).
+    pub fn generate_ray_r<T: Real>(&self, raster: [T; 2], u_lens: [T; 2]) -> (V3<T>, V3<T>) {
+        let dir = self.plane_point_r(raster);
+        let lens = self.lens_point_r(u_lens);
+        let local = if self.is_pinhole() {
+            dir.normalize()
+        } else {
+            (dir * T::c(self.focus_distance as f64) - lens).normalize()
+        };
+        (
+            V3::from_vec3(self.pos) + self.frame.to_world_r(lens),
+            self.frame.to_world_r(local),
+        )
+    }
+
+    /// [`Camera::we`] over any [`Real`] (the window test on the value).
+    pub fn we_r<T: Real>(&self, p_lens: V3<T>, w: V3<T>, margin: f32) -> T {
+        let cos = w.dot(V3::from_vec3(self.frame.n));
+        let zero = T::c(0.0);
+        if cos <= zero {
+            return zero;
+        }
+        let v =
+            |x: V3<T>| glam::Vec3::new(x.x.value() as f32, x.y.value() as f32, x.z.value() as f32);
+        match self.raster_of_ray(v(p_lens), v(w)) {
+            Some(r) if self.in_window(r, margin) => {
+                let cos2 = cos * cos;
+                (T::c((self.plane_area * self.lens_area) as f64) * cos2 * cos2).recip()
+            }
+            _ => zero,
+        }
+    }
+
+    /// The solid-angle density of [`Camera::pdf_we`] over any [`Real`].
+    pub fn pdf_we_dir_r<T: Real>(&self, w: V3<T>) -> T {
+        let cos = w.dot(V3::from_vec3(self.frame.n));
+        if cos <= T::c(0.0) {
+            return T::c(0.0);
+        }
+        (T::c(self.plane_area as f64) * cos * cos * cos).recip()
     }
 
     /// Choose a lens point to connect reference point `p` to (Veach's t = 1 strategy).

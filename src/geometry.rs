@@ -5,6 +5,7 @@
 //! position, and a spawned ray starts just outside that error box along the geometric normal.
 //! The offset is proportional to the coordinates' magnitude, so it works at any scene scale.
 
+use crate::autodiff::{Real, V3};
 use glam::Vec3;
 
 /// A ray with unit direction `d`; `t_max` is a distance along `d`.
@@ -48,6 +49,18 @@ impl Frame {
     }
     pub fn to_world(&self, v: Vec3) -> Vec3 {
         self.s * v.x + self.t * v.y + self.n * v.z
+    }
+    /// [`Frame::to_local`] of a vector over any [`Real`] (the frame a constant).
+    pub fn to_local_r<T: Real>(&self, v: V3<T>) -> V3<T> {
+        V3::new(
+            v.dot(V3::from_vec3(self.s)),
+            v.dot(V3::from_vec3(self.t)),
+            v.dot(V3::from_vec3(self.n)),
+        )
+    }
+    /// [`Frame::to_world`] of a vector over any [`Real`].
+    pub fn to_world_r<T: Real>(&self, v: V3<T>) -> V3<T> {
+        V3::from_vec3(self.s) * v.x + V3::from_vec3(self.t) * v.y + V3::from_vec3(self.n) * v.z
     }
 }
 

@@ -142,6 +142,14 @@ pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
 
 /// Uniform direction on the unit sphere (Archimedes' projection); density
 /// [`UNIFORM_SPHERE_PDF`] = 1 / (4 pi) with respect to solid angle.
+/// [`uniform_sphere`] over any [`Real`] (the replay's point-light directions).
+pub fn uniform_sphere_r<T: Real>(u: [T; 2]) -> V3<T> {
+    let z = T::c(1.0) - T::c(2.0) * u[0];
+    let r = (T::c(1.0) - z * z).max(T::c(0.0)).sqrt();
+    let phi = T::c(2.0 * std::f64::consts::PI) * u[1];
+    V3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
 pub fn uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
     let r = (1.0 - z * z).max(0.0).sqrt();
@@ -165,14 +173,20 @@ pub const UNIFORM_SPHERE_PDF: f32 = 0.25 * FRAC_1_PI;
 /// Uniform point on a triangle, as barycentrics (b0, b1, b2) (Heitz 2019, low-distortion
 /// map); density 1/area with respect to area.
 pub fn uniform_triangle(u: Vec2) -> [f32; 3] {
-    let (b0, b1) = if u.x < u.y {
-        let b0 = u.x / 2.0;
-        (b0, u.y - b0)
+    uniform_triangle_r([u.x, u.y])
+}
+
+/// [`uniform_triangle`] over any [`Real`] (the replay's light points).
+pub fn uniform_triangle_r<T: Real>(u: [T; 2]) -> [T; 3] {
+    let half = T::c(0.5);
+    let (b0, b1) = if u[0] < u[1] {
+        let b0 = u[0] * half;
+        (b0, u[1] - b0)
     } else {
-        let b1 = u.y / 2.0;
-        (u.x - b1, b1)
+        let b1 = u[1] * half;
+        (u[0] - b1, b1)
     };
-    [b0, b1, 1.0 - b0 - b1]
+    [b0, b1, T::c(1.0) - b0 - b1]
 }
 
 /// The inverse of [`uniform_triangle`]: the forward map's two halves of the square meet

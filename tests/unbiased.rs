@@ -60,7 +60,7 @@ use glam::{DVec3, Vec2};
 use mlt::color::Rgb;
 use mlt::filter::FilterKind;
 use mlt::image_io::{Image, read_exr, write_exr};
-use mlt::pssmlt::MmltBootstrap;
+use mlt::pssmlt::{MmltBootstrap, SmallStepKind};
 use mlt::render::{Mode, RenderSettings};
 use mlt::scene::Scene;
 use mlt::veach::params::{ManifoldStart, MutationMix};
@@ -699,6 +699,12 @@ enum Estimator {
     /// A Veach mixture (`None`: the default) with the manifold perturbation's starts
     /// (`--manifold-start`).
     VeachStart(Option<&'static str>, ManifoldStart),
+    /// mmlt (all-strategies bootstrap) with a gradient-informed small step
+    /// (`--small-step h2mc` or `langevin`, issue 30) at `--small-step-scale`: large enough
+    /// here that the steps are shaped by the derivatives (at the default H2MC's prior,
+    /// sigma = 0.01, outweighs these smooth scenes' Hessians and the step is isotropic,
+    /// symmetric, and blind to a wrong proposal density).
+    MmltStep(SmallStepKind, f32),
     /// The fused chain: `--fused-mix` primary-sample steps with the given Veach mixture
     /// (`None`: the defaults; `Some("pss=1")`: primary-sample steps alone, which keep each
     /// chain at its start depth).
@@ -713,6 +719,7 @@ impl Estimator {
             Estimator::Pssmlt => "pssmlt".into(),
             Estimator::Mmlt => "mmlt single bootstrap".into(),
             Estimator::MmltBdpt => "mmlt bdpt bootstrap".into(),
+            Estimator::MmltStep(k, scale) => format!("mmlt {} x{scale}", k.name()),
             Estimator::Veach(None) => "veach default".into(),
             Estimator::Veach(Some(m)) => format!("veach {m}"),
             Estimator::VeachApplicable => "veach applicable".into(),
@@ -758,6 +765,12 @@ impl Estimator {
                 s.pssmlt.mmlt_bootstrap = MmltBootstrap::Bdpt;
                 // A BDPT sample evaluates every strategy: a tenth as many cost about the same.
                 s.metropolis.bootstrap = BOOTSTRAP / 10;
+                s
+            }
+            Estimator::MmltStep(kind, scale) => {
+                let mut s = Estimator::MmltBdpt.settings(max_depth, seed);
+                s.pssmlt.small_step = kind;
+                s.pssmlt.small_step_scale = scale;
                 s
             }
             Estimator::Veach(mix) => {
@@ -985,13 +998,24 @@ fn manifold_checked(
     (c, m, v.manifold)
 }
 
-all_cases!(floor {});
+all_cases!(floor {
+    mmlt_h2mc => Estimator::MmltStep(SmallStepKind::H2mc, 10.0),
+    mmlt_langevin => Estimator::MmltStep(SmallStepKind::Langevin, 5.0),
+});
 all_cases!(floor_oblique {});
 all_cases!(point {});
-all_cases!(mirror {});
+// The gradient steps (issue 30) on three of the five: a diffuse floor, a mirror (delta
+// vertices the replay follows), a glass slab (refraction); the point light and the oblique
+// floor add no kind of vertex (`tests/replay.rs` covers the point light).
+all_cases!(mirror {
+    mmlt_h2mc => Estimator::MmltStep(SmallStepKind::H2mc, 10.0),
+    mmlt_langevin => Estimator::MmltStep(SmallStepKind::Langevin, 5.0),
+});
 // Multi-chain applies only with delta surfaces and depth >= 4: here alone.
 all_cases!(slab {
     veach_bidir_multichain => Estimator::Veach(Some("bidir=1,multichain=1")),
+    mmlt_h2mc => Estimator::MmltStep(SmallStepKind::H2mc, 10.0),
+    mmlt_langevin => Estimator::MmltStep(SmallStepKind::Langevin, 5.0),
 });
 
 /// The closed forms themselves: the form factor against a midpoint quadrature of

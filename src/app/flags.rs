@@ -70,7 +70,7 @@ pub struct RenderFlags {
     #[arg(long, default_value_t = PssmltSettings::default().large_step, help_heading = PSSMLT)]
     pub large_step: f32,
     /// pssmlt, mmlt: small-step kernel (Kelemen's exponential s1 = 1/1024, s2 = 1/64, or a Gaussian
-    /// of sigma 0.01).
+    /// of sigma 0.01; mmlt also the gradient-informed h2mc and langevin).
     #[arg(long, value_enum, default_value_t = PssmltSettings::default().small_step, help_heading = PSSMLT)]
     pub small_step: SmallStepKind,
     /// MLT: independent samples that estimate the normaliser b (shared among depths in mmlt;

@@ -1,6 +1,7 @@
 //! Forward-mode second-order numbers: a value with its gradient and Hessian.
 
 use super::Real;
+use super::rules::forward_mode;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// A value with its gradient g and Hessian H with respect to N inputs. Only the upper
@@ -12,6 +13,9 @@ pub struct Dual2<const N: usize> {
     pub v: f64,
     pub g: [f64; N],
     pub h: [[f64; N]; N],
+    /// Known constant (zero derivatives): the rules skip its loops, and most of a path's
+    /// operations have a constant operand (the scene's geometry, the BSDF's parameters).
+    pub k: bool,
 }
 
 impl<const N: usize> Dual2<N> {
@@ -21,6 +25,7 @@ impl<const N: usize> Dual2<N> {
             v,
             g: [0.0; N],
             h: [[0.0; N]; N],
+            k: true,
         }
     }
 
@@ -28,6 +33,7 @@ impl<const N: usize> Dual2<N> {
     pub fn variable(v: f64, i: usize) -> Self {
         let mut d = Self::constant(v);
         d.g[i] = 1.0;
+        d.k = false;
         d
     }
 
@@ -51,6 +57,10 @@ impl<const N: usize> Dual2<N> {
     #[inline]
     pub fn chain(self, f0: f64, f1: f64, f2: f64) -> Self {
         let mut r = Self::constant(f0);
+        if self.k {
+            return r;
+        }
+        r.k = false;
         for i in 0..N {
             r.g[i] = f1 * self.g[i];
             for j in i..N {
@@ -74,7 +84,14 @@ impl<const N: usize> Dual2<N> {
         fbb: f64,
         fab: f64,
     ) -> Self {
+        if b.k {
+            return a.chain(f0, fa, faa);
+        }
+        if a.k {
+            return b.chain(f0, fb, fbb);
+        }
         let mut r = Self::constant(f0);
+        r.k = false;
         for i in 0..N {
             r.g[i] = fa * a.g[i] + fb * b.g[i];
             for j in i..N {
@@ -89,6 +106,14 @@ impl<const N: usize> Dual2<N> {
     }
 
     fn zip(self, o: Self, s: f64) -> Self {
+        if o.k {
+            let mut r = self;
+            r.v += s * o.v;
+            return r;
+        }
+        if self.k {
+            return o.chain(self.v + s * o.v, s, 0.0);
+        }
         let mut r = self;
         r.v += s * o.v;
         for i in 0..N {
@@ -101,142 +126,4 @@ impl<const N: usize> Dual2<N> {
     }
 }
 
-impl<const N: usize> PartialEq for Dual2<N> {
-    fn eq(&self, o: &Self) -> bool {
-        self.v == o.v
-    }
-}
-
-impl<const N: usize> PartialOrd for Dual2<N> {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        self.v.partial_cmp(&o.v)
-    }
-}
-
-impl<const N: usize> Add for Dual2<N> {
-    type Output = Self;
-    #[inline]
-    fn add(self, o: Self) -> Self {
-        self.zip(o, 1.0)
-    }
-}
-
-impl<const N: usize> Sub for Dual2<N> {
-    type Output = Self;
-    #[inline]
-    fn sub(self, o: Self) -> Self {
-        self.zip(o, -1.0)
-    }
-}
-
-impl<const N: usize> Neg for Dual2<N> {
-    type Output = Self;
-    #[inline]
-    fn neg(self) -> Self {
-        self.chain(-self.v, -1.0, 0.0)
-    }
-}
-
-impl<const N: usize> Mul for Dual2<N> {
-    type Output = Self;
-    /// (a b)'' = a b'' + b a'' + a' b'^T + b' a'^T.
-    #[inline]
-    fn mul(self, o: Self) -> Self {
-        Self::chain2(self, o, self.v * o.v, o.v, self.v, 0.0, 0.0, 1.0)
-    }
-}
-
-impl<const N: usize> Div for Dual2<N> {
-    type Output = Self;
-    /// a / b: fa = 1 / b, fb = -a / b^2, fbb = 2 a / b^3, fab = -1 / b^2.
-    #[inline]
-    fn div(self, o: Self) -> Self {
-        let (a, b) = (self.v, o.v);
-        let ib = 1.0 / b;
-        let q = a * ib;
-        Self::chain2(self, o, q, ib, -q * ib, 0.0, 2.0 * q * ib * ib, -ib * ib)
-    }
-}
-
-impl<const N: usize> AddAssign for Dual2<N> {
-    fn add_assign(&mut self, o: Self) {
-        *self = *self + o;
-    }
-}
-
-impl<const N: usize> SubAssign for Dual2<N> {
-    fn sub_assign(&mut self, o: Self) {
-        *self = *self - o;
-    }
-}
-
-impl<const N: usize> MulAssign for Dual2<N> {
-    fn mul_assign(&mut self, o: Self) {
-        *self = *self * o;
-    }
-}
-
-impl<const N: usize> Real for Dual2<N> {
-    fn c(x: f64) -> Self {
-        Self::constant(x)
-    }
-    fn value(self) -> f64 {
-        self.v
-    }
-    fn sqrt(self) -> Self {
-        let s = self.v.sqrt();
-        self.chain(s, 0.5 / s, -0.25 / (s * self.v))
-    }
-    fn exp(self) -> Self {
-        let e = self.v.exp();
-        self.chain(e, e, e)
-    }
-    fn ln(self) -> Self {
-        let r = 1.0 / self.v;
-        self.chain(self.v.ln(), r, -r * r)
-    }
-    fn sin(self) -> Self {
-        let (s, c) = self.v.sin_cos();
-        self.chain(s, c, -s)
-    }
-    fn cos(self) -> Self {
-        let (s, c) = self.v.sin_cos();
-        self.chain(c, -s, -c)
-    }
-    fn tan(self) -> Self {
-        let t = self.v.tan();
-        let d = 1.0 + t * t;
-        self.chain(t, d, 2.0 * t * d)
-    }
-    fn acos(self) -> Self {
-        let w = 1.0 - self.v * self.v;
-        let r = 1.0 / w.sqrt();
-        self.chain(self.v.acos(), -r, -self.v * r / w)
-    }
-    fn asin(self) -> Self {
-        let w = 1.0 - self.v * self.v;
-        let r = 1.0 / w.sqrt();
-        self.chain(self.v.asin(), r, self.v * r / w)
-    }
-    /// theta = atan2(y, x): d/dy = x / r^2, d/dx = -y / r^2, d2/dy2 = -2xy / r^4 =
-    /// -d2/dx2, d2/dxdy = (y^2 - x^2) / r^4.
-    fn atan2(self, x: Self) -> Self {
-        let (a, b) = (self.v, x.v);
-        let r2 = a * a + b * b;
-        let r4 = r2 * r2;
-        let (fyy, fxy) = (-2.0 * a * b / r4, (a * a - b * b) / r4);
-        Self::chain2(self, x, a.atan2(b), b / r2, -a / r2, fyy, -fyy, fxy)
-    }
-    fn powf(self, p: f64) -> Self {
-        let v = self.v;
-        self.chain(
-            v.powf(p),
-            p * v.powf(p - 1.0),
-            p * (p - 1.0) * v.powf(p - 2.0),
-        )
-    }
-    fn recip(self) -> Self {
-        let r = 1.0 / self.v;
-        self.chain(r, -r * r, 2.0 * r * r * r)
-    }
-}
+forward_mode!(Dual2);

@@ -16,10 +16,13 @@
 //! [`V3`] is a three-vector over any [`Real`], where glam's `Vec3` (f32 only) cannot follow.
 //! `papers/h2mc.md` says what is built and what is not yet.
 
+mod dual1;
 mod dual2;
 mod real;
+mod rules;
 mod vec3;
 
+pub use dual1::Dual1;
 pub use dual2::Dual2;
 pub use real::Real;
 pub use vec3::V3;

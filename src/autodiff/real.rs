@@ -20,8 +20,16 @@ pub trait Real:
     + SubAssign
     + MulAssign
 {
+    /// Whether the type carries derivatives (code that only shapes derivatives, such as
+    /// the Newton steps of an implicit function at its root, is skipped for plain floats).
+    const DIFFERENTIABLE: bool = false;
     /// A constant (derivatives zero).
     fn c(x: f64) -> Self;
+    /// Input number `i` of the differentiated function at value `x`: a plain float is the
+    /// value, a [`super::Dual2`] has gradient e_i (a constant where `i` is past its inputs).
+    fn input(x: f64, _i: usize) -> Self {
+        Self::c(x)
+    }
     /// The number's value, derivatives dropped.
     fn value(self) -> f64;
     fn sqrt(self) -> Self;

@@ -50,6 +50,27 @@ impl<T: Real> V3<T> {
     pub fn normalize(self) -> Self {
         self * self.length().recip()
     }
+
+    /// self / |self|, or `None` for a zero or non-finite length (glam's `try_normalize`).
+    pub fn try_normalize(self) -> Option<Self> {
+        let l = self.length();
+        let v = l.value();
+        (v > 0.0 && v.is_finite()).then(|| self * l.recip())
+    }
+
+    /// The componentwise product (colours: a throughput times a reflectance).
+    pub fn mul_elem(self, o: Self) -> Self {
+        Self::new(self.x * o.x, self.y * o.y, self.z * o.z)
+    }
+
+    /// Every component times the constant `s`.
+    pub fn scale(self, s: f64) -> Self {
+        self * T::c(s)
+    }
+
+    pub fn splat(v: T) -> Self {
+        Self::new(v, v, v)
+    }
 }
 
 impl<T: Real> Add for V3<T> {

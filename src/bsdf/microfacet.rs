@@ -261,36 +261,7 @@ fn beckmann_visible_slopes(v: Vec3, u: Vec2) -> (f32, f32) {
         let phi = 2.0 * std::f64::consts::PI * u2;
         (r * phi.cos(), r * phi.sin())
     } else {
-        let sin_t = (1.0 - cos_t * cos_t).sqrt();
-        let tan_t = sin_t / cos_t;
-        let cot_t = cos_t / sin_t;
-        let inv_sqrt_pi = 1.0 / std::f64::consts::PI.sqrt();
-        // CDF of the slope x along the view azimuth, in terms of b = erf(x):
-        // C(b) = norm (1 + b + tan/sqrt(pi) exp(-erfinv(b)^2)), C(-1) = 0, C(erf(cot)) = 1.
-        let norm = 1.0 / (1.0 + erf(cot_t) + inv_sqrt_pi * tan_t * (-cot_t * cot_t).exp());
-        let (mut lo, mut hi) = (-1.0f64, erf(cot_t));
-        // The paper's polynomial fit of the inverse as the first guess.
-        let theta = cos_t.acos();
-        let fit = 1.0 + theta * (-0.876 + theta * (0.4265 - 0.0594 * theta));
-        let mut b = hi - (1.0 + hi) * (1.0 - u1).powf(fit);
-        for _ in 0..20 {
-            if !(b >= lo && b <= hi) {
-                b = 0.5 * (lo + hi);
-            }
-            let x = erfinv(b);
-            let value = norm * (1.0 + b + inv_sqrt_pi * tan_t * (-x * x).exp()) - u1;
-            if value.abs() < 1e-9 {
-                break;
-            }
-            if value > 0.0 {
-                hi = b;
-            } else {
-                lo = b;
-            }
-            let derivative = norm * (1.0 - x * tan_t);
-            b -= value / derivative;
-        }
-        (erfinv(b), erfinv(2.0 * u2 - 1.0))
+        (beckmann_slope_x(cos_t, u1), erfinv(2.0 * u2 - 1.0))
     };
     // Rotate from the view azimuth's frame into the tangent frame.
     let len = f64::from(v.x).hypot(f64::from(v.y));
@@ -303,6 +274,45 @@ fn beckmann_visible_slopes(v: Vec3, u: Vec2) -> (f32, f32) {
         (cos_p * sx - sin_p * sy) as f32,
         (sin_p * sx + cos_p * sy) as f32,
     )
+}
+
+/// The slope along the view azimuth of a visible Beckmann normal (unit roughness) seen at
+/// incidence cosine `cos_t` < 0.9999, from u1 in (0, 1): the root x of
+/// C(x) = norm (1 + erf(x) + tan/sqrt(pi) exp(-x^2)) = u1, by a safeguarded Newton iteration
+/// on b = erf(x) from the paper's polynomial first guess (Heitz and d'Eon 2014, appendix).
+/// The replay differentiates the same root by two more Newton steps over its scalar
+/// ([`super::generic`]).
+pub fn beckmann_slope_x(cos_t: f64, u1: f64) -> f64 {
+    let sin_t = (1.0 - cos_t * cos_t).sqrt();
+    let tan_t = sin_t / cos_t;
+    let cot_t = cos_t / sin_t;
+    let inv_sqrt_pi = 1.0 / std::f64::consts::PI.sqrt();
+    // CDF of the slope x along the view azimuth, in terms of b = erf(x):
+    // C(b) = norm (1 + b + tan/sqrt(pi) exp(-erfinv(b)^2)), C(-1) = 0, C(erf(cot)) = 1.
+    let norm = 1.0 / (1.0 + erf(cot_t) + inv_sqrt_pi * tan_t * (-cot_t * cot_t).exp());
+    let (mut lo, mut hi) = (-1.0f64, erf(cot_t));
+    // The paper's polynomial fit of the inverse as the first guess.
+    let theta = cos_t.acos();
+    let fit = 1.0 + theta * (-0.876 + theta * (0.4265 - 0.0594 * theta));
+    let mut b = hi - (1.0 + hi) * (1.0 - u1).powf(fit);
+    for _ in 0..20 {
+        if !(b >= lo && b <= hi) {
+            b = 0.5 * (lo + hi);
+        }
+        let x = erfinv(b);
+        let value = norm * (1.0 + b + inv_sqrt_pi * tan_t * (-x * x).exp()) - u1;
+        if value.abs() < 1e-9 {
+            break;
+        }
+        if value > 0.0 {
+            hi = b;
+        } else {
+            lo = b;
+        }
+        let derivative = norm * (1.0 - x * tan_t);
+        b -= value / derivative;
+    }
+    erfinv(b)
 }
 
 /// The error function, via [`erfc`] (relative error of erfc below 1.2e-7, so absolute

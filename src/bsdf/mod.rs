@@ -9,6 +9,7 @@
 
 mod conductor;
 mod diffuse;
+pub mod generic;
 pub mod microfacet;
 mod rough_dielectric;
 mod specular;

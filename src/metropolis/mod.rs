@@ -19,8 +19,8 @@ mod sums;
 mod window;
 
 pub use stats::{
-    DebugImages, MltStats, RegionSums, TOP_SHARE_WARNING, TargetStats, effective_sample_size,
-    region_of, top_share, warn_top_share,
+    DebugImages, GradientStats, MltStats, RegionSums, TOP_SHARE_WARNING, TargetStats,
+    effective_sample_size, region_of, top_share, warn_top_share,
 };
 pub use sums::{SampleSums, sample_all, sample_all_with};
 pub use window::RasterWindow;

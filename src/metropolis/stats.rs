@@ -80,6 +80,32 @@ pub struct MltStats {
     /// above [`TOP_SHARE_WARNING`].
     #[serde(default)]
     pub bootstrap_top_share: f64,
+    /// mmlt with `--small-step h2mc` or `langevin`: what the gradient-informed steps did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gradient: Option<GradientStats>,
+}
+
+/// The gradient-informed small steps' figures (issue 30, `papers/h2mc.md`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct GradientStats {
+    /// Small steps from states with derivatives, and their acceptance.
+    pub steps: u64,
+    pub acceptance: f64,
+    /// Small steps from states without (the isotropic step of every coordinate: an
+    /// environment light, too many variables, none continuous), and their acceptance.
+    pub no_derivative_steps: u64,
+    pub no_derivative_acceptance: f64,
+    /// Share of the steps with derivatives whose Hessian was too flat to shape them (H2MC:
+    /// the isotropic prior alone).
+    pub isotropic_share: f64,
+    /// Proposals rejected for leaving the unit cube, and for reaching a state whose
+    /// variables differ (the reverse kernel cannot return).
+    pub left_cube: u64,
+    pub layout_changed: u64,
+    /// Derivative evaluations, their share of the chains' time and their mean cost.
+    pub derivative_evals: u64,
+    pub derivative_time_share: f64,
+    pub derivative_seconds_each: f64,
 }
 
 /// `bootstrap_top_share` above which a render warns: 1% of the image's energy on one path.

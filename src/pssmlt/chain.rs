@@ -3,6 +3,8 @@
 
 use super::PssmltSettings;
 use super::eval::{Contributions, Target, evaluate};
+use super::gradient::Env;
+use super::replay::Context;
 use crate::bdpt::BdptScratch;
 use crate::film::Film;
 use crate::metropolis::{ChainGroup, RasterWindow, SampleSums, region_of};
@@ -22,6 +24,9 @@ pub struct Chain {
     pub rng: Xoshiro256PlusPlus,
     pub current: Contributions,
     pub proposal: Contributions,
+    /// `--small-step h2mc` / `langevin`: the chain's explicit state and its derivatives
+    /// (the primary-sample vector `sampler` then only replayed the start).
+    pub grad: Option<Box<super::gradient::State>>,
 }
 
 /// Per-group accumulators. A group's chains share one target (an mmlt depth), so that its
@@ -48,6 +53,8 @@ pub struct Group {
     pub scratch_region: Vec<(usize, f64)>,
     /// `--debug-images`: the chains' visit counts.
     pub visits: Option<Vec<f32>>,
+    /// The gradient-informed steps' figures.
+    pub gradient: super::gradient::GradientTally,
 }
 
 impl Group {
@@ -88,24 +95,57 @@ impl Group {
         let mut scratch = BdptScratch::new(max_depth);
         let wh = (scene.camera.width as f32, scene.camera.height as f32);
         let mut chains = std::mem::take(&mut self.chains);
+        let target = targets[self.target];
+        let env = ms.gradient_step().map(|step| Env {
+            ctx: Context {
+                scene,
+                window,
+                depth: target.depth(),
+            },
+            target,
+            step,
+            large_step: ms.large_step,
+        });
+        let t0 = std::time::Instant::now();
         for ch in chains.iter_mut() {
             for _ in 0..iterations {
-                ch.sampler.start_iteration();
-                let large = ch.sampler.is_large_step();
-                evaluate(
-                    scene,
-                    targets[self.target],
-                    window,
-                    &mut ch.sampler,
-                    &mut scratch,
-                    &mut self.counters,
-                    &mut ch.proposal,
-                );
-                let (fx, fy) = (ch.current.f, ch.proposal.f);
+                let (large, a, shaped) = match (ch.grad.as_mut(), &env) {
+                    (Some(gs), Some(env)) => {
+                        let shaped = gs.shaped();
+                        let (large, a) = gs.propose(
+                            env,
+                            &mut scratch,
+                            &mut self.counters,
+                            &ch.current,
+                            &mut ch.proposal,
+                            &mut ch.rng,
+                            &mut self.gradient,
+                        );
+                        (large, a, shaped)
+                    }
+                    _ => {
+                        ch.sampler.start_iteration();
+                        let large = ch.sampler.is_large_step();
+                        evaluate(
+                            scene,
+                            target,
+                            window,
+                            &mut ch.sampler,
+                            &mut scratch,
+                            &mut self.counters,
+                            &mut ch.proposal,
+                        );
+                        let (fx, fy) = (ch.current.f, ch.proposal.f);
+                        (
+                            large,
+                            if fx > 0.0 { (fy / fx).min(1.0) } else { 1.0 },
+                            false,
+                        )
+                    }
+                };
                 if large {
-                    self.large_f.add(fy as f64);
+                    self.large_f.add(ch.proposal.f as f64);
                 }
-                let a = if fx > 0.0 { (fy / fx).min(1.0) } else { 1.0 };
                 let (wy, wx) = splat_weights(ch, a, large, ms);
                 if wy > 0.0 {
                     self.splat(&ch.proposal, wy, wh);
@@ -134,9 +174,17 @@ impl Group {
                     if change {
                         self.strategy_change.1 += 1;
                     }
-                    ch.sampler.accept();
+                    match (ch.grad.as_mut(), &env) {
+                        (Some(gs), Some(env)) => {
+                            if !large {
+                                gs.count_accepted(&mut self.gradient, shaped);
+                            }
+                            gs.accept(env, &scratch, &ch.proposal, large, &mut self.gradient);
+                        }
+                        _ => ch.sampler.accept(),
+                    }
                     std::mem::swap(&mut ch.current, &mut ch.proposal);
-                } else {
+                } else if ch.grad.is_none() {
                     ch.sampler.reject();
                 }
                 if let Some(visits) = &mut self.visits {
@@ -146,6 +194,9 @@ impl Group {
                     }
                 }
             }
+        }
+        if env.is_some() {
+            self.gradient.chain_nanos += t0.elapsed().as_nanos() as u64;
         }
         self.chains = chains;
     }

@@ -83,6 +83,8 @@ pub struct GroupTally {
     pub strategy_change: (u64, u64),
     pub region_sum: Vec<f64>,
     pub region_sq: Vec<f64>,
+    #[serde(default)]
+    pub gradient: super::gradient::GradientTally,
 }
 
 impl GroupTally {
@@ -97,6 +99,7 @@ impl GroupTally {
             strategy_change: g.strategy_change,
             region_sum: g.region_sum.clone(),
             region_sq: g.region_sq.clone(),
+            gradient: g.gradient,
         }
     }
 }
@@ -165,6 +168,25 @@ fn chain_stats(
     let steps = stats.small_steps + stats.large_steps;
     stats.acceptance = (stats.small_accepted + stats.large_accepted) as f64 / steps.max(1) as f64;
     stats.effective_sample_size = effective_sample_size(&rs, &rq, &region_groups, ess_mutations);
+    let mut t = super::gradient::GradientTally::default();
+    for g in groups {
+        t.add(&g.gradient);
+    }
+    if t.chain_nanos > 0 {
+        let ratio = |a: u64, n: u64| a as f64 / n.max(1) as f64;
+        stats.gradient = Some(crate::metropolis::GradientStats {
+            steps: t.steps.0,
+            acceptance: ratio(t.steps.1, t.steps.0),
+            no_derivative_steps: t.no_derivatives.0,
+            no_derivative_acceptance: ratio(t.no_derivatives.1, t.no_derivatives.0),
+            isotropic_share: ratio(t.isotropic, t.steps.0),
+            left_cube: t.left_cube,
+            layout_changed: t.layout_changed,
+            derivative_evals: t.derivative_evals,
+            derivative_time_share: ratio(t.derivative_nanos, t.chain_nanos),
+            derivative_seconds_each: ratio(t.derivative_nanos, t.derivative_evals) * 1e-9,
+        });
+    }
 }
 
 /// b and b_k as refined by the large steps into `stats` (the bootstrap's kept beside them),

@@ -14,7 +14,9 @@ pub mod bootstrap;
 mod chain;
 pub mod eval;
 pub mod finish;
+pub mod gradient;
 pub mod refined;
+pub mod replay;
 
 use crate::bdpt::BdptScratch;
 use crate::color::Rgb;
@@ -137,18 +139,63 @@ impl Default for PssmltSettings {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum SmallStepKind {
+    /// Kelemen et al. 2002's exponential kernel, s1 = 1/1024, s2 = 1/64.
     Kelemen,
+    /// A Gaussian of sigma 0.01 (pbrt-v3's).
     Gaussian,
+    /// mmlt: Li et al. 2015's anisotropic Gaussian from the gradient and Hessian of log F
+    /// (`papers/h2mc.md`).
+    H2mc,
+    /// mmlt: the Metropolis-adjusted Langevin step from the gradient of log F.
+    Langevin,
 }
 
+/// H2MC's prior sigma and MALA's step tau at `--small-step-scale 1`, in primary-sample
+/// units (dpt's sigma; a tau of the same size as the Gaussian kernel's sigma).
+pub const GRADIENT_SIGMA: f64 = 0.01;
+
 impl SmallStepKind {
-    /// The kernel with its sizes (Kelemen's s1 and s2, the Gaussian's sigma) times `scale`.
+    /// The kernel with its sizes (Kelemen's s1 and s2, the Gaussian's sigma) times `scale`;
+    /// the gradient steps' primary-sample vectors only replay their start, with the
+    /// Gaussian.
     pub fn kernel(self, scale: f32) -> SmallStep {
         match self {
             SmallStepKind::Kelemen => SmallStep::KELEMEN,
-            SmallStepKind::Gaussian => SmallStep::GAUSSIAN,
+            SmallStepKind::Gaussian | SmallStepKind::H2mc | SmallStepKind::Langevin => {
+                SmallStep::GAUSSIAN
+            }
         }
         .scaled(scale)
+    }
+
+    pub fn is_gradient(self) -> bool {
+        matches!(self, SmallStepKind::H2mc | SmallStepKind::Langevin)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            SmallStepKind::Kelemen => "kelemen",
+            SmallStepKind::Gaussian => "gaussian",
+            SmallStepKind::H2mc => "h2mc",
+            SmallStepKind::Langevin => "langevin",
+        }
+    }
+}
+
+impl PssmltSettings {
+    /// The gradient-informed step the settings ask for, with its size: H2MC's prior sigma
+    /// = 0.01 x scale and L = pi / 2 (dpt's defaults; on a Gaussian target L = pi / 2
+    /// proposes the target itself), MALA's tau = 0.01 x scale.
+    pub fn gradient_step(&self) -> Option<gradient::GradientStep> {
+        let size = GRADIENT_SIGMA * self.small_step_scale as f64;
+        match self.small_step {
+            SmallStepKind::H2mc => Some(gradient::GradientStep::H2mc(gradient::H2mcParams {
+                sigma: size,
+                l: std::f64::consts::FRAC_PI_2,
+            })),
+            SmallStepKind::Langevin => Some(gradient::GradientStep::Langevin { tau: size }),
+            _ => None,
+        }
     }
 }
 
@@ -493,6 +540,7 @@ fn start_chains(
             region_sq: vec![0.0; REGIONS * REGIONS],
             scratch_region: Vec::new(),
             visits: setup.ms.debug_images.then(|| vec![0.0; (w * h) as usize]),
+            gradient: Default::default(),
         })
         .collect();
     let mut chain_id = 0usize;
@@ -525,6 +573,23 @@ fn start_chains(
                 counters,
                 &mut current,
             );
+            let grad = setup.ps.gradient_step().map(|step| {
+                let env = gradient::Env {
+                    ctx: replay::Context {
+                        scene: setup.scene,
+                        window: &setup.window,
+                        depth: boot.target.depth(),
+                    },
+                    target: boot.target,
+                    step,
+                    large_step: setup.ps.large_step,
+                };
+                let mut gs =
+                    gradient::State::new(&sampler, hash_u64(&[seed, 0x6AD1, chain_id as u64]));
+                let tally = &mut groups[first_group + j % gn.max(1)].gradient;
+                gs.start(&env, &scratch, &current, tally);
+                Box::new(gs)
+            });
             sampler.reseed(hash_u64(&[seed, 0x5EED, chain_id as u64]));
             let expect = boot.f[idx];
             if (current.f - expect).abs() > 1e-4 * expect.abs().max(1e-20) {
@@ -538,6 +603,7 @@ fn start_chains(
                 rng,
                 current,
                 proposal: Contributions::default(),
+                grad,
             });
             chain_id += 1;
         }

@@ -106,6 +106,7 @@ mod tests {
             strategy_change: (0, 0),
             region_sum: Vec::new(),
             region_sq: Vec::new(),
+            gradient: Default::default(),
         }
     }
 

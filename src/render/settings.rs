@@ -204,6 +204,17 @@ impl RenderSettings {
                 "--bootstrap and --chains must be at least 1",
             ));
         }
+        if self.pssmlt.small_step.is_gradient() && self.mode != Mode::Mmlt {
+            return Err(InputError::new(format!(
+                "--small-step {} needs --mode mmlt (it differentiates mmlt's one-strategy target)",
+                self.pssmlt.small_step.name()
+            )));
+        }
+        if !(self.pssmlt.small_step_scale > 0.0) || !self.pssmlt.small_step_scale.is_finite() {
+            return Err(InputError::new(
+                "--small-step-scale must be a positive number",
+            ));
+        }
         if self.bdpt.strategy_images && self.mode != Mode::Bdpt {
             return Err(InputError::new("--strategy-images needs --mode bdpt"));
         }

@@ -75,6 +75,12 @@ impl Explicit {
         &self.streams[stream as usize]
     }
 
+    /// Overwrite number `i` of `stream` (which exists) with `v` in [0, 1).
+    pub fn set(&mut self, stream: Stream, i: usize, v: f32) {
+        debug_assert!((0.0..1.0).contains(&v), "{v} is not in [0, 1)");
+        self.streams[stream as usize][i] = v;
+    }
+
     /// How many numbers of each stream have been read since the last rewind.
     pub fn read(&self) -> [usize; 3] {
         self.cursor

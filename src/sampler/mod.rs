@@ -11,6 +11,7 @@ mod primary;
 
 pub use explicit::Explicit;
 pub use independent::{Independent, hash_u64, to_unit_f32};
+pub(crate) use primary::normal;
 pub use primary::{PrimarySample, SmallStep};
 
 use glam::Vec2;

@@ -261,15 +261,7 @@ impl Scene {
     /// plane), so that anisotropic roughness follows the texture parametrisation as in pbrt;
     /// `None` without uvs or for a degenerate parametrisation.
     fn uv_frame(&self, hit: &SurfaceHit) -> Option<Frame> {
-        let p = &self.positions[hit.tri as usize];
-        let t = self.attrs[hit.tri as usize].uvs?;
-        let (du1, dv1) = (t[1].x - t[0].x, t[1].y - t[0].y);
-        let (du2, dv2) = (t[2].x - t[0].x, t[2].y - t[0].y);
-        let det = du1 * dv2 - dv1 * du2;
-        if det.abs() < 1e-12 {
-            return None;
-        }
-        let dpdu = ((p[1] - p[0]) * dv2 - (p[2] - p[0]) * dv1) / det;
+        let dpdu = self.uv_dpdu(hit.tri)?;
         let n = hit.ns;
         let s = (dpdu - n * n.dot(dpdu)).try_normalize()?;
         Some(Frame {
@@ -277,6 +269,20 @@ impl Scene {
             t: n.cross(s),
             n,
         })
+    }
+
+    /// dp/du of triangle `tri` in its texture parametrisation (constant over the triangle),
+    /// `None` without uvs or for a degenerate parametrisation.
+    pub fn uv_dpdu(&self, tri: u32) -> Option<Vec3> {
+        let p = &self.positions[tri as usize];
+        let t = self.attrs[tri as usize].uvs?;
+        let (du1, dv1) = (t[1].x - t[0].x, t[1].y - t[0].y);
+        let (du2, dv2) = (t[2].x - t[0].x, t[2].y - t[0].y);
+        let det = du1 * dv2 - dv1 * du2;
+        if det.abs() < 1e-12 {
+            return None;
+        }
+        Some(((p[1] - p[0]) * dv2 - (p[2] - p[0]) * dv1) / det)
     }
 
     /// Change the image size, keeping the vertical field of view.

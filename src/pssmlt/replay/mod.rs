@@ -1,0 +1,459 @@
+//! mmlt's target F(u) = n_k w_s C*_s (Hachisuka et al. 2014) replayed over any [`Real`],
+//! with the discrete choices of the path the renderer made from u held fixed: the
+//! triangles hit, the lobes, the light, the strategy (issue 30, `papers/h2mc.md`). As f64
+//! it is the renderer's value to rounding (`tests/replay.rs`); as [`Dual2`] it gives the
+//! gradient and Hessian of F with respect to the continuous coordinates of u, which is
+//! what the H2MC and Langevin small steps shape their proposals with. Visibility is held
+//! too: a proposal is always judged by the renderer's own trace.
+//!
+//! The replay reads the state's numbers in the order [`super::eval::evaluate`] does, per
+//! stream (the layout of `veach::technique`):
+//!
+//! | stream | numbers | variables |
+//! |---|---|---|
+//! | camera | raster (2), lens (2), (uc, u, u) per bounce | raster when t >= 2; lens on a thin lens; u at non-delta bounces |
+//! | connection | strategy; t = 1: lens (2); s = 1, t >= 2: light choice, point (2) | lens (thin lens), light point (area lights) |
+//! | light | light choice, point (2), direction (2), (uc, u, u) per bounce | point (area lights, s >= 1 unless s = 1 and t >= 2), direction (s >= 2), u at non-delta bounces |
+//!
+//! Every other number (a choice, a lobe number, a number the technique ignores) is a
+//! constant. The variables are numbered in reading order, camera stream first.
+
+mod connect;
+mod mis;
+mod vertex;
+
+use crate::autodiff::{Dual1, Dual2, Real, V3};
+use crate::bsdf::TransportMode;
+use crate::color::LUMINANCE;
+use crate::light::Light;
+use crate::metropolis::RasterWindow;
+use crate::path::{Vertex, VertexKind};
+use crate::sampler::{Explicit, Stream};
+use crate::sampling::UNIFORM_SPHERE_PDF;
+use crate::scene::Scene;
+use mis::mis_weight;
+use vertex::RVertex;
+
+/// The path the renderer made from the state: its subpaths (from the chain's scratch), the
+/// strategy, and the endpoint the connection sampled.
+pub struct Fixed<'a> {
+    pub light: &'a [Vertex],
+    pub cam: &'a [Vertex],
+    pub s: usize,
+    pub t: usize,
+    pub sampled: Option<Vertex>,
+}
+
+/// Where variable i of the replay sits in the state: (stream, index in that stream).
+pub type Slot = (Stream, usize);
+
+/// Reads the state's numbers in [`super::eval::evaluate`]'s order, turning the continuous
+/// ones into the replay's inputs and recording their slots.
+pub(super) struct Reader<'a> {
+    u: &'a Explicit,
+    cursor: [usize; 3],
+    slots: &'a mut Vec<Slot>,
+}
+
+impl Reader<'_> {
+    fn number(&mut self, s: Stream) -> Option<f64> {
+        let i = self.cursor[s as usize];
+        self.cursor[s as usize] += 1;
+        self.u.stream(s).get(i).map(|&v| v as f64)
+    }
+
+    /// A continuous number: the next input.
+    pub(super) fn var<T: Real>(&mut self, s: Stream) -> Option<T> {
+        let i = self.cursor[s as usize];
+        let v = self.number(s)?;
+        self.slots.push((s, i));
+        Some(T::input(v, self.slots.len() - 1))
+    }
+
+    fn var2<T: Real>(&mut self, s: Stream) -> Option<[T; 2]> {
+        Some([self.var(s)?, self.var(s)?])
+    }
+
+    /// A number held fixed (a choice, or one the technique ignores).
+    pub(super) fn skip(&mut self, s: Stream, n: usize) {
+        self.cursor[s as usize] += n;
+    }
+
+    /// Two numbers, variables when `vary`.
+    pub(super) fn pair<T: Real>(&mut self, s: Stream, vary: bool) -> Option<[T; 2]> {
+        if vary {
+            return self.var2(s);
+        }
+        let a = self.number(s)?;
+        Some([T::c(a), T::c(self.number(s)?)])
+    }
+}
+
+/// The point and shading normal where the ray (o, d) meets triangle `tri`'s plane, the
+/// normal interpolated as [`Scene::surface_hit`] does (flipped to `ng`'s side).
+fn hit_triangle<T: Real>(
+    scene: &Scene,
+    tri: u32,
+    ng: glam::Vec3,
+    o: V3<T>,
+    d: V3<T>,
+) -> (V3<T>, V3<T>) {
+    let q = scene.positions[tri as usize];
+    let p0 = V3::from_vec3(q[0]);
+    let n = V3::from_vec3(ng);
+    let t = (p0 - o).dot(n) / d.dot(n);
+    let p = o + d * t;
+    let Some(vn) = scene.attrs[tri as usize].normals else {
+        return (p, n);
+    };
+    let (e1, e2, r) = (
+        V3::from_vec3(q[1] - q[0]),
+        V3::from_vec3(q[2] - q[0]),
+        p - p0,
+    );
+    let (d00, d01, d11) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let (d20, d21) = (r.dot(e1), r.dot(e2));
+    let den = (d00 * d11 - d01 * d01).recip();
+    let b1 = (d11 * d20 - d01 * d21) * den;
+    let b2 = (d00 * d21 - d01 * d20) * den;
+    let b0 = T::c(1.0) - b1 - b2;
+    let mut ns = V3::from_vec3(vn[0]) * b0 + V3::from_vec3(vn[1]) * b1 + V3::from_vec3(vn[2]) * b2;
+    ns = ns.try_normalize().unwrap_or(n);
+    if ns.dot(n) < T::c(0.0) {
+        ns = -ns;
+    }
+    (p, ns)
+}
+
+/// True when the renderer's walk left `v` (arrived from `prev`) towards `next` on the
+/// same side of its shading frame: the lobe the replay holds.
+fn reflects(prev: &Vertex, v: &Vertex, next: &Vertex) -> bool {
+    let n = v.ns;
+    (prev.p - v.p).dot(n) * (next.p - v.p).dot(n) > 0.0
+}
+
+/// [`crate::path::walk`]'s random walk along the renderer's vertices `fixed[1..]` (the
+/// endpoint `path[0]` already placed), from the ray (o, d) with throughput `beta`.
+#[allow(clippy::too_many_arguments)]
+fn walk<T: Real>(
+    scene: &Scene,
+    fixed: &[Vertex],
+    mut o: V3<T>,
+    mut d: V3<T>,
+    mut beta: V3<T>,
+    mode: TransportMode,
+    stream: Stream,
+    r: &mut Reader,
+    path: &mut Vec<RVertex<T>>,
+) -> Option<()> {
+    for k in 1..fixed.len() {
+        let fv = &fixed[k];
+        if fv.kind != VertexKind::Surface {
+            return None;
+        }
+        let (p, ns) = hit_triangle(scene, fv.tri, fv.ng, o, d);
+        let mut v = RVertex::surface(scene, fv, p, ns, beta)?;
+        let n = path.len();
+        let prev = &path[n - 1];
+        v.pdf_fwd = prev.pdf(scene, (n >= 2).then(|| &path[n - 2]), &v);
+        if n >= 2 {
+            let rev = prev.pdf(scene, Some(&v), &path[n - 2]);
+            path[n - 2].pdf_rev = rev;
+        }
+        path.push(v);
+        if k + 1 == fixed.len() {
+            break;
+        }
+        r.skip(stream, 1);
+        let u = r.pair(stream, !fv.delta)?;
+        let reflect = reflects(&fixed[k - 1], fv, &fixed[k + 1]);
+        let v = &path[n];
+        let (wi, w) = v.bsdf.as_ref()?.sample(-d, u, reflect, mode)?;
+        beta = beta.mul_elem(w);
+        o = v.p;
+        d = wi;
+    }
+    Some(())
+}
+
+/// The light endpoint of light `light` at the point its 2-D sample `u` places, with
+/// [`Vertex::from_light_point`]'s beta = Le / p and pdf_fwd = p.
+pub(super) fn light_point<T: Real>(scene: &Scene, light: u32, u: [T; 2]) -> Option<RVertex<T>> {
+    let pmf = scene.lights.pmf(light) as f64;
+    match &scene.lights.lights[light as usize] {
+        Light::Area(l) => {
+            let b = crate::sampling::uniform_triangle_r(u);
+            let q = l.p.map(V3::<T>::from_vec3);
+            let p = q[0] * b[0] + q[1] * b[1] + q[2] * b[2];
+            let pdf = pmf / l.area as f64;
+            let beta = crate::bsdf::generic::rgb::<T>(l.le).scale(1.0 / pdf);
+            let n = V3::from_vec3(l.n);
+            Some(RVertex::endpoint(
+                VertexKind::AreaLight,
+                light,
+                p,
+                n,
+                beta,
+                T::c(pdf),
+            ))
+        }
+        Light::Point(l) => {
+            let beta = crate::bsdf::generic::rgb::<T>(l.intensity).scale(1.0 / pmf);
+            let z = V3::splat(T::c(0.0));
+            Some(RVertex::endpoint(
+                VertexKind::PointLight,
+                light,
+                V3::from_vec3(l.p),
+                z,
+                beta,
+                T::c(pmf),
+            ))
+        }
+        Light::Constant(_) => None,
+    }
+}
+
+/// The first light ray's direction and throughput beta_1 ([`crate::light::LightSet::sample_le`]).
+fn light_ray<T: Real>(scene: &Scene, y0: &RVertex<T>, u: [T; 2]) -> Option<(V3<T>, V3<T>)> {
+    let inv_pi = std::f64::consts::FRAC_1_PI;
+    match &scene.lights.lights[y0.light as usize] {
+        Light::Area(l) => {
+            let (u, side) = if !l.two_sided {
+                (u, 1.0)
+            } else if u[0] < T::c(0.5) {
+                ([u[0] * T::c(2.0), u[1]], 1.0)
+            } else {
+                ([u[0] * T::c(2.0) - T::c(1.0), u[1]], -1.0)
+            };
+            let local = crate::sampling::cosine_hemisphere_r(u);
+            let frame = crate::geometry::Frame::from_z(l.n * side);
+            let dir = frame.to_world_r(local);
+            let pdf_dir = local.z * T::c(inv_pi * if l.two_sided { 0.5 } else { 1.0 });
+            if pdf_dir <= T::c(0.0) {
+                return None;
+            }
+            let w = local.z / (y0.pdf_fwd * pdf_dir);
+            Some((dir, crate::bsdf::generic::rgb::<T>(l.le) * w))
+        }
+        Light::Point(l) => {
+            let dir = crate::sampling::uniform_sphere_r(u);
+            let w = 1.0 / (y0.pdf_fwd.value() * UNIFORM_SPHERE_PDF as f64);
+            Some((dir, crate::bsdf::generic::rgb::<T>(l.intensity).scale(w)))
+        }
+        Light::Constant(_) => None,
+    }
+}
+
+/// The replay's context: what does not vary.
+pub struct Context<'a> {
+    pub scene: &'a Scene,
+    pub window: &'a RasterWindow,
+    pub depth: u32,
+}
+
+/// F(u) over `T` for the path `x` the renderer made from `u`, and the slots of its
+/// variables (cleared first); `None` where the replay cannot follow the path (an
+/// environment vertex or light, a lobe the replay finds impossible) or F is zero.
+pub fn replay<T: Real>(ctx: &Context, u: &Explicit, x: &Fixed, slots: &mut Vec<Slot>) -> Option<T> {
+    slots.clear();
+    let (s, t) = (x.s, x.t);
+    let n_k = super::eval::strategies_at(ctx.depth);
+    if s + t != n_k {
+        return None;
+    }
+    let mut r = Reader {
+        u,
+        cursor: [0; 3],
+        slots,
+    };
+    let mut cam = camera_subpath::<T>(ctx, x, &mut r)?;
+    let mut light = light_subpath::<T>(ctx, x, &mut r)?;
+    r.skip(Stream::Connection, 1);
+    let (l, sampled) = connect::connect(ctx, x, &mut r, &light, &cam)?;
+    if let Some(v) = sampled {
+        if v.kind == VertexKind::Camera {
+            cam.push(v);
+        } else {
+            light.push(v);
+        }
+    }
+    let w = mis_weight(ctx.scene, &light, &cam, s, t);
+    let lum = l.x * T::c(LUMINANCE[0]) + l.y * T::c(LUMINANCE[1]) + l.z * T::c(LUMINANCE[2]);
+    let area = if t >= 2 {
+        ctx.window.area_ratio as f64
+    } else {
+        1.0
+    };
+    let f = lum * w * T::c(n_k as f64 * area);
+    (f.value() > 0.0 && f.value().is_finite()).then_some(f)
+}
+
+/// The camera stream: the raster, then (t >= 2) the camera subpath z_0 .. z_{t-1}.
+fn camera_subpath<T: Real>(ctx: &Context, x: &Fixed, r: &mut Reader) -> Option<Vec<RVertex<T>>> {
+    let (scene, window) = (ctx.scene, ctx.window);
+    let raster = r.pair::<T>(Stream::Camera, x.t >= 2)?;
+    let mut cam: Vec<RVertex<T>> = Vec::with_capacity(x.t);
+    if x.t < 2 {
+        return Some(cam);
+    }
+    let lens = r.pair::<T>(Stream::Camera, !scene.camera.is_pinhole())?;
+    let raster = [
+        raster[0] * T::c(window.width as f64) - T::c(window.margin as f64),
+        raster[1] * T::c(window.height as f64) - T::c(window.margin as f64),
+    ];
+    let (o, d) = scene.camera.generate_ray_r(raster, lens);
+    let one = V3::splat(T::c(1.0));
+    let n = V3::from_vec3(scene.camera.frame.n);
+    let z0 = RVertex::endpoint(VertexKind::Camera, u32::MAX, o, n, one, T::c(0.0));
+    cam.push(z0);
+    let mode = TransportMode::Radiance;
+    walk(scene, x.cam, o, d, one, mode, Stream::Camera, r, &mut cam)?;
+    Some(cam)
+}
+
+/// The light stream: (s >= 1, unless s = 1 and t >= 2, whose connection resamples y_0) the
+/// light subpath y_0 .. y_{s-1}.
+fn light_subpath<T: Real>(ctx: &Context, x: &Fixed, r: &mut Reader) -> Option<Vec<RVertex<T>>> {
+    let scene = ctx.scene;
+    let (s, t) = (x.s, x.t);
+    let mut light: Vec<RVertex<T>> = Vec::with_capacity(s);
+    if s == 1 && t >= 2 {
+        r.skip(Stream::Light, 5);
+        return Some(light);
+    }
+    if s == 0 {
+        return Some(light);
+    }
+    r.skip(Stream::Light, 1);
+    let y = &x.light[0];
+    let point = y.kind == VertexKind::AreaLight;
+    let y0 = light_point(scene, y.light, r.pair(Stream::Light, point)?)?;
+    let dir = r.pair::<T>(Stream::Light, s >= 2)?;
+    light.push(y0);
+    if s >= 2 {
+        let (d, beta) = light_ray(scene, &y0, dir)?;
+        let mode = TransportMode::Importance;
+        walk(
+            scene,
+            x.light,
+            y0.p,
+            d,
+            beta,
+            mode,
+            Stream::Light,
+            r,
+            &mut light,
+        )?;
+    }
+    Some(light)
+}
+
+/// F and its derivatives with respect to the replay's variables at one state.
+#[derive(Clone, Debug, Default)]
+pub struct Derivatives {
+    /// F(u) (the replay's, which equals the renderer's to rounding).
+    pub f: f64,
+    /// Where each variable sits in the state.
+    pub slots: Vec<Slot>,
+    /// The gradient of log F.
+    pub g: Vec<f64>,
+    /// The Hessian of log F, row-major, `slots.len()` squared (empty when only the
+    /// gradient was asked for).
+    pub h: Vec<f64>,
+}
+
+/// The most variables [`derivatives`] takes the Hessian in (about a depth-6 path): a
+/// [`Dual2<N>`] is 8 (N + 1)^2 bytes, and the replay keeps a few hundred of them on the
+/// stack (N = 32 overflowed a 2 MiB thread stack). A state with more is left to the
+/// isotropic step (counted).
+pub const MAX_VARIABLES: usize = 16;
+
+/// The most variables [`derivatives`] takes the gradient alone in ([`Dual1`], 8 (N + 1)
+/// bytes): a depth-14 path on a thin lens.
+pub const MAX_GRADIENT_VARIABLES: usize = 32;
+
+/// log F, its gradient and (with `hessian`) its Hessian at state `u` of path `x`, from one
+/// f64 pass (which counts the variables) and one [`Dual2`] (or [`Dual1`]) pass of the
+/// smallest size that holds them; `None` where [`replay`] is, beyond [`MAX_VARIABLES`]
+/// ([`MAX_GRADIENT_VARIABLES`]), or when `require` is given and the variables are not
+/// those slots.
+pub fn derivatives(
+    ctx: &Context,
+    u: &Explicit,
+    x: &Fixed,
+    require: Option<&[Slot]>,
+    hessian: bool,
+    out: &mut Derivatives,
+) -> Option<()> {
+    out.f = replay::<f64>(ctx, u, x, &mut out.slots)?;
+    if require.is_some_and(|r| r != out.slots.as_slice()) {
+        return None;
+    }
+    out.g.clear();
+    out.h.clear();
+    let m = out.slots.len();
+    if m == 0 {
+        return Some(());
+    }
+    if !hessian {
+        return match m {
+            1..=4 => log_gradient::<4>(ctx, u, x, out),
+            5..=8 => log_gradient::<8>(ctx, u, x, out),
+            9..=12 => log_gradient::<12>(ctx, u, x, out),
+            13..=16 => log_gradient::<16>(ctx, u, x, out),
+            17..=24 => log_gradient::<24>(ctx, u, x, out),
+            25..=32 => log_gradient::<32>(ctx, u, x, out),
+            _ => None,
+        };
+    }
+    match m {
+        1..=2 => log_derivatives::<2>(ctx, u, x, out),
+        3..=4 => log_derivatives::<4>(ctx, u, x, out),
+        5..=6 => log_derivatives::<6>(ctx, u, x, out),
+        7..=8 => log_derivatives::<8>(ctx, u, x, out),
+        9..=10 => log_derivatives::<10>(ctx, u, x, out),
+        11..=12 => log_derivatives::<12>(ctx, u, x, out),
+        13..=14 => log_derivatives::<14>(ctx, u, x, out),
+        15..=16 => log_derivatives::<16>(ctx, u, x, out),
+        _ => None,
+    }
+}
+
+/// The [`Dual1<N>`] pass: g = grad F / F.
+fn log_gradient<const N: usize>(
+    ctx: &Context,
+    u: &Explicit,
+    x: &Fixed,
+    out: &mut Derivatives,
+) -> Option<()> {
+    let m = out.slots.len();
+    let d = replay::<Dual1<N>>(ctx, u, x, &mut out.slots)?;
+    if out.slots.len() != m {
+        return None;
+    }
+    let inv = 1.0 / d.v;
+    out.g.extend(d.g[..m].iter().map(|g| g * inv));
+    Some(())
+}
+
+/// The [`Dual2<N>`] pass: g = grad F / F, H = hess F / F - g g^T.
+fn log_derivatives<const N: usize>(
+    ctx: &Context,
+    u: &Explicit,
+    x: &Fixed,
+    out: &mut Derivatives,
+) -> Option<()> {
+    let m = out.slots.len();
+    let d = replay::<Dual2<N>>(ctx, u, x, &mut out.slots)?;
+    if out.slots.len() != m {
+        return None;
+    }
+    let inv = 1.0 / d.v;
+    out.g.extend(d.g[..m].iter().map(|g| g * inv));
+    for i in 0..m {
+        for j in 0..m {
+            out.h.push(d.hess(i, j) * inv - out.g[i] * out.g[j]);
+        }
+    }
+    Some(())
+}
