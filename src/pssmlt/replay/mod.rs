@@ -419,6 +419,13 @@ pub fn derivatives(
     }
 }
 
+/// The replay over a differentiable `D` for the variables the f64 pass found in `out`.
+fn dual_pass<D: Real>(ctx: &Context, u: &Explicit, x: &Fixed, out: &mut Derivatives) -> Option<D> {
+    let m = out.slots.len();
+    let d = replay::<D>(ctx, u, x, &mut out.slots)?;
+    (out.slots.len() == m).then_some(d)
+}
+
 /// The [`Dual1<N>`] pass: g = grad F / F.
 fn log_gradient<const N: usize>(
     ctx: &Context,
@@ -426,13 +433,9 @@ fn log_gradient<const N: usize>(
     x: &Fixed,
     out: &mut Derivatives,
 ) -> Option<()> {
-    let m = out.slots.len();
-    let d = replay::<Dual1<N>>(ctx, u, x, &mut out.slots)?;
-    if out.slots.len() != m {
-        return None;
-    }
+    let d = dual_pass::<Dual1<N>>(ctx, u, x, out)?;
     let inv = 1.0 / d.v;
-    out.g.extend(d.g[..m].iter().map(|g| g * inv));
+    out.g.extend(d.g[..out.slots.len()].iter().map(|g| g * inv));
     Some(())
 }
 
@@ -443,12 +446,8 @@ fn log_derivatives<const N: usize>(
     x: &Fixed,
     out: &mut Derivatives,
 ) -> Option<()> {
-    let m = out.slots.len();
-    let d = replay::<Dual2<N>>(ctx, u, x, &mut out.slots)?;
-    if out.slots.len() != m {
-        return None;
-    }
-    let inv = 1.0 / d.v;
+    let d = dual_pass::<Dual2<N>>(ctx, u, x, out)?;
+    let (m, inv) = (out.slots.len(), 1.0 / d.v);
     out.g.extend(d.g[..m].iter().map(|g| g * inv));
     for i in 0..m {
         for j in 0..m {
