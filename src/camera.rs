@@ -11,7 +11,6 @@
 
 use crate::autodiff::{Real, V3};
 use crate::geometry::{Frame, Ray};
-use crate::sampling::concentric_disk;
 use glam::{Vec2, Vec3};
 
 /// Camera parameters in world units, as a scene file states them.
@@ -103,9 +102,7 @@ impl Camera {
 
     /// Camera-space direction (z = 1 plane) through raster point `r`.
     fn plane_point(&self, r: Vec2) -> Vec3 {
-        let x = (2.0 * r.x / self.width as f32 - 1.0) * self.aspect * self.tan_half_y;
-        let y = (1.0 - 2.0 * r.y / self.height as f32) * self.tan_half_y;
-        Vec3::new(x, y, 1.0)
+        self.plane_point_r([r.x, r.y]).vec3()
     }
 
     /// Raster position of a camera-space direction, `None` behind the camera.
@@ -119,14 +116,6 @@ impl Camera {
             (x + 1.0) * 0.5 * self.width as f32,
             (1.0 - y) * 0.5 * self.height as f32,
         ))
-    }
-
-    fn lens_point(&self, u: Vec2) -> Vec3 {
-        if self.is_pinhole() {
-            return Vec3::ZERO;
-        }
-        let d = concentric_disk(u) * self.lens_radius;
-        Vec3::new(d.x, d.y, 0.0)
     }
 
     /// The inverse of the lens sampling of [`Camera::generate_ray`] and
@@ -145,24 +134,14 @@ impl Camera {
 
     /// The primary ray through raster point `raster`, lens sample `u_lens`.
     pub fn generate_ray(&self, raster: Vec2, u_lens: Vec2) -> Ray {
-        let dir = self.plane_point(raster);
-        let lens = self.lens_point(u_lens);
-        let local_dir = if self.is_pinhole() {
-            dir.normalize()
-        } else {
-            let focus = dir * self.focus_distance;
-            (focus - lens).normalize()
-        };
-        Ray::new(
-            self.pos + self.frame.to_world(lens),
-            self.frame.to_world(local_dir),
-        )
+        let (o, d) = self.generate_ray_r([raster.x, raster.y], [u_lens.x, u_lens.y]);
+        Ray::new(o.vec3(), d.vec3())
     }
 
     /// A lens point in world space from `u` (uniform over the lens, density 1 / lens area;
     /// the centre for a pinhole).
     pub fn sample_lens(&self, u: Vec2) -> Vec3 {
-        self.pos + self.frame.to_world(self.lens_point(u))
+        self.sample_lens_r([u.x, u.y]).vec3()
     }
 
     /// The ray from world lens point `p_lens` through raster point `raster` (through its
@@ -205,11 +184,7 @@ impl Camera {
         if !self.in_window(r, margin) {
             return (0.0, None);
         }
-        let cos2 = cos * cos;
-        (
-            1.0 / (self.plane_area * self.lens_area * cos2 * cos2),
-            Some(r),
-        )
+        (self.we_of_cos(cos), Some(r))
     }
 
     /// Densities of generating the ray (p_lens, w) by uniform raster and lens sampling:
@@ -220,10 +195,7 @@ impl Camera {
         if cos <= 0.0 {
             return (0.0, 0.0);
         }
-        (
-            1.0 / self.lens_area,
-            1.0 / (self.plane_area * cos * cos * cos),
-        )
+        (1.0 / self.lens_area, self.pdf_we_dir_r(V3::from(w)))
     }
 
     pub fn in_window(&self, r: Vec2, margin: f32) -> bool {
@@ -235,11 +207,12 @@ impl Camera {
 
     /// [`Camera::plane_point`] over any [`Real`].
     fn plane_point_r<T: Real>(&self, r: [T; 2]) -> V3<T> {
-        let (w, h) = (self.width as f64, self.height as f64);
-        let (a, t) = (self.aspect as f64, self.tan_half_y as f64);
-        let x = (r[0] * T::c(2.0 / w) - T::c(1.0)) * T::c(a * t);
-        let y = (T::c(1.0) - r[1] * T::c(2.0 / h)) * T::c(t);
-        V3::new(x, y, T::c(1.0))
+        let (w, h) = (T::c(self.width as f64), T::c(self.height as f64));
+        let (a, t) = (T::c(self.aspect as f64), T::c(self.tan_half_y as f64));
+        let (one, two) = (T::c(1.0), T::c(2.0));
+        let x = (two * r[0] / w - one) * a * t;
+        let y = (one - two * r[1] / h) * t;
+        V3::new(x, y, one)
     }
 
     /// The world lens point of lens sample `u` ([`Camera::sample_lens`]) over any [`Real`].
@@ -282,12 +255,15 @@ impl Camera {
         let v =
             |x: V3<T>| glam::Vec3::new(x.x.value() as f32, x.y.value() as f32, x.z.value() as f32);
         match self.raster_of_ray(v(p_lens), v(w)) {
-            Some(r) if self.in_window(r, margin) => {
-                let cos2 = cos * cos;
-                (T::c((self.plane_area * self.lens_area) as f64) * cos2 * cos2).recip()
-            }
+            Some(r) if self.in_window(r, margin) => self.we_of_cos(cos),
             _ => zero,
         }
+    }
+
+    /// We = 1 / (A_plane A_lens cos^4 theta) inside the window, from cos theta.
+    fn we_of_cos<T: Real>(&self, cos: T) -> T {
+        let cos2 = cos * cos;
+        (T::c((self.plane_area * self.lens_area) as f64) * cos2 * cos2).recip()
     }
 
     /// The solid-angle density of [`Camera::pdf_we`] over any [`Real`].
@@ -301,7 +277,7 @@ impl Camera {
 
     /// Choose a lens point to connect reference point `p` to (Veach's t = 1 strategy).
     pub fn sample_wi(&self, p: Vec3, u_lens: Vec2, margin: f32) -> Option<CameraConnection> {
-        let p_lens = self.pos + self.frame.to_world(self.lens_point(u_lens));
+        let p_lens = self.sample_lens(u_lens);
         let to_lens = p_lens - p;
         let dist2 = to_lens.length_squared();
         if dist2 <= 0.0 {

@@ -45,10 +45,10 @@ impl Frame {
         Self { s, t, n }
     }
     pub fn to_local(&self, v: Vec3) -> Vec3 {
-        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+        self.to_local_r(V3::from(v)).vec3()
     }
     pub fn to_world(&self, v: Vec3) -> Vec3 {
-        self.s * v.x + self.t * v.y + self.n * v.z
+        self.to_world_r(V3::from(v)).vec3()
     }
     /// [`Frame::to_local`] of a vector over any [`Real`] (the frame a constant).
     pub fn to_local_r<T: Real>(&self, v: V3<T>) -> V3<T> {

@@ -10,7 +10,7 @@
 
 use crate::autodiff::{Real, V3};
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI, TAU};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, TAU};
 
 /// The largest f32 below 1: primary sample numbers live in [0, 1).
 pub const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
@@ -151,10 +151,7 @@ pub fn uniform_sphere_r<T: Real>(u: [T; 2]) -> V3<T> {
 }
 
 pub fn uniform_sphere(u: Vec2) -> Vec3 {
-    let z = 1.0 - 2.0 * u.x;
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    uniform_sphere_r([u.x, u.y]).vec3()
 }
 
 /// The inverse of [`uniform_sphere`] for a unit direction: u.x from the height, u.y from the

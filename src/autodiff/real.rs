@@ -62,6 +62,14 @@ pub trait Real:
     fn sqr(self) -> Self {
         self * self
     }
+    /// Whether the value is finite.
+    fn is_finite(self) -> bool {
+        self.value().is_finite()
+    }
+    /// sqrt(self^2 + o^2) (for plain floats without undue overflow, as `f64::hypot`).
+    fn hypot(self, o: Self) -> Self {
+        (self * self + o * o).sqrt()
+    }
 }
 
 macro_rules! float_real {
@@ -130,6 +138,14 @@ macro_rules! float_real {
             #[inline]
             fn min(self, o: Self) -> Self {
                 <$t>::min(self, o)
+            }
+            #[inline]
+            fn is_finite(self) -> bool {
+                <$t>::is_finite(self)
+            }
+            #[inline]
+            fn hypot(self, o: Self) -> Self {
+                <$t>::hypot(self, o)
             }
         }
     };

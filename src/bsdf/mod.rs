@@ -18,9 +18,11 @@ pub use conductor::{ConductorFresnel, fresnel_conductor};
 pub use microfacet::{Distribution, Microfacet};
 pub use specular::{fresnel_dielectric, refract};
 
+use crate::autodiff::V3;
 use crate::color::Rgb;
 use crate::geometry::Frame;
 use crate::sampling::{Interval, cosine_hemisphere_inverse};
+use generic::{SampleR, SurfaceBsdfR};
 use glam::{Vec2, Vec3};
 
 /// Which quantity a walk carries: radiance (from the camera) or importance (from a light).
@@ -32,6 +34,7 @@ pub enum TransportMode {
 
 /// A sampled direction with its BSDF value and density (solid angle, or discrete for delta).
 #[derive(Clone, Copy, Debug)]
+#[repr(C)]
 pub struct BsdfSample {
     pub wi: Vec3,
     pub f: Rgb,
@@ -87,27 +90,16 @@ impl Bsdf {
     /// f(wo, wi) in the local frame, solid-angle measure. In importance mode this is the
     /// adjoint f*(wo, wi) = f(wi, wo) (it differs only across refraction).
     pub fn eval_local(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
-        match self {
-            Bsdf::Diffuse { r } => diffuse::eval(*r, wo, wi),
-            Bsdf::RoughConductor { r, fresnel, mf } => {
-                conductor::eval_rough(*r, *fresnel, mf, wo, wi)
-            }
-            Bsdf::RoughDielectric { eta, mf } => rough_dielectric::eval(*eta, mf, wo, wi, mode),
-            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } => Rgb::ZERO,
-        }
+        generic::to_rgb(generic::eval_local_r(self, wo.into(), wi.into(), mode))
     }
 
     /// Solid-angle density with which [`Bsdf::sample_local`] returns `wi`.
     pub fn pdf_local(&self, wo: Vec3, wi: Vec3) -> f32 {
-        match self {
-            Bsdf::Diffuse { .. } => diffuse::pdf(wo, wi),
-            Bsdf::RoughConductor { mf, .. } => conductor::pdf_rough(mf, wo, wi),
-            Bsdf::RoughDielectric { eta, mf } => rough_dielectric::pdf(*eta, mf, wo, wi),
-            Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } => 0.0,
-        }
+        generic::pdf_local_r(self, wo.into(), wi.into())
     }
 
-    /// Sample wi given wo; `uc` chooses a lobe, `u` the direction within it.
+    /// Sample wi given wo; `uc` chooses a lobe (the reflecting one when `uc` is below its
+    /// probability), `u` the direction within it.
     pub fn sample_local(
         &self,
         wo: Vec3,
@@ -115,17 +107,8 @@ impl Bsdf {
         u: Vec2,
         mode: TransportMode,
     ) -> Option<BsdfSample> {
-        match self {
-            Bsdf::Diffuse { r } => diffuse::sample(*r, wo, u),
-            Bsdf::Conductor { r, fresnel } => conductor::sample_smooth(*r, *fresnel, wo),
-            Bsdf::RoughConductor { r, fresnel, mf } => {
-                conductor::sample_rough(*r, *fresnel, mf, wo, u)
-            }
-            Bsdf::Dielectric { eta } => specular::sample_dielectric(*eta, wo, uc, mode),
-            Bsdf::RoughDielectric { eta, mf } => {
-                rough_dielectric::sample(*eta, mf, wo, uc, u, mode)
-            }
-        }
+        generic::sample_local_r(self, wo.into(), [u.x, u.y], move |p| uc < p, mode)
+            .map(SampleR::bsdf_sample)
     }
 
     /// The inverse of [`Bsdf::sample_local`] in the local frame: the numbers that sample `wi`
@@ -169,7 +152,9 @@ impl Bsdf {
         mode: TransportMode,
     ) -> Option<BsdfSample> {
         match self {
-            Bsdf::Conductor { r, fresnel } if reflect => conductor::sample_smooth(*r, *fresnel, wo),
+            Bsdf::Conductor { r, fresnel } if reflect => {
+                Some(conductor::sample_smooth_r(*r, *fresnel, wo.into()).bsdf_sample())
+            }
             Bsdf::Dielectric { eta } => specular::dielectric_lobe(*eta, wo, reflect, mode),
             _ => None,
         }
@@ -216,76 +201,29 @@ pub struct SurfaceBsdf {
 }
 
 impl SurfaceBsdf {
-    /// Veach's adjoint BSDF correction for shading normals (thesis eq. 5.20): in importance
-    /// transport f*(wo, wi) = f(wi, wo) |wo.ns| |wi.ng| / (|wo.ng| |wi.ns|), so that the
-    /// throughput f* |wi.ns| is reciprocal to the radiance one.
-    fn shading_correction(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
-        if mode == TransportMode::Radiance {
-            return 1.0;
-        }
-        let num = wo.dot(self.shading.n).abs() * wi.dot(self.ng).abs();
-        let den = wo.dot(self.ng).abs() * wi.dot(self.shading.n).abs();
-        if den == 0.0 { 0.0 } else { num / den }
+    /// This BSDF over f32 as the generic code has it.
+    fn r(&self) -> SurfaceBsdfR<f32> {
+        SurfaceBsdfR::constant(self)
     }
 
-    /// A scattering event is allowed only if the geometric and the shading normal agree on
-    /// whether it is a reflection; otherwise light would leak through the surface.
-    fn sides_agree(&self, wo: Vec3, wi: Vec3, lo: Vec3, li: Vec3) -> bool {
-        let geometric = wo.dot(self.ng) * wi.dot(self.ng);
-        let shading = lo.z * li.z;
-        geometric != 0.0 && shading != 0.0 && (geometric > 0.0) == (shading > 0.0)
-    }
-
-    /// f(wo, wi) in world space for transport `mode`, solid-angle measure.
+    /// f(wo, wi) in world space for transport `mode`, solid-angle measure
+    /// ([`SurfaceBsdfR::f`]).
     pub fn f(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
-        if self.one_sided && wo.dot(self.ng) <= 0.0 {
-            return Rgb::ZERO;
-        }
-        let (lo, li) = (self.shading.to_local(wo), self.shading.to_local(wi));
-        if !self.sides_agree(wo, wi, lo, li) {
-            return Rgb::ZERO;
-        }
-        self.bsdf.eval_local(lo, li, mode) * self.shading_correction(wo, wi, mode)
+        generic::to_rgb(self.r().f(wo.into(), wi.into(), mode))
     }
 
-    /// Solid-angle density of sampling `wi` from `wo`.
+    /// Solid-angle density of sampling `wi` from `wo` ([`SurfaceBsdfR::pdf`]).
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if self.one_sided && wo.dot(self.ng) <= 0.0 {
-            return 0.0;
-        }
-        let (lo, li) = (self.shading.to_local(wo), self.shading.to_local(wi));
-        if !self.sides_agree(wo, wi, lo, li) {
-            return 0.0;
-        }
-        self.bsdf.pdf_local(lo, li)
+        self.r().pdf(wo.into(), wi.into())
     }
 
     /// Sample an outgoing direction; `None` when the sample is lost (absorbed, or below
     /// the geometric surface).
     pub fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
-        self.place(wo, mode, |lo| self.bsdf.sample_local(lo, uc, u, mode))
-    }
-
-    /// A local-frame sample `local(wo in the local frame)` taken to world space, with the side
-    /// checks and the adjoint correction every world-space sample needs.
-    fn place(
-        &self,
-        wo: Vec3,
-        mode: TransportMode,
-        local: impl FnOnce(Vec3) -> Option<BsdfSample>,
-    ) -> Option<BsdfSample> {
-        let lo = self.shading.to_local(wo);
-        if lo.z == 0.0 || (self.one_sided && wo.dot(self.ng) <= 0.0) {
-            return None;
-        }
-        let mut s = local(lo)?;
-        let li = s.wi;
-        s.wi = self.shading.to_world(li).normalize();
-        if !self.sides_agree(wo, s.wi, lo, li) || !(s.pdf > 0.0) {
-            return None;
-        }
-        s.f *= self.shading_correction(wo, s.wi, mode);
-        Some(s)
+        let s = self
+            .r()
+            .sample(wo.into(), [u.x, u.y], move |p| uc < p, mode)?;
+        Some(s.bsdf_sample())
     }
 
     pub fn is_delta(&self) -> bool {
@@ -300,7 +238,11 @@ impl SurfaceBsdf {
             return None;
         }
         let (lo, li) = (self.shading.to_local(wo), self.shading.to_local(wi));
-        if lo.z == 0.0 || !self.sides_agree(wo, wi, lo, li) {
+        if lo.z == 0.0
+            || !self
+                .r()
+                .sides_agree(wo.into(), wi.into(), lo.into(), li.into())
+        {
             return None;
         }
         self.bsdf.sample_inverse_local(lo, li)
@@ -311,6 +253,15 @@ impl SurfaceBsdf {
     /// specular chain continues, `f |wi.ns|` the lobe's throughput and `pdf` the probability of
     /// choosing it (Veach's perturbations retrace the same lobes and so leave that out).
     pub fn delta_lobe(&self, wo: Vec3, reflect: bool, mode: TransportMode) -> Option<BsdfSample> {
-        self.place(wo, mode, |lo| self.bsdf.delta_lobe_local(lo, reflect, mode))
+        let local = |lo: V3<f32>| {
+            let s = self.bsdf.delta_lobe_local(lo.vec3(), reflect, mode)?;
+            Some(SampleR {
+                wi: s.wi.into(),
+                f: V3::new(s.f.r, s.f.g, s.f.b),
+                pdf: s.pdf,
+                delta: s.delta,
+            })
+        };
+        Some(self.r().place(wo.into(), mode, local)?.bsdf_sample())
     }
 }

@@ -1,8 +1,9 @@
 //! The perfectly smooth dielectric interface (delta lobes), and the Fresnel and refraction
 //! geometry that the rough dielectric shares.
 
+use super::generic::SampleR;
 use super::{BsdfSample, TransportMode};
-use crate::color::Rgb;
+use crate::autodiff::{Real, V3};
 use glam::Vec3;
 
 /// Unpolarised Fresnel reflectance of a dielectric interface (Veach thesis eq. 5.26 / pbrt
@@ -10,61 +11,91 @@ use glam::Vec3;
 /// Negative `cos_i` means the incident side is the inside. Returns 1 under total internal
 /// reflection.
 pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
-    let (cos_i, eta) = if cos_i < 0.0 {
-        (-cos_i, 1.0 / eta)
+    fresnel_dielectric_r(cos_i, eta)
+}
+
+/// [`fresnel_dielectric`] over any [`Real`].
+#[inline]
+pub fn fresnel_dielectric_r<T: Real>(cos_i: T, eta: T) -> T {
+    let (zero, one) = (T::c(0.0), T::c(1.0));
+    let (cos_i, eta) = if cos_i < zero {
+        (-cos_i, one / eta)
     } else {
         (cos_i, eta)
     };
-    let cos_i = cos_i.min(1.0);
-    let sin2_i = (1.0 - cos_i * cos_i).max(0.0);
+    let cos_i = cos_i.min(one);
+    let sin2_i = (one - cos_i * cos_i).max(zero);
     let sin2_t = sin2_i / (eta * eta);
-    if sin2_t >= 1.0 {
-        return 1.0;
+    if sin2_t >= one {
+        return one;
     }
-    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
+    let cos_t = (one - sin2_t).max(zero).sqrt();
     let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
     let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
-    0.5 * (r_parl * r_parl + r_perp * r_perp)
+    T::c(0.5) * (r_parl * r_parl + r_perp * r_perp)
 }
 
 /// Refract `wo` (local frame) through an interface with normal ±z; `etap` is the index on the
 /// transmitted side over the index on `wo`'s side. `None` under total internal reflection.
 pub fn refract(wo: Vec3, etap: f32) -> Option<Vec3> {
     let n = if wo.z > 0.0 { Vec3::Z } else { -Vec3::Z };
-    let cos_i = wo.z.abs();
-    let sin2_i = (1.0 - cos_i * cos_i).max(0.0);
-    let sin2_t = sin2_i / (etap * etap);
-    if sin2_t >= 1.0 {
+    refract_about_r(V3::from(wo), V3::from(n), etap).map(V3::vec3)
+}
+
+/// Refract `wo` through a (micro)normal `n` on its side (wo.n > 0); `etap` = transmitted
+/// index over incident index. `None` under total internal reflection.
+#[inline]
+pub fn refract_about_r<T: Real>(wo: V3<T>, n: V3<T>, etap: T) -> Option<V3<T>> {
+    let one = T::c(1.0);
+    let cos_i = wo.dot(n);
+    let sin2_t = (one - cos_i * cos_i).max(T::c(0.0)) / (etap * etap);
+    if sin2_t >= one {
         return None;
     }
-    let cos_t = (1.0 - sin2_t).sqrt();
-    Some((-wo / etap + n * (cos_i / etap - cos_t)).normalize())
+    let cos_t = (one - sin2_t).sqrt();
+    (-wo / etap + n * (cos_i / etap - cos_t)).try_normalize()
 }
 
 /// Reflect with probability F, refract with 1 - F. In radiance transport the transmitted
 /// value is divided by etap^2 (radiance is compressed on entering a denser medium, Veach
 /// thesis section 5.2); importance is not.
 pub fn sample_dielectric(eta: f32, wo: Vec3, uc: f32, mode: TransportMode) -> Option<BsdfSample> {
-    let f = fresnel_dielectric(wo.z, eta);
-    if uc < f {
-        let wi = Vec3::new(-wo.x, -wo.y, wo.z);
-        return Some(BsdfSample {
+    sample_dielectric_r(eta, V3::from(wo), move |f| uc < f, mode).map(SampleR::bsdf_sample)
+}
+
+/// [`sample_dielectric`] over any [`Real`], the lobe chosen by `reflect(F)`.
+#[inline]
+pub fn sample_dielectric_r<T: Real>(
+    eta: T,
+    wo: V3<T>,
+    reflect: impl FnOnce(T) -> bool,
+    mode: TransportMode,
+) -> Option<SampleR<T>> {
+    let (zero, one) = (T::c(0.0), T::c(1.0));
+    let f = fresnel_dielectric_r(wo.z, eta);
+    if reflect(f) {
+        let wi = V3::new(-wo.x, -wo.y, wo.z);
+        return Some(SampleR {
             wi,
-            f: Rgb::splat(f / wi.z.abs()),
+            f: V3::splat(f / wi.z.abs()),
             pdf: f,
             delta: true,
         });
     }
-    let etap = if wo.z > 0.0 { eta } else { 1.0 / eta };
-    let wi = refract(wo, etap)?;
-    let mut ft = (1.0 - f) / wi.z.abs();
+    let (etap, nz) = if wo.z > zero {
+        (eta, one)
+    } else {
+        (one / eta, -one)
+    };
+    let wi = refract_about_r(wo, V3::new(zero, zero, nz), etap)?;
+    let mut ft = (one - f) / wi.z.abs();
     if mode == TransportMode::Radiance {
-        ft /= etap * etap;
+        ft = ft / (etap * etap);
     }
-    Some(BsdfSample {
+    Some(SampleR {
         wi,
-        f: Rgb::splat(ft),
-        pdf: 1.0 - f,
+        f: V3::splat(ft),
+        pdf: one - f,
         delta: true,
     })
 }

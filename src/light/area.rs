@@ -1,9 +1,10 @@
 //! Diffuse area lights: one per emissive triangle.
 
+use crate::autodiff::{Real, V3};
 use crate::color::Rgb;
 use crate::geometry::{Frame, Ray, SpawnPoint, gamma};
 use crate::sampling::{
-    ONE_MINUS_EPSILON, barycentrics, cosine_hemisphere, cosine_hemisphere_inverse,
+    ONE_MINUS_EPSILON, barycentrics, cosine_hemisphere_inverse, cosine_hemisphere_r,
     uniform_triangle, uniform_triangle_inverse,
 };
 use glam::{Vec2, Vec3};
@@ -42,9 +43,15 @@ impl AreaLight {
     /// A uniform point on the triangle (density 1 / area, area measure) and its error bound.
     pub fn sample_point(&self, u: Vec2) -> (Vec3, Vec3) {
         let b = uniform_triangle(u);
-        let p = self.p[0] * b[0] + self.p[1] * b[1] + self.p[2] * b[2];
+        let p = self.at_r(b).vec3();
         let p_err = (self.p[0] * b[0]).abs() + (self.p[1] * b[1]).abs() + (self.p[2] * b[2]).abs();
         (p, p_err * gamma(6))
+    }
+
+    /// The point at barycentrics `b` over any [`Real`] (the triangle a constant).
+    pub fn at_r<T: Real>(&self, b: [T; 3]) -> V3<T> {
+        let q = self.p.map(V3::<T>::from_vec3);
+        q[0] * b[0] + q[1] * b[1] + q[2] * b[2]
     }
 
     /// The inverse of [`AreaLight::sample_point`]: the sample of point `p` on the triangle.
@@ -89,22 +96,26 @@ impl AreaLight {
     /// beta_1 = Le cos / (p_A p_sigma). Two-sided lights pick a side with probability 1/2,
     /// reusing u.x.
     pub fn sample_le(&self, at: SpawnPoint, pdf_area: f32, u: Vec2) -> Option<(Ray, Rgb)> {
-        let (u, side) = if self.two_sided {
-            if u.x < 0.5 {
-                (Vec2::new(2.0 * u.x, u.y), 1.0)
-            } else {
-                (Vec2::new(2.0 * u.x - 1.0, u.y), -1.0)
-            }
-        } else {
+        let (dir, cos, pdf_dir) = self.sample_dir_r([u.x, u.y])?;
+        Some((at.spawn(dir.vec3()), self.le * (cos / (pdf_area * pdf_dir))))
+    }
+
+    /// [`AreaLight::sample_le`]'s direction over any [`Real`]: the world direction, its
+    /// cosine with the emitting side's normal and its solid-angle density; `None` where
+    /// that density is zero.
+    pub fn sample_dir_r<T: Real>(&self, u: [T; 2]) -> Option<(V3<T>, T, T)> {
+        let (one, two) = (T::c(1.0), T::c(2.0));
+        let (u, side) = if !self.two_sided {
             (u, 1.0)
+        } else if u[0] < T::c(0.5) {
+            ([two * u[0], u[1]], 1.0)
+        } else {
+            ([two * u[0] - one, u[1]], -1.0)
         };
-        let local = cosine_hemisphere(u);
-        let frame = Frame::from_z(self.n * side);
-        let dir = frame.to_world(local);
-        let pdf_dir = local.z * FRAC_1_PI * if self.two_sided { 0.5 } else { 1.0 };
-        if pdf_dir <= 0.0 {
-            return None;
-        }
-        Some((at.spawn(dir), self.le * (local.z / (pdf_area * pdf_dir))))
+        let local = cosine_hemisphere_r(u);
+        let dir = Frame::from_z(self.n * side).to_world_r(local);
+        let half = if self.two_sided { 0.5 } else { 1.0 };
+        let pdf_dir = local.z * T::c(FRAC_1_PI as f64) * T::c(half);
+        (pdf_dir > T::c(0.0)).then_some((dir, local.z, pdf_dir))
     }
 }

@@ -12,6 +12,7 @@ mod ply;
 pub mod source;
 pub mod toml;
 
+use crate::autodiff::{Real, V3};
 use crate::bsdf::SurfaceBsdf;
 use crate::camera::{Camera, CameraDesc};
 use crate::filter::FilterKind;
@@ -210,13 +211,8 @@ impl Scene {
         let pos = p[0] * b0 + p[1] * b1 + p[2] * b2;
         let p_err = ((p[0] * b0).abs() + (p[1] * b1).abs() + (p[2] * b2).abs()) * gamma(7);
         let ng = r.ng;
-        let mut ns = match shading.and_then(|s| s.normals) {
-            Some(n) => (n[0] * b0 + n[1] * b1 + n[2] * b2).normalize_or(ng),
-            None => ng,
-        };
-        if ns.dot(ng) < 0.0 {
-            ns = -ns;
-        }
+        let normals = shading.and_then(|s| s.normals.as_ref());
+        let ns = shading_normal_r(normals, h.b, ng).vec3();
         let uv = match shading.and_then(|s| s.uvs) {
             Some(t) => t[0] * b0 + t[1] * b1 + t[2] * b2,
             None => Vec2::new(b1, b2),
@@ -295,4 +291,26 @@ impl Scene {
     pub fn triangle_count(&self) -> usize {
         self.positions.len()
     }
+}
+
+/// The shading normal at barycentrics `b` of a triangle with vertex normals `normals` and
+/// geometric normal `ng`: the normals interpolated and normalised (`ng` where that fails),
+/// turned to `ng`'s side. Over any [`Real`]: the renderer's hits at f32, the replay's
+/// (`pssmlt::replay`) over the scalar it differentiates.
+#[inline]
+pub fn shading_normal_r<T: Real>(normals: Option<&[Vec3; 3]>, b: [T; 3], ng: Vec3) -> V3<T> {
+    let g = V3::from_vec3(ng);
+    let mut ns = match normals {
+        Some(n) => {
+            let n = n.map(V3::<T>::from_vec3);
+            (n[0] * b[0] + n[1] * b[1] + n[2] * b[2])
+                .try_normalize()
+                .unwrap_or(g)
+        }
+        None => g,
+    };
+    if ns.dot(g) < T::c(0.0) {
+        ns = -ns;
+    }
+    ns
 }

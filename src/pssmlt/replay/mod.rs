@@ -103,7 +103,7 @@ fn hit_triangle<T: Real>(
     let n = V3::from_vec3(ng);
     let t = (p0 - o).dot(n) / d.dot(n);
     let p = o + d * t;
-    let Some(vn) = scene.attrs[tri as usize].normals else {
+    let Some(vn) = scene.attrs[tri as usize].normals.as_ref() else {
         return (p, n);
     };
     let (e1, e2, r) = (
@@ -117,12 +117,10 @@ fn hit_triangle<T: Real>(
     let b1 = (d11 * d20 - d01 * d21) * den;
     let b2 = (d00 * d21 - d01 * d20) * den;
     let b0 = T::c(1.0) - b1 - b2;
-    let mut ns = V3::from_vec3(vn[0]) * b0 + V3::from_vec3(vn[1]) * b1 + V3::from_vec3(vn[2]) * b2;
-    ns = ns.try_normalize().unwrap_or(n);
-    if ns.dot(n) < T::c(0.0) {
-        ns = -ns;
-    }
-    (p, ns)
+    (
+        p,
+        crate::scene::shading_normal_r(Some(vn), [b0, b1, b2], ng),
+    )
 }
 
 /// True when the renderer's walk left `v` (arrived from `prev`) towards `next` on the
@@ -168,7 +166,7 @@ fn walk<T: Real>(
         let u = r.pair(stream, !fv.delta)?;
         let reflect = reflects(&fixed[k - 1], fv, &fixed[k + 1]);
         let v = &path[n];
-        let (wi, w) = v.bsdf.as_ref()?.sample(-d, u, reflect, mode)?;
+        let (wi, w) = v.bsdf.as_ref()?.sample_held(-d, u, reflect, mode)?;
         beta = beta.mul_elem(w);
         o = v.p;
         d = wi;
@@ -182,9 +180,7 @@ pub(super) fn light_point<T: Real>(scene: &Scene, light: u32, u: [T; 2]) -> Opti
     let pmf = scene.lights.pmf(light) as f64;
     match &scene.lights.lights[light as usize] {
         Light::Area(l) => {
-            let b = crate::sampling::uniform_triangle_r(u);
-            let q = l.p.map(V3::<T>::from_vec3);
-            let p = q[0] * b[0] + q[1] * b[1] + q[2] * b[2];
+            let p = l.at_r(crate::sampling::uniform_triangle_r(u));
             let pdf = pmf / l.area as f64;
             let beta = crate::bsdf::generic::rgb::<T>(l.le).scale(1.0 / pdf);
             let n = V3::from_vec3(l.n);
@@ -215,24 +211,10 @@ pub(super) fn light_point<T: Real>(scene: &Scene, light: u32, u: [T; 2]) -> Opti
 
 /// The first light ray's direction and throughput beta_1 ([`crate::light::LightSet::sample_le`]).
 fn light_ray<T: Real>(scene: &Scene, y0: &RVertex<T>, u: [T; 2]) -> Option<(V3<T>, V3<T>)> {
-    let inv_pi = std::f64::consts::FRAC_1_PI;
     match &scene.lights.lights[y0.light as usize] {
         Light::Area(l) => {
-            let (u, side) = if !l.two_sided {
-                (u, 1.0)
-            } else if u[0] < T::c(0.5) {
-                ([u[0] * T::c(2.0), u[1]], 1.0)
-            } else {
-                ([u[0] * T::c(2.0) - T::c(1.0), u[1]], -1.0)
-            };
-            let local = crate::sampling::cosine_hemisphere_r(u);
-            let frame = crate::geometry::Frame::from_z(l.n * side);
-            let dir = frame.to_world_r(local);
-            let pdf_dir = local.z * T::c(inv_pi * if l.two_sided { 0.5 } else { 1.0 });
-            if pdf_dir <= T::c(0.0) {
-                return None;
-            }
-            let w = local.z / (y0.pdf_fwd * pdf_dir);
+            let (dir, cos, pdf_dir) = l.sample_dir_r(u)?;
+            let w = cos / (y0.pdf_fwd * pdf_dir);
             Some((dir, crate::bsdf::generic::rgb::<T>(l.le) * w))
         }
         Light::Point(l) => {
