@@ -107,8 +107,27 @@ impl Bsdf {
         u: Vec2,
         mode: TransportMode,
     ) -> Option<BsdfSample> {
-        generic::sample_local_r(self, wo.into(), [u.x, u.y], move |p| uc < p, mode)
-            .map(SampleR::bsdf_sample)
+        let (wo, u, lobe) = (V3::from(wo), [u.x, u.y], move |p| uc < p);
+        // The two cheapest samplers inline here; the microfacet ones stay out of line, so
+        // that their stack frame is not paid by every call (measured: 20-27% of the
+        // diffuse and smooth dielectric samplers' time otherwise).
+        match self {
+            Bsdf::Diffuse { r } => diffuse::sample_r(*r, wo, u),
+            Bsdf::Dielectric { eta } => specular::sample_dielectric_r(*eta, wo, lobe, mode),
+            _ => self.sample_local_outlined(wo, u, uc, mode),
+        }
+        .map(SampleR::bsdf_sample)
+    }
+
+    #[inline(never)]
+    fn sample_local_outlined(
+        &self,
+        wo: V3<f32>,
+        u: [f32; 2],
+        uc: f32,
+        mode: TransportMode,
+    ) -> Option<SampleR<f32>> {
+        generic::sample_local_r(self, wo, u, move |p| uc < p, mode)
     }
 
     /// The inverse of [`Bsdf::sample_local`] in the local frame: the numbers that sample `wi`

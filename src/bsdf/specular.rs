@@ -38,8 +38,23 @@ pub fn fresnel_dielectric_r<T: Real>(cos_i: T, eta: T) -> T {
 /// Refract `wo` (local frame) through an interface with normal ±z; `etap` is the index on the
 /// transmitted side over the index on `wo`'s side. `None` under total internal reflection.
 pub fn refract(wo: Vec3, etap: f32) -> Option<Vec3> {
-    let n = if wo.z > 0.0 { Vec3::Z } else { -Vec3::Z };
-    refract_about_r(V3::from(wo), V3::from(n), etap).map(V3::vec3)
+    refract_z_r(V3::from(wo), etap).map(V3::vec3)
+}
+
+/// [`refract_about_r`] about the normal ±z on `wo`'s side, written out (a product with a
+/// zero component cannot be folded away in IEEE arithmetic).
+#[inline]
+pub fn refract_z_r<T: Real>(wo: V3<T>, etap: T) -> Option<V3<T>> {
+    let one = T::c(1.0);
+    let nz = if wo.z > T::c(0.0) { one } else { -one };
+    let cos_i = wo.z.abs();
+    let sin2_t = (one - cos_i * cos_i).max(T::c(0.0)) / (etap * etap);
+    if sin2_t >= one {
+        return None;
+    }
+    let cos_t = (one - sin2_t).sqrt();
+    let k = cos_i / etap - cos_t;
+    V3::new(-wo.x / etap, -wo.y / etap, -wo.z / etap + nz * k).try_normalize()
 }
 
 /// Refract `wo` through a (micro)normal `n` on its side (wo.n > 0); `etap` = transmitted
