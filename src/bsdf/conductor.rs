@@ -184,7 +184,8 @@ pub fn pdf_rough_r<T: Real>(mf: &Microfacet, wo: V3<T>, wi: V3<T>) -> T {
 /// The inverse of [`sample_rough`]: the sample whose visible micronormal, the half vector
 /// of (wo, wi), reflects `wo` into `wi`; `None` for a pair it never samples.
 pub fn sample_rough_inverse(mf: &Microfacet, wo: Vec3, wi: Vec3) -> Option<Vec2> {
-    let (wo, wi) = if wo.z < 0.0 { (-wo, -wi) } else { (wo, wi) };
+    let (wo, wi) = upper(V3::from(wo), V3::from(wi));
+    let (wo, wi) = (wo.vec3(), wi.vec3());
     if wo.z <= 0.0 || wi.z <= 0.0 {
         return None;
     }

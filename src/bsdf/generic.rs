@@ -44,6 +44,17 @@ pub struct SampleR<T> {
     pub delta: bool,
 }
 
+impl From<BsdfSample> for SampleR<f32> {
+    fn from(s: BsdfSample) -> Self {
+        Self {
+            wi: s.wi.into(),
+            f: V3::new(s.f.r, s.f.g, s.f.b),
+            pdf: s.pdf,
+            delta: s.delta,
+        }
+    }
+}
+
 impl SampleR<f32> {
     /// The renderer's sample.
     #[inline]

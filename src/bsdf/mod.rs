@@ -107,16 +107,28 @@ impl Bsdf {
         u: Vec2,
         mode: TransportMode,
     ) -> Option<BsdfSample> {
-        let (wo, u, lobe) = (V3::from(wo), [u.x, u.y], move |p| uc < p);
-        // The two cheapest samplers inline here; the microfacet ones stay out of line, so
-        // that their stack frame is not paid by every call (measured: 20-27% of the
-        // diffuse and smooth dielectric samplers' time otherwise).
+        self.sample_local_f32(V3::from(wo), [u.x, u.y], uc, mode)
+            .map(SampleR::bsdf_sample)
+    }
+
+    /// [`Bsdf::sample_local`] as the generic sample, what [`SurfaceBsdf::sample`] places.
+    /// The two cheapest samplers inline here; the microfacet ones stay out of line, so that
+    /// their stack frame is not paid by every call (measured: 20-27% of the diffuse and
+    /// smooth dielectric samplers' time otherwise).
+    #[inline]
+    fn sample_local_f32(
+        &self,
+        wo: V3<f32>,
+        u: [f32; 2],
+        uc: f32,
+        mode: TransportMode,
+    ) -> Option<SampleR<f32>> {
+        let lobe = move |p| uc < p;
         match self {
             Bsdf::Diffuse { r } => diffuse::sample_r(*r, wo, u),
             Bsdf::Dielectric { eta } => specular::sample_dielectric_r(*eta, wo, lobe, mode),
             _ => self.sample_local_outlined(wo, u, uc, mode),
         }
-        .map(SampleR::bsdf_sample)
     }
 
     #[inline(never)]
@@ -239,10 +251,8 @@ impl SurfaceBsdf {
     /// Sample an outgoing direction; `None` when the sample is lost (absorbed, or below
     /// the geometric surface).
     pub fn sample(&self, wo: Vec3, uc: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
-        let s = self
-            .r()
-            .sample(wo.into(), [u.x, u.y], move |p| uc < p, mode)?;
-        Some(s.bsdf_sample())
+        let local = |lo| self.bsdf.sample_local_f32(lo, [u.x, u.y], uc, mode);
+        Some(self.r().place(wo.into(), mode, local)?.bsdf_sample())
     }
 
     pub fn is_delta(&self) -> bool {
@@ -272,15 +282,8 @@ impl SurfaceBsdf {
     /// specular chain continues, `f |wi.ns|` the lobe's throughput and `pdf` the probability of
     /// choosing it (Veach's perturbations retrace the same lobes and so leave that out).
     pub fn delta_lobe(&self, wo: Vec3, reflect: bool, mode: TransportMode) -> Option<BsdfSample> {
-        let local = |lo: V3<f32>| {
-            let s = self.bsdf.delta_lobe_local(lo.vec3(), reflect, mode)?;
-            Some(SampleR {
-                wi: s.wi.into(),
-                f: V3::new(s.f.r, s.f.g, s.f.b),
-                pdf: s.pdf,
-                delta: s.delta,
-            })
-        };
+        let local =
+            |lo: V3<f32>| Some(self.bsdf.delta_lobe_local(lo.vec3(), reflect, mode)?.into());
         Some(self.r().place(wo.into(), mode, local)?.bsdf_sample())
     }
 }
