@@ -27,7 +27,7 @@ mod gaussian;
 pub use gaussian::{Gaussian, H2mcParams, jacobi_eigen};
 
 use super::eval::{Contributions, Target, evaluate};
-use super::replay::{Context, Derivatives, Fixed, derivatives};
+use super::replay::{Context, Derivatives, Fixed, derivatives, has_derivatives};
 use crate::bdpt::BdptScratch;
 use crate::path::Counters;
 use crate::sampler::{Explicit, PrimarySample, SmallStep, Stream, normal, to_unit_f32};
@@ -120,6 +120,20 @@ impl Work<'_> {
     }
 }
 
+/// The path the renderer made for a proposal: its subpaths in `scratch` and the
+/// strategy and sampled endpoint of `c`.
+fn fixed<'a>(env: &Env, scratch: &'a BdptScratch, c: &Contributions) -> Fixed<'a> {
+    let depth = env.target.depth() as usize;
+    let s = c.strategy as usize;
+    Fixed {
+        light: &scratch.light,
+        cam: &scratch.cam,
+        s,
+        t: depth + 2 - s,
+        sampled: c.sampled,
+    }
+}
+
 /// What one proposal needs to see.
 pub struct Env<'a> {
     pub ctx: Context<'a>,
@@ -166,16 +180,8 @@ impl State {
         tally: &mut GradientTally,
     ) -> bool {
         let t0 = Instant::now();
-        let depth = env.target.depth() as usize;
-        let s = c.strategy as usize;
-        let fixed = Fixed {
-            light: &scratch.light,
-            cam: &scratch.cam,
-            s,
-            t: depth + 2 - s,
-            sampled: c.sampled,
-        };
         let hessian = matches!(env.step, GradientStep::H2mc(_));
+        let fixed = fixed(env, scratch, c);
         let ok = c.f > 0.0
             && derivatives(&env.ctx, &self.y, &fixed, require, hessian, &mut self.dy.d).is_some()
             && !self.dy.d.slots.is_empty();
@@ -190,6 +196,24 @@ impl State {
         tally.derivative_nanos += t0.elapsed().as_nanos() as u64;
         self.y_shaped = ok;
         ok
+    }
+
+    /// Whether [`State::shape_y`] would find derivatives at y, by the f64 replay alone:
+    /// what an isotropic step needs to know, since it rejects a proposal that has them.
+    fn y_has_derivatives(
+        &mut self,
+        env: &Env,
+        scratch: &BdptScratch,
+        c: &Contributions,
+        tally: &mut GradientTally,
+    ) -> bool {
+        let t0 = Instant::now();
+        let hessian = matches!(env.step, GradientStep::H2mc(_));
+        let fixed = fixed(env, scratch, c);
+        let slots = &mut self.dy.d.slots;
+        let has = c.f > 0.0 && has_derivatives(&env.ctx, &self.y, &fixed, hessian, slots);
+        tally.derivative_nanos += t0.elapsed().as_nanos() as u64;
+        has
     }
 
     /// Make the start state's derivatives: `start` is its evaluation, its path in
@@ -237,7 +261,9 @@ impl State {
             tally.no_derivatives.0 += 1;
             self.y.small_step(ISOTROPIC, rng);
             w.eval(env, &mut self.y, proposal);
-            let shaped = self.shape_y(env, w.scratch, proposal, None, tally);
+            // The proposal is rejected where it has derivatives, and kept only as a state
+            // without them: whether it has them is all that is needed.
+            let shaped = self.y_has_derivatives(env, w.scratch, proposal, tally);
             if shaped || !(fx > 0.0) {
                 0.0
             } else {

@@ -354,6 +354,25 @@ pub const MAX_VARIABLES: usize = 16;
 /// bytes): a depth-14 path on a thin lens.
 pub const MAX_GRADIENT_VARIABLES: usize = 32;
 
+/// Whether [`derivatives`] gives derivatives at `u` of path `x` in at least one variable,
+/// from the f64 pass alone (the dual pass follows the same branches): the replay follows
+/// the path and its variables, written to `slots`, fit [`MAX_VARIABLES`] (with `hessian`)
+/// or [`MAX_GRADIENT_VARIABLES`].
+pub fn has_derivatives(
+    ctx: &Context,
+    u: &Explicit,
+    x: &Fixed,
+    hessian: bool,
+    slots: &mut Vec<Slot>,
+) -> bool {
+    let max = if hessian {
+        MAX_VARIABLES
+    } else {
+        MAX_GRADIENT_VARIABLES
+    };
+    replay::<f64>(ctx, u, x, slots).is_some() && (1..=max).contains(&slots.len())
+}
+
 /// log F, its gradient and (with `hessian`) its Hessian at state `u` of path `x`, from one
 /// f64 pass (which counts the variables) and one [`Dual2`] (or [`Dual1`]) pass of the
 /// smallest size that holds them; `None` where [`replay`] is, beyond [`MAX_VARIABLES`]
