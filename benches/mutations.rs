@@ -267,7 +267,7 @@ fn skip_inapplicable(c: &mut Criterion) {
 }
 
 fn derivatives_per_depth(c: &mut Criterion) {
-    use mlt::pssmlt::replay::{Context, Derivatives, Fixed, derivatives, replay};
+    use mlt::pssmlt::replay::{Buffers, Context, Derivatives, Fixed, derivatives, replay};
     use mlt::sampler::Explicit;
     let scene = cornell();
     let window = RasterWindow::new(&scene, Filter::new(FilterKind::Tent).radius);
@@ -311,9 +311,9 @@ fn derivatives_per_depth(c: &mut Criterion) {
             depth,
         };
         let mut d = Derivatives::default();
-        let mut slots = Vec::new();
+        let (mut slots, mut bufs) = (Vec::new(), Buffers::default());
         g.bench_function(format!("value_depth{depth}"), |b| {
-            b.iter(|| black_box(replay::<f64>(&ctx, &u, &x, &mut slots)))
+            b.iter(|| black_box(replay::<f64>(&ctx, &u, &x, &mut slots, &mut bufs)))
         });
         for (name, hessian) in [("gradient", false), ("hessian", true)] {
             g.bench_function(format!("{name}_depth{depth}"), |b| {

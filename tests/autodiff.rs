@@ -6,7 +6,7 @@
 //! function's curvature adds under 1e-17: what is left is rounding; a lobe near its peak
 //! loses digits to cancellation that eps |f| does not see).
 
-use mlt::autodiff::{Dual2, Real, V3};
+use mlt::autodiff::{Dual2, Packed, Real, Tri, V3};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -96,7 +96,10 @@ fn check<const N: usize>(
     lo: f64,
     hi: f64,
     seed: u64,
-) -> (f64, f64) {
+) -> (f64, f64)
+where
+    Tri<N>: Packed,
+{
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let (mut worst_g, mut worst_h) = (0.0f64, 0.0f64);
     for _ in 0..200 {
@@ -163,7 +166,9 @@ fn closed_forms_are_exact() {
     // atan2 of a circle's point is its angle: d/dt atan2(sin t, cos t) = 1, d2 = 0.
     let [t] = Dual2::<1>::variables([2.0]);
     let a = t.sin().atan2(t.cos());
-    assert!((a.v - 2.0).abs() < 1e-15 && (a.g[0] - 1.0).abs() < 1e-15 && a.h[0][0].abs() < 1e-15);
+    assert!(
+        (a.v - 2.0).abs() < 1e-15 && (a.g[0] - 1.0).abs() < 1e-15 && a.hess(0, 0).abs() < 1e-15
+    );
 }
 
 #[test]

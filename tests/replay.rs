@@ -19,7 +19,7 @@ use mlt::bdpt::BdptScratch;
 use mlt::metropolis::RasterWindow;
 use mlt::path::Counters;
 use mlt::pssmlt::eval::{Contributions, Target, evaluate};
-use mlt::pssmlt::replay::{Context, Derivatives, Fixed, Slot, derivatives, replay};
+use mlt::pssmlt::replay::{Buffers, Context, Derivatives, Fixed, Slot, derivatives, replay};
 use mlt::sampler::{Explicit, Stream};
 use mlt::scene::Scene;
 use rand::{Rng, SeedableRng};
@@ -134,7 +134,7 @@ fn values_agree(
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0x5E91);
     let (mut made, mut close, mut followed) = (0usize, 0usize, 0usize);
     let mut seen = std::collections::BTreeSet::new();
-    let mut slots: Vec<Slot> = Vec::new();
+    let (mut slots, mut bufs): (Vec<Slot>, Buffers) = (Vec::new(), Buffers::default());
     for depth in depths {
         let ctx = Context {
             scene,
@@ -146,7 +146,8 @@ fn values_agree(
                 continue;
             };
             made += 1;
-            let Some(f) = replay::<f64>(&ctx, &m.u, &fixed(&m, depth), &mut slots) else {
+            let Some(f) = replay::<f64>(&ctx, &m.u, &fixed(&m, depth), &mut slots, &mut bufs)
+            else {
                 continue;
             };
             followed += 1;
@@ -238,7 +239,7 @@ fn log_f_at(
         }
     }
     let mut sl = Vec::new();
-    let f = replay::<f64>(ctx, &u, &fixed(m, depth), &mut sl)?;
+    let f = replay::<f64>(ctx, &u, &fixed(m, depth), &mut sl, &mut Buffers::default())?;
     (sl == slots).then(|| f.ln())
 }
 

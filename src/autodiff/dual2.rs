@@ -4,27 +4,57 @@ use super::Real;
 use super::rules::forward_mode;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
+/// The Hessian's storage for N inputs: its upper triangle packed row by row, N (N + 1) / 2
+/// numbers (stable Rust cannot compute that length from N, so each N names its array).
+pub trait Packed {
+    type H: Copy + Send + std::fmt::Debug + AsRef<[f64]> + AsMut<[f64]>;
+    const ZERO: Self::H;
+}
+
+/// The size marker [`Packed`] is implemented for (N = 1..=16).
+pub struct Tri<const N: usize>;
+
+macro_rules! packed {
+    ($($n:literal => $m:literal),*) => {$(
+        impl Packed for Tri<$n> {
+            type H = [f64; $m];
+            const ZERO: [f64; $m] = [0.0; $m];
+        }
+    )*};
+}
+
+packed!(1 => 1, 2 => 3, 3 => 6, 4 => 10, 5 => 15, 6 => 21, 7 => 28, 8 => 36, 9 => 45,
+    10 => 55, 11 => 66, 12 => 78, 13 => 91, 14 => 105, 15 => 120, 16 => 136);
+
 /// A value with its gradient g and Hessian H with respect to N inputs. Only the upper
-/// triangle of H (`h[i][j]`, j >= i) is kept: every rule below is symmetric, so the
-/// lower one would repeat it at twice the cost; [`Dual2::hess`] reads either. Equality
-/// and order compare values only, as a branch of the differentiated code reads them.
+/// triangle of H is kept, packed row by row (`h[p(i, j)]`, j >= i): every rule below is
+/// symmetric, so the lower one would repeat it, and the full square doubled the bytes each
+/// operation moves (measured: a third of H2MC's time was memmove and memset of them);
+/// [`Dual2::hess`] reads either triangle. Equality and order compare values only, as a
+/// branch of the differentiated code reads them.
 #[derive(Clone, Copy, Debug)]
-pub struct Dual2<const N: usize> {
+pub struct Dual2<const N: usize>
+where
+    Tri<N>: Packed,
+{
     pub v: f64,
     pub g: [f64; N],
-    pub h: [[f64; N]; N],
+    pub h: <Tri<N> as Packed>::H,
     /// Known constant (zero derivatives): the rules skip its loops, and most of a path's
     /// operations have a constant operand (the scene's geometry, the BSDF's parameters).
     pub k: bool,
 }
 
-impl<const N: usize> Dual2<N> {
+impl<const N: usize> Dual2<N>
+where
+    Tri<N>: Packed,
+{
     /// A constant: zero derivatives.
     pub fn constant(v: f64) -> Self {
         Self {
             v,
             g: [0.0; N],
-            h: [[0.0; N]; N],
+            h: <Tri<N> as Packed>::ZERO,
             k: true,
         }
     }
@@ -44,7 +74,8 @@ impl<const N: usize> Dual2<N> {
 
     /// d^2 / dx_i dx_j.
     pub fn hess(&self, i: usize, j: usize) -> f64 {
-        self.h[i.min(j)][i.max(j)]
+        let (i, j) = (i.min(j), i.max(j));
+        self.h.as_ref()[i * N - i * (i.saturating_sub(1)) / 2 + j - i]
     }
 
     /// The whole symmetric Hessian.
@@ -53,19 +84,27 @@ impl<const N: usize> Dual2<N> {
     }
 
     /// f(self) from f's value and first two derivatives at self's value:
-    /// g = f1 a', H = f1 a'' + f2 a' a'^T.
+    /// g = f1 a', H = f1 a'' + f2 a' a'^T, in place (no zeroed copy to fill).
     #[inline]
     pub fn chain(self, f0: f64, f1: f64, f2: f64) -> Self {
-        let mut r = Self::constant(f0);
-        if self.k {
+        let mut r = self;
+        r.v = f0;
+        if r.k {
             return r;
         }
-        r.k = false;
+        let g = self.g;
+        let mut p = 0;
+        let h = r.h.as_mut();
         for i in 0..N {
-            r.g[i] = f1 * self.g[i];
-            for j in i..N {
-                r.h[i][j] = f1 * self.h[i][j] + f2 * self.g[i] * self.g[j];
+            let row = &mut h[p..p + N - i];
+            let gi = f2 * g[i];
+            for (hv, gj) in row.iter_mut().zip(&g[i..]) {
+                *hv = f1 * *hv + gi * gj;
             }
+            p += N - i;
+        }
+        for gi in r.g.iter_mut() {
+            *gi *= f1;
         }
         r
     }
@@ -90,17 +129,22 @@ impl<const N: usize> Dual2<N> {
         if a.k {
             return b.chain(f0, fb, fbb);
         }
-        let mut r = Self::constant(f0);
-        r.k = false;
+        let mut r = a;
+        r.v = f0;
+        let (ag, bg) = (a.g, b.g);
+        let mut p = 0;
+        let (h, bh) = (r.h.as_mut(), b.h.as_ref());
         for i in 0..N {
-            r.g[i] = fa * a.g[i] + fb * b.g[i];
-            for j in i..N {
-                r.h[i][j] = fa * a.h[i][j]
-                    + fb * b.h[i][j]
-                    + faa * a.g[i] * a.g[j]
-                    + fbb * b.g[i] * b.g[j]
-                    + fab * (a.g[i] * b.g[j] + b.g[i] * a.g[j]);
+            let (row, brow) = (&mut h[p..p + N - i], &bh[p..p + N - i]);
+            let (ai, bi) = (ag[i], bg[i]);
+            let (ca, cb) = (faa * ai + fab * bi, fbb * bi + fab * ai);
+            for (((hv, bv), aj), bj) in row.iter_mut().zip(brow).zip(&ag[i..]).zip(&bg[i..]) {
+                *hv = fa * *hv + fb * bv + ca * aj + cb * bj;
             }
+            p += N - i;
+        }
+        for (gi, bi) in r.g.iter_mut().zip(&bg) {
+            *gi = fa * *gi + fb * bi;
         }
         r
     }
@@ -116,14 +160,14 @@ impl<const N: usize> Dual2<N> {
         }
         let mut r = self;
         r.v += s * o.v;
-        for i in 0..N {
-            r.g[i] += s * o.g[i];
-            for j in i..N {
-                r.h[i][j] += s * o.h[i][j];
-            }
+        for (gi, oi) in r.g.iter_mut().zip(&o.g) {
+            *gi += s * oi;
+        }
+        for (hv, ov) in r.h.as_mut().iter_mut().zip(o.h.as_ref()) {
+            *hv += s * ov;
         }
         r
     }
 }
 
-forward_mode!(Dual2);
+forward_mode!(Dual2 where Tri<N>: Packed);

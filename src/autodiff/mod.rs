@@ -23,6 +23,6 @@ mod rules;
 mod vec3;
 
 pub use dual1::Dual1;
-pub use dual2::Dual2;
+pub use dual2::{Dual2, Packed, Tri};
 pub use real::Real;
 pub use vec3::V3;

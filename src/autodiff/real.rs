@@ -9,6 +9,8 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 /// operators such as `f32 * f64` cannot be added.
 pub trait Real:
     Copy
+    + Send
+    + 'static
     + PartialOrd
     + std::fmt::Debug
     + Add<Output = Self>

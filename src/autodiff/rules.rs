@@ -2,23 +2,26 @@
 //! `chain` (unary) and `chain2` (binary) rules and `zip` (a linear combination), for
 //! [`super::Dual1`] and [`super::Dual2`].
 
-/// `impl Real` and the operators for `$t<N>`, which has `v`, `constant`, `variable`,
+/// `impl Real` and the operators for `$t<N>` (with an optional `where` bound), which has `v`, `constant`, `variable`,
 /// `chain(f0, f1, f2)`, `chain2(a, b, f0, fa, fb, faa, fbb, fab)` and `zip(o, s)`.
 macro_rules! forward_mode {
     ($t:ident) => {
-        impl<const N: usize> PartialEq for $t<N> {
+        forward_mode!($t where);
+    };
+    ($t:ident where $($bound:tt)*) => {
+        impl<const N: usize> PartialEq for $t<N> where $($bound)* {
             fn eq(&self, o: &Self) -> bool {
                 self.v == o.v
             }
         }
 
-        impl<const N: usize> PartialOrd for $t<N> {
+        impl<const N: usize> PartialOrd for $t<N> where $($bound)* {
             fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
                 self.v.partial_cmp(&o.v)
             }
         }
 
-        impl<const N: usize> Add for $t<N> {
+        impl<const N: usize> Add for $t<N> where $($bound)* {
             type Output = Self;
             #[inline]
             fn add(self, o: Self) -> Self {
@@ -26,7 +29,7 @@ macro_rules! forward_mode {
             }
         }
 
-        impl<const N: usize> Sub for $t<N> {
+        impl<const N: usize> Sub for $t<N> where $($bound)* {
             type Output = Self;
             #[inline]
             fn sub(self, o: Self) -> Self {
@@ -34,7 +37,7 @@ macro_rules! forward_mode {
             }
         }
 
-        impl<const N: usize> Neg for $t<N> {
+        impl<const N: usize> Neg for $t<N> where $($bound)* {
             type Output = Self;
             #[inline]
             fn neg(self) -> Self {
@@ -42,7 +45,7 @@ macro_rules! forward_mode {
             }
         }
 
-        impl<const N: usize> Mul for $t<N> {
+        impl<const N: usize> Mul for $t<N> where $($bound)* {
             type Output = Self;
             /// (a b)'' = a b'' + b a'' + a' b'^T + b' a'^T.
             #[inline]
@@ -51,7 +54,7 @@ macro_rules! forward_mode {
             }
         }
 
-        impl<const N: usize> Div for $t<N> {
+        impl<const N: usize> Div for $t<N> where $($bound)* {
             type Output = Self;
             /// a / b: fa = 1 / b, fb = -a / b^2, fbb = 2 a / b^3, fab = -1 / b^2.
             #[inline]
@@ -63,25 +66,25 @@ macro_rules! forward_mode {
             }
         }
 
-        impl<const N: usize> AddAssign for $t<N> {
+        impl<const N: usize> AddAssign for $t<N> where $($bound)* {
             fn add_assign(&mut self, o: Self) {
                 *self = *self + o;
             }
         }
 
-        impl<const N: usize> SubAssign for $t<N> {
+        impl<const N: usize> SubAssign for $t<N> where $($bound)* {
             fn sub_assign(&mut self, o: Self) {
                 *self = *self - o;
             }
         }
 
-        impl<const N: usize> MulAssign for $t<N> {
+        impl<const N: usize> MulAssign for $t<N> where $($bound)* {
             fn mul_assign(&mut self, o: Self) {
                 *self = *self * o;
             }
         }
 
-        impl<const N: usize> Real for $t<N> {
+        impl<const N: usize> Real for $t<N> where $($bound)* {
             const DIFFERENTIABLE: bool = true;
             fn c(x: f64) -> Self {
                 Self::constant(x)

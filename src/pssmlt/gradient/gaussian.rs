@@ -14,6 +14,9 @@ pub struct Gaussian {
     /// H2MC: the Hessian was too flat to shape the step (dpt's test ||H||_F < 0.5 /
     /// sigma^2) and the isotropic prior alone was used.
     pub isotropic: bool,
+    /// H's eigenvalues and the offsets along its eigenvectors (buffers kept between steps).
+    lambda: Vec<f64>,
+    offset: Vec<f64>,
 }
 
 /// H2MC's parameters: the prior's standard deviation sigma (in primary-sample units) and
@@ -58,16 +61,18 @@ impl Gaussian {
         }
         scratch.clear();
         scratch.extend_from_slice(h);
-        let mut lambda = vec![0.0; m];
-        jacobi_eigen(scratch, m, &mut self.e, &mut lambda);
+        self.lambda.clear();
+        self.lambda.resize(m, 0.0);
+        self.offset.clear();
+        self.offset.resize(m, 0.0);
+        jacobi_eigen(scratch, m, &mut self.e, &mut self.lambda);
         let (sin2, cos1) = (p.l.sin().powi(2), 1.0 - p.l.cos());
         let (sinh2, cosh1) = (p.l.sinh().powi(2), p.l.cosh() - 1.0);
-        let mut offset = vec![0.0; m];
         for k in 0..m {
             let gk: f64 = (0..m).map(|i| self.e[i * m + k] * g[i]).sum();
-            let a = lambda[k].abs();
+            let a = self.lambda[k].abs();
             let (var, o) = if a > 1e-10 {
-                if lambda[k] > 0.0 {
+                if self.lambda[k] > 0.0 {
                     (sinh2 / a, gk / a * cosh1)
                 } else {
                     (sin2 / a, gk / a * cos1)
@@ -78,10 +83,10 @@ impl Gaussian {
             let q = if var > 1e-10 { 1.0 / var } else { 0.0 };
             let post = q + inv_s2;
             self.prec.push(post);
-            offset[k] = o * q / post;
+            self.offset[k] = o * q / post;
         }
         for i in 0..m {
-            self.mean[i] = (0..m).map(|k| self.e[i * m + k] * offset[k]).sum();
+            self.mean[i] = (0..m).map(|k| self.e[i * m + k] * self.offset[k]).sum();
         }
     }
 

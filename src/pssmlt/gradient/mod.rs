@@ -97,7 +97,9 @@ struct Shaped {
 pub struct State {
     x: Explicit,
     y: Explicit,
-    dx: Option<Shaped>,
+    /// x's derivatives, valid when `x_shaped` (the buffers kept either way, for reuse).
+    dx: Shaped,
+    x_shaped: bool,
     dy: Shaped,
     y_shaped: bool,
     z: Vec<f64>,
@@ -160,7 +162,8 @@ impl State {
         Self {
             x,
             y,
-            dx: None,
+            dx: Shaped::default(),
+            x_shaped: false,
             dy: Shaped::default(),
             y_shaped: false,
             z: Vec::new(),
@@ -210,8 +213,7 @@ impl State {
         let t0 = Instant::now();
         let hessian = matches!(env.step, GradientStep::H2mc(_));
         let fixed = fixed(env, scratch, c);
-        let slots = &mut self.dy.d.slots;
-        let has = c.f > 0.0 && has_derivatives(&env.ctx, &self.y, &fixed, hessian, slots);
+        let has = c.f > 0.0 && has_derivatives(&env.ctx, &self.y, &fixed, hessian, &mut self.dy.d);
         tally.derivative_nanos += t0.elapsed().as_nanos() as u64;
         has
     }
@@ -257,7 +259,7 @@ impl State {
             } else {
                 1.0
             }
-        } else if self.dx.is_none() {
+        } else if !self.x_shaped {
             tally.no_derivatives.0 += 1;
             self.y.small_step(ISOTROPIC, rng);
             w.eval(env, &mut self.y, proposal);
@@ -286,7 +288,7 @@ impl State {
         rng: &mut Xoshiro256PlusPlus,
         tally: &mut GradientTally,
     ) -> f64 {
-        let sx = self.dx.as_ref().expect("a state with derivatives");
+        let sx = &self.dx;
         tally.steps.0 += 1;
         if sx.q.isotropic {
             tally.isotropic += 1;
@@ -313,9 +315,9 @@ impl State {
         if !(proposal.f > 0.0) {
             return 0.0;
         }
-        let slots = std::mem::take(&mut self.dx.as_mut().expect("shaped").d.slots);
+        let slots = std::mem::take(&mut self.dx.d.slots);
         let same = self.shape_y(env, w.scratch, proposal, Some(&slots), tally);
-        let sx = self.dx.as_mut().expect("shaped");
+        let sx = &mut self.dx;
         sx.d.slots = slots;
         if !same {
             tally.layout_changed += 1;
@@ -351,14 +353,9 @@ impl State {
     fn swap_in(&mut self) {
         std::mem::swap(&mut self.x, &mut self.y);
         if self.y_shaped {
-            let mut shaped = self.dx.take().unwrap_or_default();
-            std::mem::swap(&mut shaped, &mut self.dy);
-            self.dx = Some(shaped);
-        } else {
-            if let Some(old) = self.dx.take() {
-                self.dy = old;
-            }
+            std::mem::swap(&mut self.dx, &mut self.dy);
         }
+        self.x_shaped = self.y_shaped;
     }
 
     /// Count an accepted small step (after [`State::propose`] said it was one).
@@ -372,6 +369,6 @@ impl State {
 
     /// Whether the current state has derivatives.
     pub fn shaped(&self) -> bool {
-        self.dx.is_some()
+        self.x_shaped
     }
 }

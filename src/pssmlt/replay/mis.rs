@@ -16,16 +16,24 @@ fn origin<T: Real>(v: &RVertex<T>) -> Origin {
 }
 
 /// w_s of the path `light[..s]` + `cam[..t]` (each with its sampled endpoint in place).
+/// The pdf arrays are `buf`'s, refilled.
 pub fn mis_weight<T: Real>(
     scene: &Scene,
     light: &[RVertex<T>],
     cam: &[RVertex<T>],
     s: usize,
     t: usize,
+    buf: (&mut Vec<T>, &mut Vec<T>, &mut Vec<bool>),
 ) -> T {
     let n = s + t;
     let zero = T::c(0.0);
-    let (mut p_light, mut p_eye, mut delta) = (vec![zero; n], vec![zero; n], vec![false; n]);
+    let (p_light, p_eye, delta) = buf;
+    for a in [&mut *p_light, &mut *p_eye] {
+        a.clear();
+        a.resize(n, zero);
+    }
+    delta.clear();
+    delta.resize(n, false);
     for (i, v) in light.iter().enumerate().take(s) {
         p_light[i] = v.pdf_fwd;
         p_eye[i] = v.pdf_rev;

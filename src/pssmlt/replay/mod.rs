@@ -18,11 +18,14 @@
 //! Every other number (a choice, a lobe number, a number the technique ignores) is a
 //! constant. The variables are numbered in reading order, camera stream first.
 
+mod buffers;
 mod connect;
 mod mis;
 mod vertex;
 
-use crate::autodiff::{Dual1, Dual2, Real, V3};
+pub use buffers::Buffers;
+
+use crate::autodiff::{Dual1, Dual2, Packed, Real, Tri, V3};
 use crate::bsdf::TransportMode;
 use crate::color::LUMINANCE;
 use crate::light::Light;
@@ -234,9 +237,16 @@ pub struct Context<'a> {
 }
 
 /// F(u) over `T` for the path `x` the renderer made from `u`, and the slots of its
-/// variables (cleared first); `None` where the replay cannot follow the path (an
-/// environment vertex or light, a lobe the replay finds impossible) or F is zero.
-pub fn replay<T: Real>(ctx: &Context, u: &Explicit, x: &Fixed, slots: &mut Vec<Slot>) -> Option<T> {
+/// variables (cleared first), the vertices in `bufs`; `None` where the replay cannot
+/// follow the path (an environment vertex or light, a lobe the replay finds impossible)
+/// or F is zero.
+pub fn replay<T: Real>(
+    ctx: &Context,
+    u: &Explicit,
+    x: &Fixed,
+    slots: &mut Vec<Slot>,
+    bufs: &mut Buffers,
+) -> Option<T> {
     slots.clear();
     let (s, t) = (x.s, x.t);
     let n_k = super::eval::strategies_at(ctx.depth);
@@ -248,10 +258,12 @@ pub fn replay<T: Real>(ctx: &Context, u: &Explicit, x: &Fixed, slots: &mut Vec<S
         cursor: [0; 3],
         slots,
     };
-    let mut cam = camera_subpath::<T>(ctx, x, &mut r)?;
-    let mut light = light_subpath::<T>(ctx, x, &mut r)?;
+    let set = bufs.get::<T>();
+    let (cam, light) = (&mut set.cam, &mut set.light);
+    camera_subpath::<T>(ctx, x, &mut r, cam)?;
+    light_subpath::<T>(ctx, x, &mut r, light)?;
     r.skip(Stream::Connection, 1);
-    let (l, sampled) = connect::connect(ctx, x, &mut r, &light, &cam)?;
+    let (l, sampled) = connect::connect(ctx, x, &mut r, light, cam)?;
     if let Some(v) = sampled {
         if v.kind == VertexKind::Camera {
             cam.push(v);
@@ -259,7 +271,8 @@ pub fn replay<T: Real>(ctx: &Context, u: &Explicit, x: &Fixed, slots: &mut Vec<S
             light.push(v);
         }
     }
-    let w = mis_weight(ctx.scene, &light, &cam, s, t);
+    let pdfs = (&mut set.p_light, &mut set.p_eye, &mut set.delta);
+    let w = mis_weight(ctx.scene, &set.light, &set.cam, s, t, pdfs);
     let lum = l.x * T::c(LUMINANCE[0]) + l.y * T::c(LUMINANCE[1]) + l.z * T::c(LUMINANCE[2]);
     let area = if t >= 2 {
         ctx.window.area_ratio as f64
@@ -270,13 +283,19 @@ pub fn replay<T: Real>(ctx: &Context, u: &Explicit, x: &Fixed, slots: &mut Vec<S
     (f.value() > 0.0 && f.value().is_finite()).then_some(f)
 }
 
-/// The camera stream: the raster, then (t >= 2) the camera subpath z_0 .. z_{t-1}.
-fn camera_subpath<T: Real>(ctx: &Context, x: &Fixed, r: &mut Reader) -> Option<Vec<RVertex<T>>> {
+/// The camera stream: the raster, then (t >= 2) the camera subpath z_0 .. z_{t-1} into
+/// `cam`.
+fn camera_subpath<T: Real>(
+    ctx: &Context,
+    x: &Fixed,
+    r: &mut Reader,
+    cam: &mut Vec<RVertex<T>>,
+) -> Option<()> {
     let (scene, window) = (ctx.scene, ctx.window);
     let raster = r.pair::<T>(Stream::Camera, x.t >= 2)?;
-    let mut cam: Vec<RVertex<T>> = Vec::with_capacity(x.t);
+    cam.clear();
     if x.t < 2 {
-        return Some(cam);
+        return Some(());
     }
     let lens = r.pair::<T>(Stream::Camera, !scene.camera.is_pinhole())?;
     let raster = [
@@ -289,22 +308,26 @@ fn camera_subpath<T: Real>(ctx: &Context, x: &Fixed, r: &mut Reader) -> Option<V
     let z0 = RVertex::endpoint(VertexKind::Camera, u32::MAX, o, n, one, T::c(0.0));
     cam.push(z0);
     let mode = TransportMode::Radiance;
-    walk(scene, x.cam, o, d, one, mode, Stream::Camera, r, &mut cam)?;
-    Some(cam)
+    walk(scene, x.cam, o, d, one, mode, Stream::Camera, r, cam)
 }
 
 /// The light stream: (s >= 1, unless s = 1 and t >= 2, whose connection resamples y_0) the
-/// light subpath y_0 .. y_{s-1}.
-fn light_subpath<T: Real>(ctx: &Context, x: &Fixed, r: &mut Reader) -> Option<Vec<RVertex<T>>> {
+/// light subpath y_0 .. y_{s-1} into `light`.
+fn light_subpath<T: Real>(
+    ctx: &Context,
+    x: &Fixed,
+    r: &mut Reader,
+    light: &mut Vec<RVertex<T>>,
+) -> Option<()> {
     let scene = ctx.scene;
     let (s, t) = (x.s, x.t);
-    let mut light: Vec<RVertex<T>> = Vec::with_capacity(s);
+    light.clear();
     if s == 1 && t >= 2 {
         r.skip(Stream::Light, 5);
-        return Some(light);
+        return Some(());
     }
     if s == 0 {
-        return Some(light);
+        return Some(());
     }
     r.skip(Stream::Light, 1);
     let y = &x.light[0];
@@ -315,19 +338,9 @@ fn light_subpath<T: Real>(ctx: &Context, x: &Fixed, r: &mut Reader) -> Option<Ve
     if s >= 2 {
         let (d, beta) = light_ray(scene, &y0, dir)?;
         let mode = TransportMode::Importance;
-        walk(
-            scene,
-            x.light,
-            y0.p,
-            d,
-            beta,
-            mode,
-            Stream::Light,
-            r,
-            &mut light,
-        )?;
+        walk(scene, x.light, y0.p, d, beta, mode, Stream::Light, r, light)?;
     }
-    Some(light)
+    Some(())
 }
 
 /// F and its derivatives with respect to the replay's variables at one state.
@@ -342,12 +355,15 @@ pub struct Derivatives {
     /// The Hessian of log F, row-major, `slots.len()` squared (empty when only the
     /// gradient was asked for).
     pub h: Vec<f64>,
+    /// The replay's vertices, kept between calls.
+    pub bufs: Buffers,
 }
 
 /// The most variables [`derivatives`] takes the Hessian in (about a depth-6 path): a
-/// [`Dual2<N>`] is 8 (N + 1)^2 bytes, and the replay keeps a few hundred of them on the
-/// stack (N = 32 overflowed a 2 MiB thread stack). A state with more is left to the
-/// isotropic step (counted).
+/// [`Dual2<N>`] is 8 (N + 1) (N + 2) / 2 + 8 bytes (its Hessian packed), the replay keeps
+/// a few hundred of them on the stack (N = 32, before the packing, overflowed a 2 MiB
+/// thread stack), and the cost grows as N^2. A state with more is left to the isotropic
+/// step (counted).
 pub const MAX_VARIABLES: usize = 16;
 
 /// The most variables [`derivatives`] takes the gradient alone in ([`Dual1`], 8 (N + 1)
@@ -356,21 +372,22 @@ pub const MAX_GRADIENT_VARIABLES: usize = 32;
 
 /// Whether [`derivatives`] gives derivatives at `u` of path `x` in at least one variable,
 /// from the f64 pass alone (the dual pass follows the same branches): the replay follows
-/// the path and its variables, written to `slots`, fit [`MAX_VARIABLES`] (with `hessian`)
-/// or [`MAX_GRADIENT_VARIABLES`].
+/// the path and its variables, written to `out.slots`, fit [`MAX_VARIABLES`] (with
+/// `hessian`) or [`MAX_GRADIENT_VARIABLES`].
 pub fn has_derivatives(
     ctx: &Context,
     u: &Explicit,
     x: &Fixed,
     hessian: bool,
-    slots: &mut Vec<Slot>,
+    out: &mut Derivatives,
 ) -> bool {
     let max = if hessian {
         MAX_VARIABLES
     } else {
         MAX_GRADIENT_VARIABLES
     };
-    replay::<f64>(ctx, u, x, slots).is_some() && (1..=max).contains(&slots.len())
+    replay::<f64>(ctx, u, x, &mut out.slots, &mut out.bufs).is_some()
+        && (1..=max).contains(&out.slots.len())
 }
 
 /// log F, its gradient and (with `hessian`) its Hessian at state `u` of path `x`, from one
@@ -386,7 +403,7 @@ pub fn derivatives(
     hessian: bool,
     out: &mut Derivatives,
 ) -> Option<()> {
-    out.f = replay::<f64>(ctx, u, x, &mut out.slots)?;
+    out.f = replay::<f64>(ctx, u, x, &mut out.slots, &mut out.bufs)?;
     if require.is_some_and(|r| r != out.slots.as_slice()) {
         return None;
     }
@@ -423,7 +440,7 @@ pub fn derivatives(
 /// The replay over a differentiable `D` for the variables the f64 pass found in `out`.
 fn dual_pass<D: Real>(ctx: &Context, u: &Explicit, x: &Fixed, out: &mut Derivatives) -> Option<D> {
     let m = out.slots.len();
-    let d = replay::<D>(ctx, u, x, &mut out.slots)?;
+    let d = replay::<D>(ctx, u, x, &mut out.slots, &mut out.bufs)?;
     (out.slots.len() == m).then_some(d)
 }
 
@@ -446,7 +463,10 @@ fn log_derivatives<const N: usize>(
     u: &Explicit,
     x: &Fixed,
     out: &mut Derivatives,
-) -> Option<()> {
+) -> Option<()>
+where
+    Tri<N>: Packed,
+{
     let d = dual_pass::<Dual2<N>>(ctx, u, x, out)?;
     let (m, inv) = (out.slots.len(), 1.0 / d.v);
     out.g.extend(d.g[..m].iter().map(|g| g * inv));
