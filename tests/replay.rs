@@ -360,3 +360,63 @@ fn derivatives_match_finite_differences() {
     let glass = scene_from_text("lens-glass.toml", LENS_GLASS);
     derivatives_agree(&glass, "lens-glass", 1..=3, 10);
 }
+
+/// Counts the allocations of the thread that asks, for the test below.
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static COUNTING: Counting = Counting;
+
+/// A warm replay allocates nothing (the hot-loop rule): once a state's derivatives have
+/// been made, making them again, both kinds, and the f64 pass, take no allocation, since
+/// the vertices and pdf arrays live in the `Derivatives`' buffers between calls.
+#[test]
+fn a_warm_replay_allocates_nothing() {
+    let scene = load("glossy.toml");
+    let margin = mlt::filter::Filter::new(scene.defaults.filter).radius;
+    let window = RasterWindow::new(&scene, margin);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0xA110C);
+    let mut d = Derivatives::default();
+    let mut checked = 0;
+    for depth in (1..=3).cycle().take(600) {
+        let ctx = Context {
+            scene: &scene,
+            window: &window,
+            depth,
+        };
+        let Some(m) = make(&scene, &window, depth, &mut rng) else {
+            continue;
+        };
+        let x = fixed(&m, depth);
+        let warm = |d: &mut Derivatives| {
+            let h = derivatives(&ctx, &m.u, &x, None, true, d).is_some();
+            let g = derivatives(&ctx, &m.u, &x, None, false, d).is_some();
+            h && g && !d.slots.is_empty()
+        };
+        if !warm(&mut d) {
+            continue;
+        }
+        let before = ALLOCATIONS.with(|c| c.get());
+        for _ in 0..3 {
+            assert!(warm(&mut d));
+        }
+        let made = ALLOCATIONS.with(|c| c.get()) - before;
+        assert_eq!(made, 0, "depth {depth}, {} variables", d.slots.len());
+        checked += 1;
+    }
+    assert!(checked >= 20, "states checked: {checked}");
+}
